@@ -17,7 +17,7 @@ demo: $(STAMP)
 	$(VENV)/bin/scmc-fab generate trinoid --half --scale 8 -o $(OUT)/trinoid.json
 	$(VENV)/bin/scmc-fab check $(OUT)/trinoid.json --beam-height 0.12
 	$(VENV)/bin/scmc-fab export $(OUT)/trinoid.json --out $(OUT)/fab
-	$(VENV)/bin/scmc-fab nest $(OUT)/fab --out $(OUT)/nesting --time-limit 30
+	$(VENV)/bin/scmc-fab nest $(OUT)/fab --out $(OUT)/nesting
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -1,10 +1,18 @@
 """Nesting benchmark: sheets used and utilisation of ``nest_panels`` against the area lower
-bound and the bounding-rectangle shelf baseline, for unduloid gridshells. ``kept`` says
-whether the sparrow layout or, when it needed more sheets, the shelf layout was returned.
+bound and the bounding-rectangle shelf baseline, for the default gridshell (the trinoid dome
+of ``make demo``) and larger ones. ``kept`` says whether the sparrow layout or, when it
+needed more sheets, the shelf layout was returned.
+
+``--strip`` adds a relaxation that shows what the parts allow: all of them packed into one
+endless strip as high as the usable sheet (sparrow, both cores, the same time limit). Any
+layout on N sheets, laid end to end, is such a strip of length N·(usable length + spacing),
+so ``strip`` (that length in sheet lengths) estimates from below the sheets any layout
+needs; it is a heuristic figure, not a proof, since the strip solve is not exact.
 
     python benchmarks/nesting.py                 # default and larger gridshell
-    python benchmarks/nesting.py --all           # plus the ~1,000-panel jobs
-    python benchmarks/nesting.py --time-limit 120 --seed 3
+    python benchmarks/nesting.py --strip         # plus the strip relaxation
+    python benchmarks/nesting.py --all           # plus the full trinoid and ~1,000-panel jobs
+    python benchmarks/nesting.py --time-limit 60 --seed 3
 """
 
 from __future__ import annotations
@@ -12,29 +20,60 @@ from __future__ import annotations
 import argparse
 import time
 
-# name, unduloid (neck, cells, step, scale)
+# name, ("noid", half, scale) or ("unduloid", neck, cells, step, scale)
 CASES = [
-    ("default 12x8", (0.3, (12, 8), 0.1, 10.0)),
-    ("larger 24x16", (0.3, (24, 16), 0.1, 10.0)),
+    ("default dome", ("noid", True, 8.0)),
+    ("unduloid 24x16", ("unduloid", 0.3, (24, 16), 0.1, 10.0)),
 ]
 BIG_CASES = [
-    ("1000 small 40x25", (0.3, (40, 25), 0.06, 10.0)),
-    ("1024 32x32", (0.3, (32, 32), 0.05, 20.0)),
+    ("trinoid", ("noid", False, 8.0)),
+    ("1000 small 40x25", ("unduloid", 0.3, (40, 25), 0.06, 10.0)),
+    ("1024 32x32", ("unduloid", 0.3, (32, 32), 0.05, 20.0)),
 ]
 
 
-def gridshell_parts(neck: float, cells: tuple[int, int], step: float, scale: float) -> list:
-    """Panel outlines of an unduloid gridshell (joint 20 mm)."""
+def gridshell_parts(kind: str, *spec) -> list:
+    """Panel outlines of a gridshell (joint 20 mm): a trinoid (dome with ``half``) with the
+    default combinatorics, or an unduloid patch."""
     from fabrication.nesting import make_part
     from fabrication.panels import panel_outlines
+    from scmc.noid import generate_noid
     from scmc.pipeline import generate_unduloid
 
-    mesh, _ = generate_unduloid(neck, cells, step, scale=scale)
+    if kind == "noid":
+        half, scale = spec
+        mesh, _ = generate_noid(half=half, scale=scale)
+    else:
+        neck, cells, step, scale = spec
+        mesh, _ = generate_unduloid(neck, cells, step, scale=scale)
     return [make_part(p.name, p.outline_mm) for p in panel_outlines(mesh, joint=0.02)]
 
 
-def run_case(name: str, spec: tuple, options, sheet) -> dict:
-    """Nest one case both ways and check both layouts."""
+def strip_relaxation(parts: list, sheet, options, seconds: float) -> float:
+    """Length, in usable sheet lengths plus spacing, of one strip holding every part."""
+    from datetime import timedelta
+
+    import spyrrow
+
+    from fabrication.nesting.geometry import rotation_angles
+
+    # Quarter turns under free rotation: on these near-rectangular panels they pack denser
+    # than sampled angles (89 % against 87 % on the dome in 120 s).
+    angles = rotation_angles("90" if options.rotations == "free" else options.rotations)
+    items = [spyrrow.Item(str(i), [tuple(v) for v in p.outline - p.outline.mean(axis=0)], 1,
+                          angles) for i, p in enumerate(parts)]
+    config = spyrrow.StripPackingConfig(min_items_separation=options.spacing + 0.05,
+                                        total_computation_time=None, exploration_time=1,
+                                        compression_time=1, num_workers=2, seed=options.seed)
+    config.exploration_time = timedelta(seconds=0.8 * seconds)
+    config.compression_time = timedelta(seconds=0.2 * seconds)
+    height = sheet.usable_height + 2 * options.spacing
+    solution = spyrrow.StripPackingInstance("strip", height, items).solve(config)
+    return (solution.width - options.spacing) / (sheet.usable_length + options.spacing)
+
+
+def run_case(name: str, spec: tuple, options, sheet, strip: bool) -> dict:
+    """Nest one case both ways (and in one strip) and check both layouts."""
     from fabrication.nesting import layout_problems, nest_panels, shelf_nest
 
     parts = gridshell_parts(*spec)
@@ -48,15 +87,18 @@ def run_case(name: str, spec: tuple, options, sheet) -> dict:
             "sparrow": best.n_sheets, "sparrow_util": best.utilisation,
             "kept": "shelf" if best.method.startswith("shelf") else "sparrow",
             "per_sheet": " ".join(f"{s.utilisation:.0%}" for s in best.sheets),
-            "solves": best.solves, "seconds": wall, "valid": not bad}
+            "solves": best.solves, "seconds": wall, "valid": not bad,
+            "strip": strip_relaxation(parts, sheet, options, options.time_limit) if strip
+            else float("nan")}
 
 
 def table(rows: list[dict]) -> str:
-    head = (f"{'case':<18} {'panels':>6} {'bound':>5} {'shelf':>5} {'util':>6} "
+    head = (f"{'case':<18} {'panels':>6} {'bound':>5} {'strip':>6} {'shelf':>5} {'util':>6} "
             f"{'nest':>5} {'util':>6} {'kept':>7} {'solves':>6} {'time s':>7} {'valid':>5}")
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['case']:<18} {r['panels']:>6} {r['bound']:>5} {r['shelf']:>5} "
+        lines.append(f"{r['case']:<18} {r['panels']:>6} {r['bound']:>5} {r['strip']:>6.2f} "
+                     f"{r['shelf']:>5} "
                      f"{r['shelf_util']:>6.1%} {r['sparrow']:>5} {r['sparrow_util']:>6.1%} {r['kept']:>7} "
                      f"{r['solves']:>6} {r['seconds']:>7.1f} {str(r['valid']):>5}")
     return "\n".join(lines)
@@ -66,8 +108,10 @@ def main() -> None:
     from fabrication.nesting import NestingOptions, Sheet
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--all", action="store_true", help="also run the ~1,000-panel jobs")
-    ap.add_argument("--time-limit", type=float, default=60.0)
+    ap.add_argument("--all", action="store_true",
+                    help="also run the full trinoid and the ~1,000-panel jobs")
+    ap.add_argument("--strip", action="store_true", help="also run the strip relaxation")
+    ap.add_argument("--time-limit", type=float, default=120.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--sheet", default="6000x3210")
     args = ap.parse_args()
@@ -76,7 +120,7 @@ def main() -> None:
     options = NestingOptions(spacing=10.0, time_limit=args.time_limit, seed=args.seed)
     rows = []
     for name, spec in CASES + (BIG_CASES if args.all else []):
-        rows.append(run_case(name, spec, options, sheet))
+        rows.append(run_case(name, spec, options, sheet, args.strip))
         print(f"{name}: sparrow per sheet {rows[-1]['per_sheet']}", flush=True)
     print(f"sheet {args.sheet} mm, trim 20, spacing 10, free rotation, no mirror, "
           f"time limit {args.time_limit:g} s, seed {args.seed}")

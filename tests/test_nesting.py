@@ -187,7 +187,29 @@ def test_same_seed_same_layout(parts):
     assert key(a) == key(b)
 
 
-def test_default_gridshell_meets_bounds():
+def test_default_dome_nests_within_two_of_the_area_bound():
+    """The default example (the trinoid dome of ``make demo``) at the default budget: 20
+    sheets against an area bound of 18 and a shelf baseline of 24. 19 would need 90.6 %
+    on every sheet, more than a single strip of all its panels reaches (89 %, see
+    benchmarks/nesting.py --strip). The evaluation budget is the one a 120 s limit plans;
+    the generous limit keeps the clock from cutting solves short on a slow machine."""
+    from fabrication.panels import panel_outlines
+    from scmc.noid import generate_noid
+
+    mesh, _ = generate_noid(half=True, scale=8.0)
+    dome = [make_part(p.name, p.outline_mm) for p in panel_outlines(mesh, joint=0.02)]
+    from fabrication.nesting.solver import _plan_budget
+
+    planned = _plan_budget(dome, SHEET, NestingOptions(), 0.0).evals_per_part
+    res = nest_panels(dome, SHEET, NestingOptions(time_limit=600.0, evaluations=planned))
+    assert not res.diagnostics, res.diagnostics
+    assert_valid(outlines_of(res), {p.name: p.outline for p in dome}, SHEET, 10.0)
+    assert res.lower_bound == 18 and shelf_nest(dome, SHEET).n_sheets == 24
+    assert res.n_sheets <= 20, res.summary()
+    assert res.utilisation > 0.86
+
+
+def test_unduloid_gridshell_meets_bounds():
     pytest.importorskip("scmc.pipeline")
     panels_mod = pytest.importorskip("fabrication.panels")
     from scmc.pipeline import generate_unduloid

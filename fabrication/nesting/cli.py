@@ -53,8 +53,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="let panels be flipped (only for glass without a coated side)")
     mirror.add_argument("--no-mirror", dest="allow_mirror", action="store_false",
                         help="never flip panels (the default: coated glass has a side)")
-    nest.add_argument("--time-limit", type=_number, default=60.0, metavar="S",
-                      help="wall-clock limit for the nesting in seconds (default 60)")
+    nest.add_argument("--time-limit", type=_number, default=120.0, metavar="S",
+                      help="wall-clock limit for the nesting in seconds (default 120)")
     nest.add_argument("--seed", type=_whole, default=0, help="solver seed (default 0)")
     nest.add_argument("--evaluations", type=_whole, default=None, metavar="N",
                       help="solver evaluations per panel and solve (default: sized from the "

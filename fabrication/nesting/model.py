@@ -84,7 +84,7 @@ class NestingOptions:
     spacing: float = 10.0
     rotations: Rotations = "free"
     allow_mirror: bool = False
-    time_limit: float = 60.0
+    time_limit: float = 120.0
     seed: int = 0
     evaluations: int | None = None
 

@@ -2,13 +2,15 @@
 
 sparrow packs items into a strip of fixed height and minimises its length; a stock sheet is
 a strip cut at a fixed length. Sheets are therefore filled one after the other from the
-parts left (in a seeded random order, so each sheet gets a mix of sizes): a candidate
-prefix, as large as the density reached so far suggests, is packed into the strip; if it
-ends inside the sheet the prefix is grown, otherwise the parts lying wholly inside the sheet
-are kept (that layout is feasible as it stands) and the prefix is shrunk. Two solves run
-side by side per round; with free rotation one of them tries quarter turns only. The best
-layout of a few rounds becomes the sheet. Finally the parts of the last sheet are offered to
-the sheets with the most free room, each re-solved with its new parts, which saves the last
+parts left, kept in a seeded random order so that each sheet gets a mix of sizes. A sheet
+is a bracket search on density: a candidate set (the largest set known to fit, topped up in
+pool order with every part that keeps it under a target density, so small parts fill the
+room that large ones cannot) is packed into the strip; if it ends inside the sheet the
+target rises, otherwise it falls, and the parts lying wholly inside the sheet are kept as a
+feasible fallback. Two candidates are solved side by side per round. With free rotation the
+first round pits quarter turns against any angle and the winner runs the later rounds. The
+best layout becomes the sheet. Finally the parts of the last sheet are offered to the
+sheets with the most free room, each re-solved with its new parts, which saves the last
 sheet when they all find a place.
 
 The strip is the usable sheet widened by the spacing on every side, because sparrow keeps
@@ -40,16 +42,24 @@ _EVALS_PER_PART = 40_000
 _EVALS_PER_SECOND = 450_000
 # Rounds of solves per sheet (grow / shrink the candidate set) and solves run side by side
 # in each round; fixed, not taken from the machine, so that every machine gives one layout.
-_ROUNDS = 3
+_ROUNDS = 4
 _PARALLEL = 2
-# Rounds a sheet takes on average (the first often fits or overflows by little).
-_PLANNED_ROUNDS = 2
+# Rounds a sheet takes on average (measured: about three).
+_PLANNED_ROUNDS = 3
+# Step of the target density between the candidates of a round (fraction of the sheet), and
+# the bracket width at which a sheet stops (at least the smallest part left).
+_TARGET_STEP = 0.04
+_BRACKET_TOL = 0.01
+# No candidate asks for more than this density (a set as large as the sheet cannot fit).
+_MAX_TARGET = 0.98
 # Rounds spent moving the parts of the last sheet onto the others.
-_ABSORB_ROUNDS = 6
+_ABSORB_ROUNDS = 8
 # Those solves are few and must beat a full sheet's density: they get a larger budget.
 _ABSORB_BOOST = 2.0
-# Density assumed for the first sheet before any has been packed.
-_FIRST_DENSITY = 0.8
+# A swap gives back small parts worth at least this share of the part it takes.
+_SWAP_SHARE = 0.6
+# Density asked of the first sheet before any has been packed.
+_FIRST_DENSITY = 0.84
 
 
 @dataclass
@@ -131,6 +141,7 @@ class _Trial:
     items: list[tuple[int, float, bool, np.ndarray]]  # (pool index, rotation, reflected, offset)
     area: float
     complete: bool
+    quarter: bool = False  # solved with quarter turns only
 
 
 def nest_panels(parts: Sequence[Part], sheet: Sheet,
@@ -206,21 +217,8 @@ def _fill_sheets(order: list[Part], frame: _Frame, options: NestingOptions,
                  budget: _Budget) -> tuple[list[SheetLayout], int, int]:
     """Fill sheets in turn until every part is placed, then try to empty the last sheet into
     the others; returns layouts, solves, capped solves."""
-    pool = list(order)
-    groups: list[_Group] = []
-    density = _FIRST_DENSITY
-    solves = capped = 0
     with ThreadPoolExecutor(_PARALLEL) as executor:
-        while pool:
-            trial, n, c, reached = _fill_one(pool, frame, options, budget, density,
-                                             options.seed + 1000 * len(groups), executor)
-            solves, capped = solves + n, capped + c
-            chosen = [i for i, *_ in trial.items]
-            groups.append(_Group([pool[i] for i in chosen], _reindex(trial, chosen)))
-            if len(chosen) < len(pool) and reached > 0:
-                density = max(reached, 0.3)  # the next sheet's first guess
-            taken = set(chosen)
-            pool = [p for i, p in enumerate(pool) if i not in taken]
+        groups, solves, capped = _fill_pool(order, frame, options, budget, executor, 0)
         n, c = _absorb_last(groups, frame, options, budget, executor)
     layouts = []
     for index, g in enumerate(groups):
@@ -231,10 +229,51 @@ def _fill_sheets(order: list[Part], frame: _Frame, options: NestingOptions,
     return layouts, solves + n, capped + c
 
 
+def _fill_pool(pool: list[Part], frame: _Frame, options: NestingOptions, budget: _Budget,
+               executor: ThreadPoolExecutor, first: int) -> tuple[list[_Group], int, int]:
+    """Sheets filled one after the other from ``pool`` (``first`` numbers the first one, for
+    its seed); returns the sheets, solves, capped solves."""
+    groups: list[_Group] = []
+    density = _FIRST_DENSITY
+    solves = capped = 0
+    while pool:
+        pool = _anchored(pool)
+        trial, n, c, reached = _fill_one(pool, frame, options, budget, density,
+                                         options.seed + 1000 * (first + len(groups)), executor)
+        solves, capped = solves + n, capped + c
+        chosen = [i for i, *_ in trial.items]
+        groups.append(_Group([pool[i] for i in chosen], _reindex(trial, chosen)))
+        if len(chosen) < len(pool) and reached > 0:
+            density = min(max(reached, 0.3), 0.95)  # the next sheet's first guess
+        taken = set(chosen)
+        pool = [p for i, p in enumerate(pool) if i not in taken]
+    return groups, solves, capped
+
+
+def _anchored(pool: list[Part]) -> list[Part]:
+    """The pool with its largest part moved to the front, the others in their order.
+
+    Every sheet is then built round the largest part left while small parts remain to fill
+    its gaps; top-ups skip parts too large for the room, so without an anchor the largest
+    parts drift to the last sheets, which then pack poorly.
+    """
+    big = max(range(len(pool)), key=lambda i: (pool[i].area, pool[i].name))
+    return [pool[big]] + pool[:big] + pool[big + 1:]
+
+
 def _reindex(trial: _Trial, chosen: list[int]) -> _Trial:
     """The trial with item indices renumbered to positions in ``chosen``."""
     where = {i: k for k, i in enumerate(chosen)}
     return _Trial([(where[i], r, f, o) for i, r, f, o in trial.items], trial.area, True)
+
+
+@dataclass
+class _Move:
+    """One absorb solve: sheet ``sheet`` takes ``add`` and, in a swap, gives up ``give``."""
+
+    sheet: int
+    add: list[Part]
+    give: list[Part]
 
 
 def _absorb_last(groups: list[_Group], frame: _Frame, options: NestingOptions,
@@ -242,109 +281,178 @@ def _absorb_last(groups: list[_Group], frame: _Frame, options: NestingOptions,
     """Move the last sheet's parts into the free room of the other sheets, re-solving each
     receiving sheet with its new parts; drops the last sheet when it empties.
 
-    When the parts go to fewer sheets than solves can run side by side, a second plan
-    offers them to other sheets in the same round; the first plan wins where both succeed.
+    A part whose move has failed is swapped instead: a sheet with room takes it and gives
+    back small parts worth most of its area, which later rounds move more easily (an
+    ejection chain). When the parts go to fewer sheets than solves can run side by side, a
+    second plan offers them to other sheets in the same round; the first plan wins where
+    both succeed. Parts that find no place end on a last sheet again.
     """
+    if len(groups) < 2:
+        return 0, 0
+    last = groups.pop()
+    pending = list(last.parts)
     solves = capped = 0
     failures: dict[int, int] = {}  # a sheet that failed twice is not offered parts again
+    missed: set[str] = set()  # parts whose plain move failed: they are swapped
+    swapped = False
     for attempt in range(_ABSORB_ROUNDS):
-        if len(groups) < 2 or time.perf_counter() >= budget.deadline:
+        if not pending or time.perf_counter() >= budget.deadline:
             break
         barred = {j for j, n in failures.items() if n >= 2}
-        plans = [_share_out(groups, barred)]
+        plans = [_plan_moves(groups, pending, barred, missed, frame.usable_area)]
         if plans[0] and len(plans[0]) < _PARALLEL:
-            plans.append(_share_out(groups, barred | set(plans[0])))
-        jobs = [(j, share) for plan in plans for j, share in sorted(plan.items())]
-        if not jobs:
+            plans.append(_plan_moves(groups, pending, barred | {m.sheet for m in plans[0]},
+                                     missed, frame.usable_area))
+        moves = [m for plan in plans for m in plan]
+        if not moves:
             break
-        seeds = [options.seed + 7919 * (attempt + 1) + j for j, _ in jobs]
-        # Alternate the rotation strategy between attempts so a retry is a different solve.
-        quarter = [q != bool(attempt % 2) and options.rotations == "free"
-                   for q in _quarter_turns(len(jobs), options)]
+        seeds = [options.seed + 7919 * (attempt + 1) + m.sheet for m in moves]
+        # Quarter turns first; a retry mixes in any-angle solves, so it is a different solve.
+        quarter = [options.rotations == "free" and (attempt % 2 == 0 or k % 2 == 0)
+                   for k in range(len(moves))]
+        subsets = [_kept(groups[m.sheet].parts, m.give) + m.add for m in moves]
         runs = list(executor.map(
-            lambda job, sd, q: _solve(groups[job[0]].parts + job[1], frame, options, budget,
-                                      sd, q, _ABSORB_BOOST), jobs, seeds, quarter))
-        solves += len(jobs)
+            lambda sub, sd, q: _solve(sub, frame, options, budget, sd, q, _ABSORB_BOOST),
+            subsets, seeds, quarter))
+        solves += len(moves)
         moved: set[str] = set()
-        for (j, share), (trial, _, hit) in zip(jobs, runs):
+        given: list[Part] = []
+        for m, subset, (trial, _, hit) in zip(moves, subsets, runs):
             capped += hit
-            names = {p.name for p in share}
+            names = {p.name for p in m.add}
             if trial is not None and trial.complete and not names & moved:
-                groups[j] = _Group(groups[j].parts + share, trial)
+                groups[m.sheet] = _Group(subset, trial)
                 moved |= names
+                given += m.give
             elif trial is None or not trial.complete:
-                failures[j] = failures.get(j, 0) + 1
-        _drop_moved(groups, moved)
-        if not groups[-1].parts:
-            groups.pop()
-            break
+                failures[m.sheet] = failures.get(m.sheet, 0) + 1
+                missed |= names
+        pending = [p for p in pending if p.name not in moved] + given
+        swapped |= bool(given)
+    if pending and not swapped:
+        groups.append(_restricted(last, {p.name for p in pending}))
+    elif pending:  # the parts left are not those of the old last sheet: lay them out anew
+        more, n, c = _fill_pool(pending, frame, options, budget, executor, len(groups))
+        groups += more
+        solves, capped = solves + n, capped + c
     return solves, capped
 
 
-def _share_out(groups: list[_Group], full: set[int]) -> dict[int, list[Part]]:
-    """Assign the last sheet's parts (largest first) to the sheets with the most free room,
-    counting as free what separates a sheet from the best density reached; ``{}`` when the
-    room cannot hold them all (moving only some would not save the sheet)."""
-    last = groups[-1].parts
-    reach = max(g.trial.area for g in groups[:-1]) * 1.02
-    free = {j: reach - g.trial.area for j, g in enumerate(groups[:-1]) if j not in full}
-    if sum(max(f, 0.0) for f in free.values()) < sum(p.area for p in last):
-        return {}
-    shares: dict[int, list[Part]] = {}
-    for part in sorted(last, key=lambda p: (-p.area, p.name)):
-        j = max(free, key=lambda k: (free[k], -k))
-        shares.setdefault(j, []).append(part)
-        free[j] -= part.area
-    return shares
+def _plan_moves(groups: list[_Group], pending: list[Part], barred: set[int],
+                missed: set[str], usable: float) -> list[_Move]:
+    """Assign the pending parts (largest first) to the sheets with the most free room,
+    counting as free what separates a sheet from the best density reached (at least the
+    density asked of a first sheet); ``[]`` when the room cannot hold them all (moving only
+    some would not save the sheet). A part in ``missed`` goes to a sheet of its own as a
+    swap, when that sheet has small parts to give.
+    """
+    reach = max(max(g.trial.area for g in groups) * 1.02, _FIRST_DENSITY * usable)
+    free = {j: reach - g.trial.area for j, g in enumerate(groups) if j not in barred}
+    if sum(max(f, 0.0) for f in free.values()) < sum(p.area for p in pending):
+        return []
+    moves: dict[int, _Move] = {}
+    for part in sorted(pending, key=lambda p: (-p.area, p.name)):
+        open_ = [j for j in free if j not in moves or not moves[j].give]
+        if not open_:
+            break
+        j = max(open_, key=lambda k: (free[k], -k))
+        give = _ejecta(groups[j].parts, part) if part.name in missed and j not in moves else []
+        moves.setdefault(j, _Move(j, [], give)).add.append(part)
+        free[j] -= part.area - sum(p.area for p in give)
+    return [moves[j] for j in sorted(moves)]
 
 
-def _drop_moved(groups: list[_Group], moved: set[str]) -> None:
-    """Remove moved parts from the last sheet, keeping the others where they were."""
-    if not moved:
-        return
-    last = groups[-1]
-    keep = [k for k, p in enumerate(last.parts) if p.name not in moved]
+def _ejecta(parts: list[Part], incoming: Part) -> list[Part]:
+    """The smallest parts of a sheet, each at most half the incoming part, worth between
+    ``_SWAP_SHARE`` of its area and all of it (so the parts left never grow); ``[]`` when
+    the sheet has not enough of them."""
+    small = sorted((p for p in parts if p.area <= incoming.area / 2),
+                   key=lambda p: (p.area, p.name))
+    give, area = [], 0.0
+    for p in small:
+        if area + p.area > incoming.area:
+            break
+        give.append(p)
+        area += p.area
+        if area >= _SWAP_SHARE * incoming.area:
+            return give
+    return []
+
+
+def _kept(parts: list[Part], give: list[Part]) -> list[Part]:
+    """``parts`` without those in ``give``, in their order."""
+    out = {p.name for p in give}
+    return [p for p in parts if p.name not in out]
+
+
+def _restricted(group: _Group, names: set[str]) -> _Group:
+    """The sheet with only the parts named, each where it was."""
+    keep = [k for k, p in enumerate(group.parts) if p.name in names]
     kept = set(keep)
-    items = [it for it in last.trial.items if it[0] in kept]
-    trial = _Trial(items, sum(last.parts[i].area for i, *_ in items), True)
-    groups[-1] = _Group([last.parts[k] for k in keep], _reindex(trial, keep))
+    items = [it for it in group.trial.items if it[0] in kept]
+    trial = _Trial(items, sum(group.parts[i].area for i, *_ in items), True)
+    return _Group([group.parts[k] for k in keep], _reindex(trial, keep))
 
 
 def _fill_one(pool: list[Part], frame: _Frame, options: NestingOptions, budget: _Budget,
               density: float, seed: int, executor: ThreadPoolExecutor
               ) -> tuple[_Trial, int, int, float]:
-    """Best sheet layout over a few rounds of parallel solves of candidate prefixes.
+    """Best sheet layout over a few rounds of parallel solves of candidate part sets.
 
-    A prefix that fits bounds the search from below, one that overflows from above; the
-    next round's prefixes come from the free length left (or the overflow) of the last one.
+    A candidate is the largest set known to fit topped up, in pool order, with the parts
+    that keep its area under a target density (parts too large for the room are skipped,
+    so small ones fill the gaps; the skipped ones lead the next sheet). Densities that fit
+    bound the target from below, those that overflow from above; the bracket narrows each
+    round until it is thinner than about one small part.
     """
-    cum = np.cumsum([p.area for p in pool])
-    k0 = _prefix_for_area(cum, density * frame.usable_area)
-    lo, hi = 0, len(pool) + 1  # longest prefix known to fit / shortest known to overflow
-    ks = _candidates([k0, k0 + max(1, k0 // 15)], lo, hi)
+    usable = frame.usable_area
+    total = sum(p.area for p in pool)
+    tol = max(_BRACKET_TOL, min(p.area for p in pool) / usable)
+    base: list[int] = []  # the largest candidate known to fit (indices into pool)
+    lo, hi = 0.0, math.inf  # candidate densities known to fit / to overflow
+    at_lo, at_hi = 0.0, math.inf  # the same scaled to the full sheet length
+    targets = [density, density + _TARGET_STEP]
+    quarter = _first_strategies(options)
     shelf = _shelf_trial(pool, frame, options)
     best: _Trial | None = None
     solves = capped = 0
     for _ in range(_ROUNDS):
-        if not ks or time.perf_counter() >= budget.deadline:
+        if time.perf_counter() >= budget.deadline:
             break  # out of time: the shelf layout below fills the sheet
-        seeds = [seed + j for j in range(len(ks))]
-        quarter = _quarter_turns(len(ks), options)
+        if total <= targets[0] * usable:
+            cands = [list(range(len(pool)))]  # everything left may fit on this sheet
+        else:
+            cands = [_top_up(pool, base, t * usable) for t in targets]
+        seeds = [seed + solves + j for j in range(len(cands))]
         runs = list(executor.map(
-            lambda k, sd, q: _solve(pool[:k], frame, options, budget, sd, q), ks, seeds, quarter))
-        solves += len(ks)
-        ends: dict[int, float] = {}
-        for k, (trial, end, hit) in zip(ks, runs):
+            lambda c, sd, q: _solve([pool[i] for i in c], frame, options, budget, sd, q),
+            cands, seeds, quarter))
+        solves += len(cands)
+        for c, q, (trial, end, hit) in zip(cands, quarter, runs):
             capped += hit
-            ends[k] = end
-            if trial is not None and (best is None or trial.area > best.area):
+            share = sum(pool[i].area for i in c) / usable
+            if trial is None:
+                if share < hi:
+                    hi, at_hi = share, share
+                continue
+            trial = _Trial([(c[i], *rest) for i, *rest in trial.items], trial.area,
+                           trial.complete, q)
+            if best is None or trial.area > best.area:
                 best = trial
-            if trial is not None and trial.complete:
-                lo = max(lo, k)
-            else:
-                hi = min(hi, k)
-        ks = _next_candidates(cum, frame, lo, hi, ends, density)
-    reached = best.area / frame.usable_area if best is not None else 0.0
+            # The candidate's density scaled to the full sheet length: where to look next.
+            at_length = share * frame.along / max(end - frame.margin, 1e-9)
+            if trial.complete and share > lo:
+                lo, base, at_lo = share, c, at_length
+            elif not trial.complete and share < hi:
+                hi, at_hi = share, at_length
+        if best is not None and len(best.items) == len(pool):
+            break
+        targets = _next_targets(lo, hi, tol, at_lo, at_hi)
+        if not targets:
+            break
+        # Both solves of later rounds use the rotation strategy of the best layout so far.
+        quarter = [best.quarter if best is not None else q for q in quarter[:1]] * 2
+    reached = best.area / usable if best is not None else 0.0
     # The shelf layout competes: near-rectangular parts of equal size can fill rows tighter
     # than a short solve manages; it also guarantees progress.
     if best is None or shelf.area > best.area:
@@ -352,38 +460,43 @@ def _fill_one(pool: list[Part], frame: _Frame, options: NestingOptions, budget: 
     return best, solves, capped, reached
 
 
-def _quarter_turns(n: int, options: NestingOptions) -> list[bool]:
-    """Which of ``n`` side-by-side solves try quarter turns only: every other one when
-    rotation is free (a two-strategy portfolio, the denser layout wins), else none."""
-    return [options.rotations == "free" and j % 2 == 0 for j in range(n)]
+def _first_strategies(options: NestingOptions) -> list[bool]:
+    """Whether each of the first round's two solves uses quarter turns only: with free
+    rotation one tries quarter turns and one any angle (the denser strategy then runs the
+    later rounds); panels cut from a quad net are nearly rectangular and usually pack denser
+    edge to edge than at sampled angles."""
+    return [options.rotations == "free", False]
 
 
-def _next_candidates(cum: np.ndarray, frame: _Frame, lo: int, hi: int,
-                     ends: dict[int, float], density: float) -> list[int]:
-    """Prefix lengths for the next round, strictly between ``lo`` and ``hi``."""
-    n = len(cum)
-    if lo >= n or hi - lo <= 1:
+def _top_up(pool: list[Part], base: list[int], room: float) -> list[int]:
+    """``base`` plus, in pool order, every part that keeps the total area within ``room``."""
+    chosen = list(base)
+    taken = set(base)
+    area = sum(pool[i].area for i in base)
+    for i, part in enumerate(pool):
+        if i not in taken and area + part.area <= room:
+            chosen.append(i)
+            area += part.area
+    return chosen or [0]
+
+
+def _next_targets(lo: float, hi: float, tol: float, at_lo: float, at_hi: float
+                  ) -> list[float]:
+    """Target densities for the next round inside the bracket ``(lo, hi)``; ``[]`` once it is
+    thinner than ``tol``. ``at_lo`` and ``at_hi`` are the bracket ends' densities scaled by
+    the length their strips used to the sheet length: the free length a fitting set left
+    says how far to reach, the overflow of one that did not how far to fall back."""
+    step = _TARGET_STEP
+    if hi == math.inf:  # everything fitted: reach into the free length
+        first = min(max(lo + step / 2, at_lo), _MAX_TARGET)
+        return sorted({first, min(first + step / 2, _MAX_TARGET)})
+    if lo == 0.0:  # everything overflowed: fall back by the overflow
+        first = max(min(hi - step / 2, at_hi), step)
+        return [max(first - step / 2, step / 2), first]
+    if hi - lo < tol:
         return []
-    if lo in ends and hi not in ends:  # everything fitted: grow into the free length
-        room = max(frame.limit - ends[lo], 0.0) * frame.height * max(density, 0.5)
-        k = max(_prefix_for_area(cum, cum[lo - 1] + room), lo + 1)
-        return _candidates([k, k + max(1, k // 30)], lo, hi)
-    if hi in ends and lo not in ends:  # everything overflowed: shrink by the overflow
-        reach = frame.limit / max(ends[hi], frame.limit)
-        k = _prefix_for_area(cum, cum[hi - 1] * reach)
-        return _candidates([k, k - max(1, k // 30)], lo, hi)
     third = (hi - lo) / 3.0
-    return _candidates([round(lo + third), round(lo + 2 * third)], lo, hi)
-
-
-def _candidates(ks: list[int], lo: int, hi: int) -> list[int]:
-    """Distinct prefix lengths clamped inside the open bracket ``(lo, hi)``."""
-    return sorted({min(max(k, lo + 1), hi - 1) for k in ks if hi - lo > 1})
-
-
-def _prefix_for_area(cum: np.ndarray, area: float) -> int:
-    """Largest prefix length whose area is at most ``area`` (at least one part)."""
-    return max(1, int(np.searchsorted(cum, area, side="right")))
+    return [lo + third, lo + 2 * third]
 
 
 def _solve(subset: list[Part], frame: _Frame, options: NestingOptions, budget: _Budget,
