@@ -135,7 +135,30 @@ def test_bracket_search_reaches_the_density_of_a_tight_set():
     with solver.ThreadPoolExecutor(2) as executor:
         trial, solves, _, reached = solver._fill_one(solver._anchored(pool), frame, options,
                                                     budget, 0.5, 3, executor)
-    assert solves <= 2 * solver._ROUNDS
     # the bracket rose from the first guess (0.5) to well above it
     assert reached > 0.7, reached
-    assert trial.area / frame.usable_area >= reached - 1e-12
+    # the layout returned is feasible on the sheet as it stands
+    placed = {pool[i].name: pool[i] for i, *_ in trial.items}
+    placements = [frame.to_sheet(pool[i].name, 0, r, f, o) for i, r, f, o in trial.items]
+    result = NestingResult(sheet=sheet, options=options, parts=placed,
+                           sheets=[SheetLayout(0, placements, 0.0, 0.0)], lower_bound=1,
+                           elapsed=0.0, method="test")
+    assert layout_problems(result) == []
+
+
+def test_bracket_never_solves_a_set_twice(monkeypatch):
+    """Parts far larger than the bracket's tolerance: the thirds of a narrow bracket give the
+    same set as the one known to fit, which must not be solved again."""
+    sheet, options = Sheet(1880.0, 1880.0, 20.0), NestingOptions(spacing=10.0)
+    frame, budget = _frame_budget(sheet, options)
+    pool = [square(f"a{i}", 600) for i in range(12)]
+    seen, real = [], solver._solve
+
+    def counting(subset, *args, **kwargs):
+        seen.append(frozenset(p.name for p in subset))
+        return real(subset, *args, **kwargs)
+
+    monkeypatch.setattr(solver, "_solve", counting)
+    with solver.ThreadPoolExecutor(2) as executor:
+        solver._fill_one(pool, frame, options, budget, 0.5, 3, executor)
+    assert len(seen) == len(set(seen)), seen

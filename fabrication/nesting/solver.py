@@ -2,16 +2,21 @@
 
 sparrow packs items into a strip of fixed height and minimises its length; a stock sheet is
 a strip cut at a fixed length. Sheets are therefore filled one after the other from the
-parts left, kept in a seeded random order so that each sheet gets a mix of sizes. A sheet
-is a bracket search on density: a candidate set (the largest set known to fit, topped up in
-pool order with every part that keeps it under a target density, so small parts fill the
-room that large ones cannot) is packed into the strip; if it ends inside the sheet the
-target rises, otherwise it falls, and the parts lying wholly inside the sheet are kept as a
-feasible fallback. Two candidates are solved side by side per round. With free rotation the
-first round pits quarter turns against any angle and the winner runs the later rounds. The
-best layout becomes the sheet. Finally the parts of the last sheet are offered to the
-sheets with the most free room, each re-solved with its new parts, which saves the last
-sheet when they all find a place.
+parts left: the largest part left anchors each sheet, the others follow in a seeded random
+order so that each sheet gets a mix of sizes. A sheet is a bracket search on density: a
+candidate set (the largest set known to fit, topped up in pool order with every part that
+keeps it under a target density, so small parts fill the room that large ones cannot) is
+packed into the strip; if it ends inside the sheet the target rises, otherwise it falls, and
+the parts lying wholly inside the sheet are kept as a feasible fallback. Up to two
+candidates are solved side by side per round. With free rotation the first round pits
+quarter turns against any angle and the denser strategy runs the later rounds. The best
+layout becomes the sheet.
+
+Finally the parts of the last sheet are offered to the sheets with the most free room, each
+re-solved with its new parts; a part whose move fails is swapped for small parts of a
+receiving sheet, which later rounds move in turn. The last sheet goes when they all find a
+place; swapped-out parts still left are laid out anew (or the swaps undone, should that
+need more than one sheet).
 
 The strip is the usable sheet widened by the spacing on every side, because sparrow keeps
 its separation from the strip walls too, while parts may touch the trimmed border.
@@ -141,7 +146,6 @@ class _Trial:
     items: list[tuple[int, float, bool, np.ndarray]]  # (pool index, rotation, reflected, offset)
     area: float
     complete: bool
-    quarter: bool = False  # solved with quarter turns only
 
 
 def nest_panels(parts: Sequence[Part], sheet: Sheet,
@@ -290,13 +294,16 @@ def _absorb_last(groups: list[_Group], frame: _Frame, options: NestingOptions,
     if len(groups) < 2:
         return 0, 0
     last = groups.pop()
+    before = list(groups)  # groups are replaced, never changed in place: a shallow copy
     pending = list(last.parts)
     solves = capped = 0
     failures: dict[int, int] = {}  # a sheet that failed twice is not offered parts again
     missed: set[str] = set()  # parts whose plain move failed: they are swapped
-    swapped = False
     for attempt in range(_ABSORB_ROUNDS):
-        if not pending or time.perf_counter() >= budget.deadline:
+        if not pending:
+            break
+        if time.perf_counter() >= budget.deadline:
+            capped += 1  # stopped by the clock: another machine may go further
             break
         barred = {j for j, n in failures.items() if n >= 2}
         plans = [_plan_moves(groups, pending, barred, missed, frame.usable_area)]
@@ -328,13 +335,19 @@ def _absorb_last(groups: list[_Group], frame: _Frame, options: NestingOptions,
                 failures[m.sheet] = failures.get(m.sheet, 0) + 1
                 missed |= names
         pending = [p for p in pending if p.name not in moved] + given
-        swapped |= bool(given)
-    if pending and not swapped:
-        groups.append(_restricted(last, {p.name for p in pending}))
-    elif pending:  # the parts left are not those of the old last sheet: lay them out anew
-        more, n, c = _fill_pool(pending, frame, options, budget, executor, len(groups))
+    names = {p.name for p in pending}
+    if names <= {p.name for p in last.parts}:  # what is left still has its old places
+        if pending:
+            groups.append(_restricted(last, names))
+        return solves, capped
+    # Swapped-out parts are left: lay them out anew, unless that costs more than the one
+    # sheet it replaces (the time may be up), in which case the swaps are undone.
+    more, n, c = _fill_pool(pending, frame, options, budget, executor, len(groups))
+    solves, capped = solves + n, capped + c
+    if len(more) > 1:
+        groups[:] = before + [last]
+    else:
         groups += more
-        solves, capped = solves + n, capped + c
     return solves, capped
 
 
@@ -344,7 +357,8 @@ def _plan_moves(groups: list[_Group], pending: list[Part], barred: set[int],
     counting as free what separates a sheet from the best density reached (at least the
     density asked of a first sheet); ``[]`` when the room cannot hold them all (moving only
     some would not save the sheet). A part in ``missed`` goes to a sheet of its own as a
-    swap, when that sheet has small parts to give.
+    swap, when that sheet has small parts to give; parts left over once every sheet holds a
+    swap wait for a later round.
     """
     reach = max(max(g.trial.area for g in groups) * 1.02, _FIRST_DENSITY * usable)
     free = {j: reach - g.trial.area for j, g in enumerate(groups) if j not in barred}
@@ -403,7 +417,7 @@ def _fill_one(pool: list[Part], frame: _Frame, options: NestingOptions, budget: 
     that keep its area under a target density (parts too large for the room are skipped,
     so small ones fill the gaps; the skipped ones lead the next sheet). Densities that fit
     bound the target from below, those that overflow from above; the bracket narrows each
-    round until it is thinner than about one small part.
+    round until it is thinner than about one small part or yields no set not yet solved.
     """
     usable = frame.usable_area
     total = sum(p.area for p in pool)
@@ -416,18 +430,27 @@ def _fill_one(pool: list[Part], frame: _Frame, options: NestingOptions, budget: 
     shelf = _shelf_trial(pool, frame, options)
     best: _Trial | None = None
     solves = capped = 0
+    solved: set[frozenset[int]] = set()  # candidate sets already solved
     for _ in range(_ROUNDS):
         if time.perf_counter() >= budget.deadline:
-            break  # out of time: the shelf layout below fills the sheet
+            capped += 1  # out of time: the shelf layout below fills the sheet
+            break
         if total <= targets[0] * usable:
             cands = [list(range(len(pool)))]  # everything left may fit on this sheet
         else:
             cands = [_top_up(pool, base, t * usable) for t in targets]
+        # A narrow bracket can give the same set twice, or one already solved: skip those.
+        cands = [c for k, c in enumerate(cands) if frozenset(c) not in solved
+                 and frozenset(c) not in map(frozenset, cands[:k])]
+        if not cands:
+            break
+        solved |= {frozenset(c) for c in cands}
         seeds = [seed + solves + j for j in range(len(cands))]
         runs = list(executor.map(
             lambda c, sd, q: _solve([pool[i] for i in c], frame, options, budget, sd, q),
             cands, seeds, quarter))
         solves += len(cands)
+        packing: dict[bool, float] = {}  # strategy → density over the strip length it used
         for c, q, (trial, end, hit) in zip(cands, quarter, runs):
             capped += hit
             share = sum(pool[i].area for i in c) / usable
@@ -436,11 +459,12 @@ def _fill_one(pool: list[Part], frame: _Frame, options: NestingOptions, budget: 
                     hi, at_hi = share, share
                 continue
             trial = _Trial([(c[i], *rest) for i, *rest in trial.items], trial.area,
-                           trial.complete, q)
+                           trial.complete)
             if best is None or trial.area > best.area:
                 best = trial
             # The candidate's density scaled to the full sheet length: where to look next.
             at_length = share * frame.along / max(end - frame.margin, 1e-9)
+            packing[q] = max(packing.get(q, 0.0), at_length)
             if trial.complete and share > lo:
                 lo, base, at_lo = share, c, at_length
             elif not trial.complete and share < hi:
@@ -450,8 +474,10 @@ def _fill_one(pool: list[Part], frame: _Frame, options: NestingOptions, budget: 
         targets = _next_targets(lo, hi, tol, at_lo, at_hi)
         if not targets:
             break
-        # Both solves of later rounds use the rotation strategy of the best layout so far.
-        quarter = [best.quarter if best is not None else q for q in quarter[:1]] * 2
+        # Later rounds use the strategy that packed densest over the length it used (not the
+        # one that kept most area: the two first candidates differ in size).
+        if packing:
+            quarter = [max(packing, key=lambda q: (packing[q], q))] * 2
     reached = best.area / usable if best is not None else 0.0
     # The shelf layout competes: near-rectangular parts of equal size can fill rows tighter
     # than a short solve manages; it also guarantees progress.
