@@ -49,7 +49,7 @@ _EVALS_PER_SECOND = 450_000
 # in each round; fixed, not taken from the machine, so that every machine gives one layout.
 _ROUNDS = 4
 _PARALLEL = 2
-# Rounds a sheet takes on average (measured: about three).
+# Rounds a sheet takes on average, with some headroom (measured on the dome: 2.5).
 _PLANNED_ROUNDS = 3
 # Step of the target density between the candidates of a round (fraction of the sheet), and
 # the bracket width at which a sheet stops (at least the smallest part left).
