@@ -440,11 +440,14 @@ def _fill_one(pool: list[Part], frame: _Frame, options: NestingOptions, budget: 
         else:
             cands = [_top_up(pool, base, t * usable) for t in targets]
         # A narrow bracket can give the same set twice, or one already solved: skip those.
-        cands = [c for k, c in enumerate(cands) if frozenset(c) not in solved
-                 and frozenset(c) not in map(frozenset, cands[:k])]
-        if not cands:
+        fresh = []
+        for c in cands:
+            if (key := frozenset(c)) not in solved:
+                solved.add(key)
+                fresh.append(c)
+        if not fresh:
             break
-        solved |= {frozenset(c) for c in cands}
+        cands = fresh
         seeds = [seed + solves + j for j in range(len(cands))]
         runs = list(executor.map(
             lambda c, sd, q: _solve([pool[i] for i in c], frame, options, budget, sd, q),
