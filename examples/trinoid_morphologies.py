@@ -14,13 +14,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from scmc.checks import check_mesh
-from scmc.mesh import QuadMesh
 from scmc.noid import generate_noid, write_noid_preview
 
 
 def end_planarity(mesh) -> float:
     """Worst distance of a boundary vertex to its end's best plane, relative to the span."""
-    q = QuadMesh(mesh.n_vertices, mesh.faces, mesh.edges, mesh.family)
+    q = mesh.combinatorics
     span = np.ptp(mesh.vertices, axis=0).max()
     worst = 0.0
     for loop in q.boundary_loops:

@@ -1,45 +1,41 @@
 """Export of an S-CMC mesh as a steel-glass gridshell: STEP, DXF cut sheets, schedule, previews.
 
-``export_gridshell`` checks the orthotropic edge offset (``offsets.py``), builds one prism per
-beam, node connector and glass panel (``geometry.py``, ``panels.py``), writes them as one STEP
-assembly (``step_direct.py``; ``step.py`` is the slower cadquery route giving the same parts),
-checks every solid's B-rep (``brep.py``, build123d solids) with ``BRepCheck_Analyzer``, writes
-a glTF preview with trimesh (``glb.py``) and writes everything into a fresh folder next to the
-target, renamed into place only once all of it has succeeded.
+``export_gridshell`` checks the orthotropic edge offset (:mod:`fabrication.offsets`), builds the
+gridshell model (:mod:`fabrication.gridshell`: one prism per beam, node connector and glass
+panel), writes it with the writers of :mod:`fabrication.writers` (STEP by the direct writer or
+the slower cadquery route giving the same parts, glTF, DXF sheets, schedule CSV, offset report,
+preview), checks every solid's B-rep (:mod:`fabrication.brep`) with ``BRepCheck_Analyzer``, and
+does all of it in a fresh folder next to the target, renamed into place only once everything
+has succeeded (:func:`scmc.staging.staged_folder`).
 
 Outputs in ``out_dir``: ``gridshell.step``, ``gridshell.glb``, ``panels/P<face>.dxf``,
 ``schedule.csv``, ``offset-check.json``, ``preview.png``.
-
-Side convention (METHOD.md, last paragraph): G points to the convex side of M+, so the glass
-goes on the +G side and the beams inside, between M and M − hG; the edge-line distances are the
-same h and t·h as for M + hG.
 """
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import math
-import multiprocessing
 import os
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from scmc.errors import CheckFailed, SCMCError
-from scmc.io import METRES_PER_UNIT, SCMCMesh, staged_folder
+from scmc.model import METRES_PER_UNIT, SCMCMesh
 from scmc.progress import Progress
+from scmc.staging import staged_folder
 
-from .geometry import (BeamSet, NodeSet, Sizes, beam_prisms, connector_sizes, node_prisms, oriented,
-                       rowdot, vertex_solid_points)
+from .geometry import Sizes, oriented
+from .gridshell import Gridshell, build_gridshell, gridshell_parts
 from .offsets import OffsetReport, check_offsets
-from .panels import DEFAULT_JOINT_M, FacePlanes, PanelOutline, face_planes, outlines_from, setback_polygons
+from .panels import DEFAULT_JOINT_M
+from .processes import Forked, fork_call
 
-STEEL_DENSITY = 7850.0   # kg/m³
-GLASS_DENSITY = 2500.0   # kg/m³
 DEFAULTS_M = {"beam_height": 0.12, "beam_width": 0.06, "joint": DEFAULT_JOINT_M, "glass_thickness": 0.012,
               "glass_gap": 0.005}
 # Sizes below this fraction of the mean edge length make degenerate solids that OCCT refuses.
@@ -47,6 +43,9 @@ MIN_SIZE_FRACTION = 1e-6
 STAGES = 6  # progress lines of one export
 CHECKERS = 2  # processes running BRepCheck_Analyzer
 STEP_WRITERS = ("direct", "cadquery")
+
+# (name, kind, base, offset) of one prism, base counter-clockwise about the offset
+PrismItem = tuple[str, str, np.ndarray, np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -76,6 +75,13 @@ class ExportOptions:
             out[name] = float(value)
         return out
 
+    def check(self) -> None:
+        """Refuse a tolerance or STEP writer that is not one of the accepted values."""
+        if not (isinstance(self.tol, (int, float)) and self.tol > 0):
+            raise SCMCError(f"tolerance must be a positive number, got {self.tol}")
+        if self.step_writer not in STEP_WRITERS:
+            raise SCMCError(f"step writer must be 'direct' or 'cadquery', got {self.step_writer!r}")
+
 
 def check_size_scale(mesh: SCMCMesh, sizes_in: dict[str, float]) -> None:
     """Refuse sizes so small against the mesh that the solids would degenerate."""
@@ -100,149 +106,19 @@ class ExportResult:
     extra: dict = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class Gridshell:
-    """All parts as prisms (mesh units), before any B-rep is made."""
+class _Stages:
+    """Progress lines and the wall time of each stage, under its key in ``timings``."""
 
-    sizes: Sizes
-    beams: BeamSet
-    nodes: NodeSet
-    planes: FacePlanes
-    panel_polys: np.ndarray     # (F, 4, 3) set-back outlines in the face planes
-    glass_base: np.ndarray      # (F, 4, 3) underside of the glass
-    glass_offset: np.ndarray    # (F, 3)
-    glass_setback: float        # distance of the glass underside from the face planes
-    outlines: list[PanelOutline]
+    def __init__(self, progress: Progress) -> None:
+        self.progress = progress
+        self.timings: dict[str, float] = {}
 
-
-def build_gridshell(mesh: SCMCMesh, sizes_in: dict[str, float], force: bool = False) -> Gridshell:
-    """Every beam, node and panel prism for the resolved sizes (mesh units).
-
-    Faces must be tangential (S-CMC); with ``force`` a misfit is tolerated and the panels use
-    the least-squares incircle."""
-    sizes = connector_sizes(mesh, sizes_in["beam_height"], sizes_in["beam_width"], side=-1)
-    beams = beam_prisms(mesh, sizes)
-    nodes = node_prisms(mesh, sizes)
-    planes = face_planes(mesh, glass_side=-sizes.side)
-    if not force and np.any(planes.residual > 1e-6):
-        f = int(np.argmax(planes.residual))
-        raise SCMCError(f"face {f} has no incircle (misfit {planes.residual[f]:.2e} of its edge "
-                        "length): not an S-CMC mesh")
-    joint = sizes_in["joint"]
-    polys = setback_polygons(mesh, planes, joint / 2)
-    setback = glass_setback(mesh, planes, vertex_solid_points(beams, nodes, mesh)) + sizes_in["glass_gap"]
-    thick = sizes_in["glass_thickness"]
-    check_glass_joints(mesh, planes, setback + thick, joint / 2)
-    base = polys + setback * planes.normal[:, None]
-    return Gridshell(sizes=sizes, beams=beams, nodes=nodes, planes=planes, panel_polys=polys,
-                     glass_base=base, glass_offset=thick * planes.normal, glass_setback=setback,
-                     outlines=outlines_from(mesh, planes, polys, joint))
-
-
-def glass_setback(mesh: SCMCMesh, planes: FacePlanes, vertex_points: list[np.ndarray]) -> float:
-    """Largest height, over all faces, of any steel corner at a face's nodes above its plane.
-
-    Beams and connectors are convex prisms (or star prisms whose corners bound them), so the
-    glass underside clears all steel attached to a face once it lies above every such corner.
-    """
-    worst = 0.0
-    for f, loop in enumerate(planes.loops):
-        pts = np.concatenate([vertex_points[v] for v in loop])
-        h = (pts - mesh.vertices[loop[0]]) @ planes.normal[f]
-        worst = max(worst, float(h.max()))
-    return worst
-
-
-def check_glass_joints(mesh: SCMCMesh, planes: FacePlanes, top: float, half_joint: float) -> None:
-    """Neighbouring panels must not touch where the surface folds towards the glass.
-
-    Two panels lifted to height ``top`` over faces folding by φ towards the glass side come
-    top·tan(φ/2) closer to the shared edge; that must stay below the half joint.
-    """
-    keys = np.sort(np.stack([planes.loops, np.roll(planes.loops, -1, axis=1)], -1), -1).reshape(-1, 2)
-    face_of = np.repeat(np.arange(mesh.n_faces), 4)
-    order = np.lexsort((keys[:, 1], keys[:, 0]))
-    k, fo = keys[order], face_of[order]
-    same = np.all(k[1:] == k[:-1], axis=1)
-    fa, fb = fo[:-1][same], fo[1:][same]
-    na, nb = planes.normal[fa], planes.normal[fb]
-    rise = rowdot(mesh.vertices[mesh.faces[fb]].mean(axis=1) - mesh.vertices[k[:-1][same][:, 0]], na)
-    phi = np.arccos(np.clip(rowdot(na, nb), -1, 1))
-    need = np.where(rise > 0, top * np.tan(phi / 2), 0.0)
-    if need.size and need.max() >= half_joint:
-        i = int(np.argmax(need))
-        raise SCMCError(f"glass panels P{fa[i]} and P{fb[i]} would touch over their shared edge "
-                        f"(fold {math.degrees(phi[i]):.1f}°); use a wider --joint")
-
-
-def _parts(mesh: SCMCMesh, shell: Gridshell):
-    """(name, kind, base, offset) of every part, beams first, then nodes, then panels."""
-    b = shell.beams
-    for e in range(mesh.n_edges):
-        fam = int(mesh.family[e])
-        yield f"B{e}-F{fam}", f"beam-{fam}", b.base[e], b.offset[e]
-    for v in range(mesh.n_vertices):
-        yield f"N{v}", "node", shell.nodes.base[v], shell.nodes.offset[v]
-    for f in range(mesh.n_faces):
-        yield f"P{f}", "panel", shell.glass_base[f], shell.glass_offset[f]
-
-
-def schedule_rows(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float]) -> list[dict]:
-    """One row per beam, node and panel, lengths in metres and masses in kilograms."""
-    m = METRES_PER_UNIT[mesh.units]
-    b = shell.beams
-    rows: list[dict] = []
-    beam_len = 0.5 * (b.length_top + b.length_bottom)
-    beam_vol = b.volume
-    for e in range(mesh.n_edges):
-        rows.append({"kind": "beam", "id": f"B{e}-F{int(mesh.family[e])}", "family": int(mesh.family[e]),
-                     "length_m": beam_len[e] * m, "height_m": b.section_height[e] * m,
-                     "width_m": shell.sizes.width * m, "volume_m3": beam_vol[e] * m ** 3,
-                     "mass_kg": beam_vol[e] * m ** 3 * STEEL_DENSITY})
-    node_vol = shell.nodes.volume
-    for v in range(mesh.n_vertices):
-        rows.append({"kind": "node", "id": f"N{v}", "valence": int(shell.nodes.valence[v]),
-                     "axis_length_m": shell.nodes.axis_length[v] * m, "volume_m3": node_vol[v] * m ** 3,
-                     "mass_kg": node_vol[v] * m ** 3 * STEEL_DENSITY})
-    t = sizes_in["glass_thickness"]
-    for p in shell.outlines:
-        area = p.area_mm2 * 1e-6
-        w, h = p.size_mm
-        rows.append({"kind": "panel", "id": p.name, "area_m2": area,
-                     "perimeter_m": p.perimeter_mm * 1e-3, "incircle_radius_m": p.inradius_mm * 1e-3,
-                     "bbox_x_m": w * 1e-3, "bbox_y_m": h * 1e-3, "thickness_m": t * m,
-                     "volume_m3": area * t * m, "mass_kg": area * t * m * GLASS_DENSITY})
-    return rows
-
-
-SCHEDULE_COLUMNS = ("kind", "id", "family", "valence", "length_m", "height_m", "width_m",
-                    "axis_length_m", "area_m2", "perimeter_m", "incircle_radius_m", "bbox_x_m",
-                    "bbox_y_m", "thickness_m", "volume_m3", "mass_kg")
-
-
-def schedule_csv(rows: list[dict]) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=SCHEDULE_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in row.items()})
-    return buf.getvalue()
-
-
-def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, preview: bool, glb: bool) -> None:
-    """DXF sheets, PNG and glTF previews: numpy/ezdxf/matplotlib/trimesh only, no OCCT, so
-    it can run in a forked process."""
-    from .dxf import write_panel_dxfs
-
-    write_panel_dxfs(shell.outlines, os.path.join(folder, "panels"))
-    if glb:
-        from .glb import write_glb
-
-        write_glb(mesh, shell, os.path.join(folder, "gridshell.glb"))
-    if preview:
-        from .preview import write_preview
-
-        write_preview(mesh, shell.panel_polys, os.path.join(folder, "preview.png"))
+    @contextmanager
+    def stage(self, key: str, label: str) -> Iterator[None]:
+        clock = time.perf_counter()
+        with self.progress.stage(label):
+            yield
+        self.timings[key] = time.perf_counter() - clock
 
 
 def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: ExportOptions = ExportOptions(),
@@ -252,139 +128,119 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
     Raises :class:`CheckFailed` when the offset check fails (unless ``options.force``) and
     :class:`SCMCError` for bad sizes or an unwritable folder; nothing is left behind then.
     """
-    progress = progress or Progress(STAGES, enabled=False)
+    stages = _Stages(progress or Progress(STAGES, enabled=False))
     out_dir = Path(out_dir)
     sizes_in = options.resolved(mesh.units)
     check_size_scale(mesh, sizes_in)
-    timings: dict[str, float] = {}
-    clock = time.perf_counter()
-
-    if not (isinstance(options.tol, (int, float)) and options.tol > 0):
-        raise SCMCError(f"tolerance must be a positive number, got {options.tol}")
-    if options.step_writer not in STEP_WRITERS:
-        raise SCMCError(f"step writer must be 'direct' or 'cadquery', got {options.step_writer!r}")
-    with progress.stage("offset check on every node"):
+    options.check()
+    with stages.stage("check_s", "offset check on every node"):
         report = check_offsets(mesh, sizes_in["beam_height"], tol=options.tol, side=-1)
         if not report.ok and not options.force:
             raise CheckFailed(report.summary() + "; use --force to export anyway")
-    timings["check_s"] = time.perf_counter() - clock
-
-    clock = time.perf_counter()
-    with progress.stage("beam, node and panel geometry"):
+    with stages.stage("geometry_s", "beam, node and panel geometry"):
         shell = build_gridshell(mesh, sizes_in, force=options.force)
-    timings["geometry_s"] = time.perf_counter() - clock
-
     with staged_folder(out_dir) as tmp:
-        result = _write_all(mesh, shell, sizes_in, report, tmp, options, progress, timings)
-    result.out_dir = out_dir
-    return result
+        _write_all(mesh, shell, sizes_in, report, tmp, options, stages)
+    n = mesh.n_edges + mesh.n_vertices + mesh.n_faces
+    counts = {"beams": mesh.n_edges, "nodes": mesh.n_vertices, "panels": mesh.n_faces,
+              "solids": n, "dxf": mesh.n_faces}
+    return ExportResult(out_dir=out_dir, counts=counts, timings=stages.timings, sizes=shell.sizes,
+                        glass_setback=shell.glass_setback, offsets=report)
+
+
+def prism_items(mesh: SCMCMesh, shell: Gridshell) -> list[PrismItem]:
+    """Every part's prism with its base oriented counter-clockwise about its offset."""
+    return [(name, kind, oriented(base, off), off) for name, kind, base, off in gridshell_parts(mesh, shell)]
 
 
 def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], report: OffsetReport,
-               tmp: Path, options: ExportOptions, progress: Progress,
-               timings: dict[str, float]) -> ExportResult:
+               tmp: Path, options: ExportOptions, stages: _Stages) -> None:
     """Write every output into the fresh folder ``tmp``.
 
     Forked processes share the work: this one writes the STEP text, ``CHECKERS`` others rebuild
     every solid as a B-rep and run BRepCheck_Analyzer on it, one more writes the DXF sheets and
     the previews (none of them needs the others' results until the end)."""
-    items = [(name, kind, oriented(base, off), off) for name, kind, base, off in _parts(mesh, shell)]
-    n = len(items)
-    side = _fork(_side_outputs, mesh, shell, str(tmp), options.preview, options.glb)
-    check = None
+    items = prism_items(mesh, shell)
+    side = fork_call(_side_outputs, mesh, shell, str(tmp), options.preview, options.glb)
+    checkers: list[Forked] = []
     try:
         # imported once here, after the side process left, so the checkers inherit build123d
         from . import brep  # noqa: F401
 
         if options.step_writer == "direct":
             # two checkers: the B-rep check is the longest task and this leaves no core idle
-            check = [_fork(_check_solids, items[k::CHECKERS]) for k in range(CHECKERS)]
-            clock = time.perf_counter()
-            with progress.stage(f"STEP assembly of {n} solids"):
-                from .step_direct import iter_records, write_step_direct
-
-                write_step_direct(iter_records(items), tmp / "gridshell.step", mesh.units)
-            timings["step_s"] = time.perf_counter() - clock
-        else:
-            clock = time.perf_counter()
-            with progress.stage(f"STEP assembly of {n} solids (cadquery)"):
-                from .step import write_step
-
-                write_step(_checked_parts(items), tmp / "gridshell.step", mesh.units)
-            timings["step_s"] = time.perf_counter() - clock
-        clock = time.perf_counter()
-        with progress.stage("schedule and offset report"):
-            (tmp / "schedule.csv").write_text(schedule_csv(schedule_rows(mesh, shell, sizes_in)),
-                                              encoding="utf-8")
-            (tmp / "offset-check.json").write_text(
-                json.dumps(report.to_json_dict(), indent=1, allow_nan=False) + "\n", encoding="utf-8")
-        timings["files_s"] = time.perf_counter() - clock
-        clock = time.perf_counter()
-        with progress.stage(f"validity of {n} solids (BRepCheck_Analyzer)"):
-            if check is not None:
-                bad = sorted(name for c in check for name in _join(c, "checking the solids"))
-                if bad:
-                    raise SCMCError(f"{len(bad)} invalid solid(s), first {', '.join(bad[:5])}")
-        timings["validity_s"] = time.perf_counter() - clock
-        clock = time.perf_counter()
-        with progress.stage(f"{mesh.n_faces} DXF cut sheets and previews"):
-            _join(side, "writing the DXF sheets or the previews")
-        timings["dxf_s"] = time.perf_counter() - clock
+            checkers = [fork_call(_invalid_solids, items[k::CHECKERS]) for k in range(CHECKERS)]
+        _write_step(items, tmp / "gridshell.step", mesh.units, options.step_writer, stages)
+        with stages.stage("files_s", "schedule and offset report"):
+            _write_tables(mesh, shell, sizes_in, report, tmp)
+        with stages.stage("validity_s", f"validity of {len(items)} solids (BRepCheck_Analyzer)"):
+            bad = sorted(name for c in checkers for name in c.result("checking the solids"))
+            _refuse_invalid(bad)
+        with stages.stage("dxf_s", f"{mesh.n_faces} DXF cut sheets and previews"):
+            side.result("writing the DXF sheets or the previews")
     finally:
-        for proc in [side] + (check or []):
-            if proc[0].is_alive():
-                proc[0].terminate()
-                proc[0].join()
-    counts = {"beams": mesh.n_edges, "nodes": mesh.n_vertices, "panels": mesh.n_faces,
-              "solids": n, "dxf": mesh.n_faces}
-    return ExportResult(out_dir=tmp, counts=counts, timings=timings, sizes=shell.sizes,
-                        glass_setback=shell.glass_setback, offsets=report)
+        for proc in [side] + checkers:
+            proc.stop()
 
 
-def _fork(target, *args):
-    """Run ``target(*args)`` in a forked process; its return value comes back through a pipe."""
-    ctx = multiprocessing.get_context("fork")
-    recv, send = ctx.Pipe(duplex=False)
+def _write_step(items: list[PrismItem], path: Path, units: str, writer: str, stages: _Stages) -> None:
+    """``gridshell.step`` by the direct writer, or by cadquery from checked B-rep solids."""
+    if writer == "direct":
+        from .writers.step_direct import iter_records, write_step_direct
 
-    def run() -> None:
-        try:
-            send.send(("ok", target(*args)))
-        except Exception as exc:  # reported by the parent as one line
-            send.send(("error", str(exc) or exc.__class__.__name__))
-        send.close()
+        with stages.stage("step_s", f"STEP assembly of {len(items)} solids"):
+            write_step_direct(iter_records(items), path, units)
+    else:
+        from .writers.step_cadquery import write_step
 
-    proc = ctx.Process(target=run, daemon=True)
-    proc.start()
-    send.close()
-    return proc, recv
+        with stages.stage("step_s", f"STEP assembly of {len(items)} solids (cadquery)"):
+            write_step(_checked_solids(items), path, units)
 
 
-def _join(proc_pipe, what: str):
-    proc, recv = proc_pipe
-    try:
-        status, value = recv.recv()
-    except EOFError:
-        status, value = "error", "the process ended without a result"
-    proc.join()
-    if status != "ok" or proc.exitcode != 0:
-        raise SCMCError(f"{what} failed: {value if status != 'ok' else f'exit code {proc.exitcode}'}")
-    return value
+def _write_tables(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], report: OffsetReport,
+                  folder: Path) -> None:
+    from .schedule import schedule_rows
+    from .writers.offset_report import write_offset_report
+    from .writers.schedule_csv import write_schedule_csv
+
+    write_schedule_csv(schedule_rows(mesh, shell, sizes_in), folder / "schedule.csv")
+    write_offset_report(report, folder / "offset-check.json")
 
 
-def _check_solids(items: list) -> list[str]:
+def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, preview: bool, glb: bool) -> None:
+    """DXF sheets, PNG and glTF previews: numpy/ezdxf/matplotlib/trimesh only, no OCCT, so
+    it can run in a forked process."""
+    from .writers.dxf import write_panel_dxfs
+
+    write_panel_dxfs(shell.outlines, os.path.join(folder, "panels"))
+    if glb:
+        from .writers.glb import write_glb
+
+        write_glb(mesh, shell, os.path.join(folder, "gridshell.glb"))
+    if preview:
+        from .writers.preview import write_preview
+
+        write_preview(mesh, shell.panel_polys, os.path.join(folder, "preview.png"))
+
+
+def _refuse_invalid(bad: list[str]) -> None:
+    if bad:
+        raise SCMCError(f"{len(bad)} invalid solid(s), first {', '.join(bad[:5])}")
+
+
+def _invalid_solids(items: list[PrismItem]) -> list[str]:
     """Names of the parts whose B-rep fails BRepCheck_Analyzer."""
     from .brep import is_valid, prism_solid
 
     return [name for name, _, base, off in items if not is_valid(prism_solid(base, off))]
 
 
-def _checked_parts(items: list) -> list:
-    """A :class:`step.Part` (build123d solid) per item, each checked with BRepCheck_Analyzer."""
+def _checked_solids(items: list[PrismItem]) -> list[Any]:
+    """A :class:`~fabrication.writers.step_cadquery.NamedSolid` (build123d solid) per item,
+    each checked with BRepCheck_Analyzer."""
     from .brep import is_valid, prism_solid
-    from .step import Part
+    from .writers.step_cadquery import NamedSolid
 
-    parts = [Part(name, kind, prism_solid(base, off)) for name, kind, base, off in items]
-    bad = [p.name for p in parts if not is_valid(p.solid)]
-    if bad:
-        raise SCMCError(f"{len(bad)} invalid solid(s), first {', '.join(bad[:5])}")
+    parts = [NamedSolid(name, kind, prism_solid(base, off)) for name, kind, base, off in items]
+    _refuse_invalid([p.name for p in parts if not is_valid(p.solid)])
     return parts

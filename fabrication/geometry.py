@@ -6,7 +6,7 @@ node axis, a glass panel is the set-back face polygon thickened along the face n
 is stored as its base polygon (n, 3), counter-clockwise about the extrusion vector, and that
 vector (3,); the B-rep is built from it without any boolean (``brep.py``).
 
-Geometry after METHOD.md, "Orthotropic edge offset": M + σhG is parallel to M and the edge lines
+Geometry after ``docs/method.md``, "Orthotropic edge offset": M + σhG is parallel to M and the edge lines
 lie at distance h (family 1) or t·h (family 2), so the beam of edge (v, w) is the planar quad
 (M_v, M_w, M_w + σhG_w, M_v + σhG_v) and every beam plane at v contains the node axis through
 M_v and M_v + σhG_v. σ = −1 puts the beams inside, between M and M − hG, with the glass outside
@@ -22,7 +22,7 @@ from functools import lru_cache
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.io import SCMCMesh
+from scmc.model import SCMCMesh
 
 
 def unit(x: np.ndarray) -> np.ndarray:
@@ -192,7 +192,7 @@ def connector_sizes(mesh: SCMCMesh, height: float, width: float, side: int = -1)
 
 
 def beam_prisms(mesh: SCMCMesh, sizes: Sizes) -> BeamSet:
-    """Trimmed, thickened beam quads (METHOD.md, orthotropic edge offset).
+    """Trimmed, thickened beam quads (``docs/method.md``, "Orthotropic edge offset").
 
     In the beam plane (coordinates s along the edge, q towards M + σhG) the beam lies between
     the edge line q = 0 and the offset edge line q = H; each end is the node axis line shifted

@@ -1,4 +1,4 @@
-"""Orthotropic edge-offset check on every node (METHOD.md, "Orthotropic edge offset").
+"""Orthotropic edge-offset check on every node (``docs/method.md``, "Orthotropic edge offset").
 
 For a beam height h the offset mesh M^h = M + σhG (σ = −1: beams inside, between M and M − hG,
 glass outside; the distances are the same on either side) must satisfy, per edge (v, w):
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.io import SCMCMesh
+from scmc.model import SCMCMesh
 
 from .geometry import rowdot
 

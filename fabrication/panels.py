@@ -1,8 +1,8 @@
 """Flat glass panels: every face polygon set back uniformly from its edges.
 
 Every face of an S-CMC mesh is tangential (it has an incircle touching its four edges,
-METHOD.md "S-CMC meshes"), so a uniform setback s from all edges is exactly the homothety
-about the incircle centre I by (ρ_in − s)/ρ_in (METHOD.md, last paragraph). With s = half the
+``docs/method.md``, "The S-CMC meshes M±"), so a uniform setback s from all edges is exactly the homothety
+about the incircle centre I by (ρ_in − s)/ρ_in (``docs/method.md``, "Glass panels"). With s = half the
 joint width, neighbouring panels leave a joint of the full width along every edge.
 """
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.io import METRES_PER_UNIT, SCMCMesh
+from scmc.model import METRES_PER_UNIT, SCMCMesh
 
 from .geometry import polygon_area_vector, rowdot, signed_area, unit
 

@@ -2,8 +2,8 @@
 
 A boundary polyline of M lies in a plane of normal a exactly when the matching vertices of
 the discrete Gauss map satisfy G_v · a = c (M and G are edgewise parallel), i.e.
-P_v · a / cos R_v = c — a condition on the *layout*, not on one angle sum (METHOD.md,
-"Boundaries"; the smooth analogue is Joachimsthal's theorem: a planar curvature line meets
+P_v · a / cos R_v = c — a condition on the *layout*, not on one angle sum (``docs/method.md``,
+"Planar boundaries"; the smooth analogue is Joachimsthal's theorem: a planar curvature line meets
 its plane at a constant angle, so its Gauss image lies on the circle n · a = c). The Φ_v along
 such a boundary become unknowns. Extra global conditions (e.g. that a symmetric piece closes
 up) may free t as well.
@@ -24,9 +24,9 @@ import scipy.sparse.linalg as spla
 
 from .discrete import discrete_gauss_map
 from .errors import ConvergenceError, SCMCError
-from .layout import Layout, layout_on_sphere
+from .layout import SphereLayout, layout_on_sphere
 from .mesh import QuadMesh
-from .odcp import (ODCPOptions, ODCPResult, gamma_from_radius, radii_from_gamma,
+from .odcp import (ODCPOptions, ODCPResult, Packing, gamma_from_radius, radii_from_gamma,
                    residual_and_jacobian, solve_odcp)
 
 
@@ -42,7 +42,7 @@ class PlanarBoundary:
 @dataclass
 class BoundaryResult:
     odcp: ODCPResult
-    layout: Layout
+    layout: SphereLayout
     boundary_angles: np.ndarray
     t: float
     offsets: np.ndarray
@@ -52,27 +52,27 @@ class BoundaryResult:
     time_s: float = 0.0
 
 
-ExtraConditions = Callable[[Layout, ODCPResult], np.ndarray]
+ExtraConditions = Callable[[SphereLayout, Packing], np.ndarray]
 
 
-def _gamma(res: ODCPResult) -> np.ndarray:
-    return gamma_from_radius(np.concatenate([res.r_vertex, res.r_face]).astype(np.float64))
+def _gamma(packing: Packing) -> np.ndarray:
+    return gamma_from_radius(packing.r_all)
 
 
-def _conditions(mesh: QuadMesh, res: ODCPResult, root: int, planar: list[PlanarBoundary],
-                offsets: np.ndarray, extra: ExtraConditions | None) -> tuple[np.ndarray, Layout]:
-    layout = layout_on_sphere(mesh, res, None, root=root)
-    G = discrete_gauss_map(layout.vertex_centres, res.R_vertex)
+def _conditions(mesh: QuadMesh, packing: Packing, root: int, planar: list[PlanarBoundary],
+                offsets: np.ndarray, extra: ExtraConditions | None) -> tuple[np.ndarray, SphereLayout]:
+    layout = layout_on_sphere(mesh, packing, None, root=root)
+    G = discrete_gauss_map(layout.vertex_centres, packing.R_vertex)
     parts = [G[b.vertices] @ np.asarray(b.normal, G.dtype) - c for b, c in zip(planar, offsets)]
     if extra is not None:
-        parts.append(extra(layout, res))
+        parts.append(extra(layout, packing))
     return np.concatenate(parts).astype(np.float64), layout
 
 
-def _packing_at(mesh: QuadMesh, gamma: np.ndarray, t: float) -> ODCPResult:
+def _packing_at(mesh: QuadMesh, gamma: np.ndarray, t: float) -> Packing:
     r, R, _, _ = radii_from_gamma(gamma, t)
     V = mesh.n_vertices
-    return ODCPResult(r[:V], R[:V], r[V:], R[V:], t, True, 0)
+    return Packing(r[:V], R[:V], r[V:], R[V:], t)
 
 
 def solve_planar_boundaries(mesh: QuadMesh, t: float, phi: np.ndarray, planar: list[PlanarBoundary],
@@ -95,15 +95,15 @@ def solve_planar_boundaries(mesh: QuadMesh, t: float, phi: np.ndarray, planar: l
         raise SCMCError("a planar boundary condition names an interior vertex")
     phi = np.array(phi, float)
     offsets = np.array([b.offset for b in planar], float)
-    layout_y = _Unknowns(len(free), free_t, len(planar) if free_offsets else 0)
-    y = layout_y.pack(phi[free], t, offsets)
+    unknowns = _Unknowns(len(free), free_t, len(planar) if free_offsets else 0)
+    y = unknowns.pack(phi[free], t, offsets)
     n_cond = sum(len(b.vertices) for b in planar) + (n_extra if extra is not None else 0)
     if n_cond != len(y):
         raise SCMCError(f"boundary conditions are not square: {n_cond} conditions for "
                         f"{len(y)} unknowns")
-    res = solve_odcp(mesh, t, phi, r_start, options)
+    res = solve_odcp(mesh, t, phi, r_start, options).require()
     inner = [res.iterations]
-    g, layout = _conditions(mesh, res, root, planar, offsets, extra)
+    g, layout = _conditions(mesh, res.packing, root, planar, offsets, extra)
     if len(g) != n_cond:
         raise SCMCError(f"the extra conditions gave {len(g) - n_cond + n_extra} values, not {n_extra}")
     history = [float(np.max(np.abs(g)))]
@@ -114,7 +114,7 @@ def solve_planar_boundaries(mesh: QuadMesh, t: float, phi: np.ndarray, planar: l
             raise ConvergenceError(
                 f"planar boundary conditions not met after {max_outer} outer iterations "
                 f"(max residual {history[-1]:.2e}); the end plane may be infeasible for this net")
-        Jg = _outer_jacobian(mesh, res, layout_y, free, root, planar, offsets, extra)
+        Jg = _outer_jacobian(mesh, res.packing, unknowns, free, root, planar, offsets, extra)
         try:
             dy = np.linalg.solve(Jg, -g)
         except np.linalg.LinAlgError:
@@ -124,11 +124,10 @@ def solve_planar_boundaries(mesh: QuadMesh, t: float, phi: np.ndarray, planar: l
         while True:
             y_new = y + lam * dy
             phi_new = phi.copy()
-            phi_new[free], t_new, off_new = layout_y.unpack(y_new, t, offsets)
+            phi_new[free], t_new, off_new = unknowns.unpack(y_new, t, offsets)
             try:
-                res_new = solve_odcp(mesh, t_new, phi_new, np.concatenate(
-                    [res.r_vertex, res.r_face]).astype(np.float64), options)
-                g_new, layout_new = _conditions(mesh, res_new, root, planar, off_new, extra)
+                res_new = solve_odcp(mesh, t_new, phi_new, res.packing.r_all, options).require()
+                g_new, layout_new = _conditions(mesh, res_new.packing, root, planar, off_new, extra)
                 if np.max(np.abs(g_new)) < history[-1] or lam < 1 / 64:
                     break
             except SCMCError:
@@ -145,7 +144,7 @@ def solve_planar_boundaries(mesh: QuadMesh, t: float, phi: np.ndarray, planar: l
 
 @dataclass(frozen=True)
 class _Unknowns:
-    """Layout of the outer unknown vector y = (Φ_free, [t], [offsets])."""
+    """Order of the outer unknown vector y = (Φ_free, [t], [offsets])."""
 
     n_phi: int
     free_t: bool
@@ -170,14 +169,14 @@ class _Unknowns:
         return self.n_phi + int(self.free_t) + self.n_off
 
 
-def _outer_jacobian(mesh: QuadMesh, res: ODCPResult, unk: _Unknowns, free: np.ndarray, root: int,
+def _outer_jacobian(mesh: QuadMesh, packing: Packing, unk: _Unknowns, free: np.ndarray, root: int,
                     planar: list[PlanarBoundary], offsets: np.ndarray,
                     extra: ExtraConditions | None, h: float = 1e-7) -> np.ndarray:
     """∂(conditions)/∂y: the packing moves by dγ = −J⁻¹ ∂F/∂y_k (exact, linearised), the
     layout is differentiated by central differences along that direction; the offsets enter
     the planar conditions linearly."""
-    t = res.t
-    gamma = _gamma(res)
+    t = packing.t
+    gamma = _gamma(packing)
     target = np.zeros(mesh.n_vertices)     # J and ∂F/∂t do not depend on the targets
     _, J = residual_and_jacobian(gamma, mesh, target, t)
     lu = spla.splu(J.tocsc(), permc_spec="COLAMD")

@@ -1,8 +1,8 @@
-"""Verification of an scmc-mesh from the file alone (every invariant of ``scmc-mesh.md``).
+"""Verification of an scmc-mesh from the file alone (every invariant of ``docs/scmc-mesh.md``).
 
 All residuals are relative: lengths to the mean edge length of M (or of G for G's own
 properties), directions as unit-vector differences, the mean curvature to 1/s. The discrete
-mean curvature uses the oriented mixed area of each face (METHOD.md, "Exact discrete mean
+mean curvature uses the oriented mixed area of each face (``docs/method.md``, "Mean
 curvature"): H_f = −A(M_f, G_f)/A(M_f), which equals ±1/s on every face of M+ and M−.
 """
 
@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .io import SCMCMesh
+from .model import SCMCMesh
 from .mesh import QuadMesh
 
 
@@ -127,7 +127,7 @@ def check_mesh(mesh: SCMCMesh, tol: float = 1e-9) -> CheckReport:
     Raises :class:`~scmc.errors.CombinatoricsError` when the combinatorics are inconsistent
     (orientation, non-manifold, families not alternating).
     """
-    qm = QuadMesh(mesh.n_vertices, mesh.faces, mesh.edges, mesh.family)
+    qm = mesh.combinatorics
     with np.errstate(all="ignore"):       # degenerate input shows as NaN residuals, i.e. FAIL
         return _check(mesh, qm, tol)
 

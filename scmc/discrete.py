@@ -15,9 +15,11 @@ import numpy as np
 
 from .graph import bfs_tree
 from .mesh import QuadMesh
-from .odcp import ODCPResult
+from .odcp import Packing
 
-Sheet = Literal["plus", "minus"]
+# Which of the two S-CMC meshes built from one Gauss map (Sec. 5): M+ (mean curvature +1,
+# vertex spheres ρ+ = (tan R + t tan r)/2) or M− (ρ− = (tan R − t tan r)/2).
+Branch = Literal["plus", "minus"]
 
 
 def discrete_gauss_map(vertex_centres: np.ndarray, R_vertex: np.ndarray) -> np.ndarray:
@@ -25,18 +27,18 @@ def discrete_gauss_map(vertex_centres: np.ndarray, R_vertex: np.ndarray) -> np.n
     return vertex_centres / np.cos(R_vertex)[:, None]
 
 
-def sphere_radii(odcp: ODCPResult, sheet: Sheet) -> np.ndarray:
+def sphere_radii(packing: Packing, branch: Branch) -> np.ndarray:
     """Vertex sphere radii ρ± = (tan R ± t tan r)/2 of M± at H = 1 (Sec. 5)."""
-    Rs, rs = np.tan(odcp.R_vertex), odcp.t * np.tan(odcp.r_vertex)
-    return 0.5 * (Rs + rs) if sheet == "plus" else 0.5 * (Rs - rs)
+    Rs, rs = np.tan(packing.R_vertex), packing.t * np.tan(packing.r_vertex)
+    return 0.5 * (Rs + rs) if branch == "plus" else 0.5 * (Rs - rs)
 
 
-def edge_vectors(mesh: QuadMesh, gauss: np.ndarray, rho: np.ndarray, sheet: Sheet) -> np.ndarray:
+def edge_vectors(mesh: QuadMesh, gauss: np.ndarray, rho: np.ndarray, branch: Branch) -> np.ndarray:
     """M_w − M_v on every edge (v, w): (ρ_v + ρ_w) û, reversed on family 2 for M−."""
     a, b = mesh.edges[:, 0], mesh.edges[:, 1]
     d = gauss[b] - gauss[a]
     u = d / np.linalg.norm(d, axis=1)[:, None]
-    sign = np.where((mesh.family == 2) & (sheet == "minus"), -1.0, 1.0)
+    sign = np.where((mesh.family == 2) & (branch == "minus"), -1.0, 1.0)
     return (sign * (rho[a] + rho[b]))[:, None] * u
 
 
@@ -53,9 +55,9 @@ def integrate_edges(mesh: QuadMesh, vectors: np.ndarray, root: int = 0) -> tuple
     return X, mismatch
 
 
-def scmc_mesh(mesh: QuadMesh, gauss: np.ndarray, odcp: ODCPResult,
-              sheet: Sheet = "plus") -> tuple[np.ndarray, np.ndarray, float]:
+def scmc_mesh(mesh: QuadMesh, gauss: np.ndarray, packing: Packing,
+              branch: Branch = "plus") -> tuple[np.ndarray, np.ndarray, float]:
     """M± at H = 1 (vertices, ρ, edge closure mismatch), up to a translation (Sec. 5)."""
-    rho = sphere_radii(odcp, sheet)
-    X, mismatch = integrate_edges(mesh, edge_vectors(mesh, gauss, rho, sheet))
+    rho = sphere_radii(packing, branch)
+    X, mismatch = integrate_edges(mesh, edge_vectors(mesh, gauss, rho, branch))
     return X, rho, mismatch

@@ -37,7 +37,8 @@ def boundary_angles(mesh: QuadMesh, normals: np.ndarray) -> np.ndarray:
 
 def initial_radii(mesh: QuadMesh, normals: np.ndarray) -> np.ndarray:
     """Small radii (vertices then faces) from the smooth Gauss image: r ≈ half the arc of n
-    along family-2 edges, averaged over the edges at a vertex or on a face (METHOD.md)."""
+    along family-2 edges, averaged over the edges at a vertex or on a face (``docs/method.md``,
+    "Boundary angles and the Newton start")."""
     half = 0.5 * arc(normals[mesh.edges[:, 0]], normals[mesh.edges[:, 1]])
     fam2 = mesh.family == 2
     e2 = mesh.edges[fam2]

@@ -5,7 +5,8 @@ direction at local angle α is cos α e + sin α (P × e). Around a centre the r
 its incidences follow each other counter-clockwise, so the local angle of each neighbour is a
 running sum of exact triangle angles. A neighbour is placed by walking the geodesic of exact
 length d (cos d = cos R_v cos r_f) and its frame is the *parallel transport* of the parent's
-— never re-derived from placed points, which amplifies round-off (METHOD.md, "Layout").
+— never re-derived from placed points, which amplifies round-off (``docs/method.md``,
+"Layout on the sphere").
 The remaining incidences, not used by the breadth-first tree, give the closure mismatch.
 """
 
@@ -17,12 +18,13 @@ import numpy as np
 
 from .graph import bfs_tree
 from .mesh import QuadMesh
-from .odcp import ODCPResult, theta
+from .odcp import Packing, theta
 
 
-@dataclass
-class Layout:
-    """Centres on S² (vertices then faces) with frames, and the layout quality figures."""
+@dataclass(frozen=True)
+class SphereLayout:
+    """The circle centres of a packing placed on S² (vertices, faces), and how well the
+    placement closes: the ODCP *layout* of the paper (Sec. 4.2)."""
 
     vertex_centres: np.ndarray
     face_centres: np.ndarray
@@ -31,13 +33,13 @@ class Layout:
     alignment_rms: float    # rms |P_v − n_v| after the rotation to the smooth normals
 
 
-def corner_angles(mesh: QuadMesh, odcp: ODCPResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def corner_angles(mesh: QuadMesh, packing: Packing) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per corner: local angle of the face at its vertex, of the vertex at its face, and the
     centre distance d(v, f)."""
     cv = mesh.he_origin
     cf = np.arange(mesh.n_corners) // 4
-    rv, Rv = odcp.r_vertex[cv], odcp.R_vertex[cv]
-    rf, Rf = odcp.r_face[cf], odcp.R_face[cf]
+    rv, Rv = packing.r_vertex[cv], packing.R_vertex[cv]
+    rf, Rf = packing.r_face[cf], packing.R_face[cf]
     fam1_next = mesh.corner_family_next == 1
     # The four right-triangle angles of each incidence, once (long-double trig is the cost).
     A, B = theta(Rv, rf), theta(rv, Rf)      # at the vertex, beside its family-1 / 2 side
@@ -78,8 +80,8 @@ def _transfer(P: np.ndarray, e: np.ndarray, a_out: np.ndarray, d: np.ndarray,
     return Q, eq
 
 
-def layout_on_sphere(mesh: QuadMesh, odcp: ODCPResult, normals: np.ndarray | None,
-                     root: int | None = None) -> Layout:
+def layout_on_sphere(mesh: QuadMesh, packing: Packing, normals: np.ndarray | None,
+                     root: int | None = None) -> SphereLayout:
     """Place every circle centre on S² and rotate the pattern onto the smooth normals.
 
     Without ``normals`` the pattern is left in its canonical position: the ``root`` vertex
@@ -89,7 +91,7 @@ def layout_on_sphere(mesh: QuadMesh, odcp: ODCPResult, normals: np.ndarray | Non
     if root is None and normals is None:
         raise ValueError("layout_on_sphere needs normals or a root vertex")
     V, F = mesh.n_vertices, mesh.n_faces
-    alpha, beta, dist = corner_angles(mesh, odcp)
+    alpha, beta, dist = corner_angles(mesh, packing)
     cv = mesh.he_origin
     cf = np.arange(mesh.n_corners) // 4 + V
     n = V + F
@@ -113,7 +115,7 @@ def layout_on_sphere(mesh: QuadMesh, odcp: ODCPResult, normals: np.ndarray | Non
         rot = _proper_rotation(P[:V], normals)
         P = P @ rot.T
         rms = float(np.sqrt(np.mean(np.sum((P[:V] - normals) ** 2, axis=1))))
-    return Layout(vertex_centres=P[:V], face_centres=P[V:], closure=closure,
+    return SphereLayout(vertex_centres=P[:V], face_centres=P[V:], closure=closure,
                   frame_closure=frame_closure, alignment_rms=rms)
 
 

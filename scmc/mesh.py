@@ -3,7 +3,7 @@
 A :class:`QuadMesh` is cheap to construct (it validates, nothing more); derived data —
 half-edge twins, CCW vertex stars, boundary loops — is computed lazily and cached.
 
-Conventions (METHOD.md, "Combinatorics and edge families"): faces are quads with one
+Conventions (``docs/method.md``, "Combinatorics and edge families"): faces are quads with one
 consistent orientation; a *corner* ``c = 4 f + k`` is vertex ``faces[f, k]`` of face ``f`` and
 also names the half-edge ``faces[f, k] → faces[f, k + 1]``. Every edge has family 1 (higher
 curvature direction) or 2, and around every face the families alternate, so at every corner one
@@ -21,7 +21,22 @@ import numpy as np
 from .errors import CombinatoricsError
 
 
-class QuadMesh:
+class FaceEdgeCounts:
+    """``n_faces`` and ``n_edges`` of an object holding ``faces`` and ``edges`` arrays."""
+
+    faces: np.ndarray
+    edges: np.ndarray
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.faces)
+
+    @property
+    def n_edges(self) -> int:
+        return len(self.edges)
+
+
+class QuadMesh(FaceEdgeCounts):
     """Combinatorics of a quad net with an edge family per edge.
 
     Parameters
@@ -41,14 +56,6 @@ class QuadMesh:
         self._validate()
 
     # ------------------------------------------------------------------ sizes
-    @property
-    def n_faces(self) -> int:
-        return len(self.faces)
-
-    @property
-    def n_edges(self) -> int:
-        return len(self.edges)
-
     @property
     def n_corners(self) -> int:
         return 4 * len(self.faces)

@@ -47,16 +47,39 @@ class ODCPOptions:
     polish: bool = True         # refine in extended precision after convergence
 
 
-@dataclass
-class ODCPResult:
-    """Radii of the packing and solver diagnostics (returned, never printed)."""
+@dataclass(frozen=True)
+class Packing:
+    """The radii of an ODCP: a concentric pair (r < R, cos r / cos R = t) per vertex and face.
+
+    The one packing value type: a solve returns it inside :class:`ODCPResult`, the layout,
+    the discrete Gauss map and the previews read it, the boundary solve perturbs it.
+    """
 
     r_vertex: np.ndarray
     R_vertex: np.ndarray
     r_face: np.ndarray
     R_face: np.ndarray
     t: float
-    converged: bool
+
+    @property
+    def r_all(self) -> np.ndarray:
+        """Small radii, vertices then faces (the order of the unknowns), in float64."""
+        return np.concatenate([self.r_vertex, self.r_face]).astype(np.float64)
+
+    def tiled(self, copies: int) -> Packing:
+        """The packing of ``copies`` copies of the net, copy after copy (float64)."""
+        return Packing(*(np.tile(np.asarray(a, float), copies)
+                         for a in (self.r_vertex, self.R_vertex, self.r_face, self.R_face)), t=self.t)
+
+
+@dataclass(frozen=True)
+class ODCPResult:
+    """Outcome of :func:`solve_odcp`, in the manner of scipy's ``OptimizeResult``: the packing
+    reached, whether it is a solution (``success``), why not (``message``) and the Newton
+    history. Returned, never printed; :meth:`require` turns a failure into an error."""
+
+    packing: Packing
+    success: bool
     iterations: int
     residual_history: list[float] = field(default_factory=list)  # float64 Newton, then polish
     step_history: list[float] = field(default_factory=list)
@@ -66,6 +89,20 @@ class ODCPResult:
     @property
     def residual(self) -> float:
         return self.residual_history[-1]
+
+    def require(self) -> ODCPResult:
+        """``self`` when the solve succeeded; otherwise raise :class:`ODCPFailed` carrying it."""
+        if not self.success:
+            raise ODCPFailed(self.message, self)
+        return self
+
+
+class ODCPFailed(ConvergenceError):
+    """The ODCP solve failed; ``result`` holds the last packing and the Newton history."""
+
+    def __init__(self, message: str, result: ODCPResult) -> None:
+        super().__init__(message)
+        self.result = result
 
 
 def theta(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -166,14 +203,47 @@ def solve_odcp(mesh: QuadMesh, t: float, boundary_angles: np.ndarray | None,
     """Solve the ODCP radii by damped Newton on γ = log tan(r/2) (Sec. 4.2).
 
     ``r_start`` (V + F,) gives the small radii to start from (vertices, then faces), e.g.
-    from :func:`scmc.gauss_map.initial_radii`. Raises :class:`ConvergenceError` saying why
-    when the solve fails (radii collapsing, t beyond the feasible range, stalled line search).
+    from :func:`scmc.gauss_map.initial_radii`. A failed solve (radii collapsing, t beyond the
+    feasible range, stalled line search) is returned with ``success`` False and the reason
+    in ``message``; call :meth:`ODCPResult.require` to raise it. Bad input (t < 1, boundary
+    angles) raises :class:`SCMCError` at once.
     """
     if not (t >= 1.0 and np.isfinite(t)):
         raise SCMCError(f"t must be a finite number ≥ 1, got {t}")
     start = time.perf_counter()
     target = angle_targets(mesh, boundary_angles)
     gamma = gamma_from_radius(np.clip(r_start, 1e-6, np.pi / 2 - 1e-6))
+    newton = _newton(gamma, mesh, target, t, options)
+    gamma, failure = newton.gamma, newton.failure
+    if failure is None and options.polish:
+        gamma = _polish(gamma, newton.jacobian, mesh, target, t, newton.history)
+    r, R, _, _ = radii_from_gamma(gamma, np.longdouble(t) if options.polish else t)
+    if failure is None and r.min() < options.min_radius:
+        failure = _failure_reason(gamma, t, newton.history[-1], newton.iterations, options)
+    V = mesh.n_vertices
+    packing = Packing(r_vertex=r[:V], R_vertex=R[:V], r_face=r[V:], R_face=R[V:], t=float(t))
+    message = failure or (f"converged in {newton.iterations} iterations, "
+                          f"‖F‖∞ = {newton.history[-1]:.2e}")
+    return ODCPResult(packing=packing, success=failure is None, iterations=newton.iterations,
+                      residual_history=newton.history, step_history=newton.steps,
+                      time_s=time.perf_counter() - start, message=message)
+
+
+@dataclass
+class _Newton:
+    """Where the float64 Newton iteration stopped, and why if it failed."""
+
+    gamma: np.ndarray
+    jacobian: sp.csr_matrix
+    history: list[float]
+    steps: list[float]
+    iterations: int
+    failure: str | None
+
+
+def _newton(gamma: np.ndarray, mesh: QuadMesh, target: np.ndarray, t: float,
+            options: ODCPOptions) -> _Newton:
+    """Damped Newton with an Armijo line search until ‖F‖∞ ≤ tol or a failure."""
     F, J = residual_and_jacobian(gamma, mesh, target, t)
     history = [float(np.max(np.abs(F)))]
     steps: list[float] = []
@@ -183,8 +253,8 @@ def solve_odcp(mesh: QuadMesh, t: float, boundary_angles: np.ndarray | None,
         try:
             dx = spla.splu(J.tocsc(), permc_spec="COLAMD").solve(-F)
         except RuntimeError:
-            raise ConvergenceError("singular Jacobian: " + _failure_reason(
-                gamma, t, history[-1], it, options)) from None
+            reason = "singular Jacobian: " + _failure_reason(gamma, t, history[-1], it, options)
+            return _Newton(gamma, J, history, steps, it, reason)
         f0 = 0.5 * float(F @ F)
         lam = 1.0
         while True:
@@ -194,25 +264,14 @@ def solve_odcp(mesh: QuadMesh, t: float, boundary_angles: np.ndarray | None,
                 break
             lam *= 0.5
             if lam < options.min_step:
-                raise ConvergenceError(_failure_reason(gamma, t, history[-1], it, options))
+                return _Newton(gamma, J, history, steps, it,
+                               _failure_reason(gamma, t, history[-1], it, options))
         gamma = g_new
         F, J = residual_and_jacobian(gamma, mesh, target, t)
         history.append(float(np.max(np.abs(F))))
         steps.append(lam)
-    converged = history[-1] <= options.tol
-    if converged and options.polish:
-        gamma = _polish(gamma, J, mesh, target, t, history)
-    r, R, _, _ = radii_from_gamma(gamma, np.longdouble(t) if options.polish else t)
-    V = mesh.n_vertices
-    result = ODCPResult(r_vertex=r[:V], R_vertex=R[:V], r_face=r[V:], R_face=R[V:], t=float(t),
-                        converged=converged, iterations=it, residual_history=history,
-                        step_history=steps, time_s=time.perf_counter() - start)
-    if not converged:
-        raise ConvergenceError(_failure_reason(gamma, t, history[-1], it, options))
-    if r.min() < options.min_radius:
-        raise ConvergenceError(_failure_reason(gamma, t, history[-1], it, options))
-    result.message = f"converged in {it} iterations, ‖F‖∞ = {history[-1]:.2e}"
-    return result
+    failure = None if history[-1] <= options.tol else _failure_reason(gamma, t, history[-1], it, options)
+    return _Newton(gamma, J, history, steps, it, failure)
 
 
 def _polish(gamma: np.ndarray, J: sp.csr_matrix, mesh: QuadMesh, target: np.ndarray, t: float,

@@ -8,38 +8,27 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from . import __version__
-from .discrete import Sheet, discrete_gauss_map, scmc_mesh
+from .codec import mesh_json_text
+from .discrete import Branch, discrete_gauss_map, scmc_mesh
 from .errors import SCMCError
 from .gauss_map import boundary_angles, initial_radii
-from .io import SCMCMesh, mesh_json_text, output_path, staged_outputs
-from .layout import Layout, layout_on_sphere
-from .odcp import ODCPOptions, ODCPResult, solve_odcp
+from .layout import layout_on_sphere
+from .model import SCMCMesh
+from .odcp import ODCPOptions, solve_odcp
 from .progress import Progress
+from .solution import Solution
+from .staging import output_path, staged_outputs
 from .surfaces import CurvatureNet, unduloid_patch
 
 
-@dataclass
-class SCMCSolution:
-    """Everything the pipeline computed, for scripts, previews and tests."""
-
-    net: CurvatureNet
-    odcp: ODCPResult
-    layout: Layout
-    mesh: SCMCMesh
-    timings: dict[str, float] = field(default_factory=dict)
-    deviation: np.ndarray | None = None     # per-vertex distance to the smooth surface
-
-
-def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", sheet: Sheet = "plus",
+def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: Branch = "plus",
               t: float | None = None, options: ODCPOptions = ODCPOptions(),
-              progress: Progress | None = None) -> SCMCSolution:
+              progress: Progress | None = None) -> Solution:
     """Run the S-CMC construction on a smooth curvature-line net.
 
     ``t`` defaults to sqrt(1 + q ε²) from the net's Hopf constant. The S-CMC mesh is
@@ -59,47 +48,42 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", sheet: Sh
 
     phi = boundary_angles(net.mesh, net.normals)
     odcp = timed("odcp_s", f"ODCP Newton ({net.mesh.n_vertices + net.mesh.n_faces} unknowns, "
-                 f"t = {t:.8g})", solve_odcp, net.mesh, t, phi,
-                 initial_radii(net.mesh, net.normals), options)
-    layout = timed("layout_s", "layout on the sphere", layout_on_sphere, net.mesh, odcp, net.normals)
-    gauss = discrete_gauss_map(layout.vertex_centres, odcp.R_vertex)
-    X, rho, mismatch = timed("mesh_s", f"discrete Gauss map and M{'+' if sheet == 'plus' else '-'}",
-                             scmc_mesh, net.mesh, gauss, odcp, sheet)
+                 f"t = {t:.8g})", lambda: solve_odcp(net.mesh, t, phi, initial_radii(net.mesh, net.normals),
+                                                     options).require())
+    packing = odcp.packing
+    layout = timed("layout_s", "layout on the sphere", layout_on_sphere, net.mesh, packing, net.normals)
+    gauss = discrete_gauss_map(layout.vertex_centres, packing.R_vertex)
+    X, rho, mismatch = timed("mesh_s", f"discrete Gauss map and M{'+' if branch == 'plus' else '-'}",
+                             scmc_mesh, net.mesh, gauss, packing, branch)
     X = np.asarray(X, float) * scale
     # Place M on its smooth counterpart: the surface itself for M+, and for M− the point
     # reflection of the parallel surface f − n (M− is a translate of −(M+ − G), Prop. 3),
     # which for an unduloid is the neck region of the same surface.
-    smooth = net.points if sheet == "plus" else net.minus_points
+    smooth = net.points if branch == "plus" else net.minus_points
     if smooth is None:
         smooth = -(net.points - net.normals)
     X += (smooth * scale).mean(axis=0) - X.mean(axis=0)
-    deviation = _deviation(net, X, scale) if sheet == "plus" or net.minus_points is not None else None
+    deviation = _deviation(net, X, scale) if branch == "plus" or net.minus_points is not None else None
     if deviation is not None:
         X += deviation["shift"]          # the best translation: the file is where it fits
-    meta: dict[str, Any] = {
-        "software": f"scmc-fab {__version__}",
-        "method": "S-CMC (Tellier, Hauswirth, Douthe, Baverel, AAG 2018)",
-        "source": net.params,
-        "sheet": sheet,
-        "t": t,
-        "hopf_q": net.hopf,
-        "solver": {"iterations": odcp.iterations, "residual": odcp.residual_history[-2]
-                   if options.polish else odcp.residual,
-                   "residual_polished": odcp.residual if options.polish else None,
-                   "residual_history": odcp.residual_history, "line_search_steps": odcp.step_history,
-                   "layout_closure": layout.closure, "layout_frame_closure": layout.frame_closure,
-                   "alignment_rms": layout.alignment_rms, "edge_closure": mismatch},
-        "timings_s": timings,
-    }
-    if deviation is not None:
-        meta["deviation"] = {k: v for k, v in deviation.items() if k not in ("per_vertex", "shift")}
+    solver = {"iterations": odcp.iterations, "residual": odcp.residual_history[-2]
+              if options.polish else odcp.residual,
+              "residual_polished": odcp.residual if options.polish else None,
+              "residual_history": odcp.residual_history, "line_search_steps": odcp.step_history,
+              "layout_closure": layout.closure, "layout_frame_closure": layout.frame_closure,
+              "alignment_rms": layout.alignment_rms, "edge_closure": mismatch}
     mesh = SCMCMesh(vertices=X, faces=net.mesh.faces.copy(), edges=net.mesh.edges.copy(),
                     family=net.mesh.family.copy(), gauss=np.asarray(gauss, float),
                     sphere_radius=np.asarray(rho, float) * scale,
-                    curvature_sign=np.full(net.mesh.n_vertices, 1 if sheet == "plus" else -1),
-                    t=t, scale=float(scale), units=units, meta=meta)
-    return SCMCSolution(net=net, odcp=odcp, layout=layout, mesh=mesh, timings=timings,
-                        deviation=None if deviation is None else deviation["per_vertex"])
+                    curvature_sign=np.full(net.mesh.n_vertices, 1 if branch == "plus" else -1),
+                    t=t, scale=float(scale), units=units)
+    sol = Solution(mesh=mesh, odcp=odcp, layout=layout, source=net.params, branch=branch, t=t,
+                   diagnostics={"hopf_q": net.hopf, "solver": solver}, timings=timings, net=net,
+                   deviation=None if deviation is None else deviation["per_vertex"],
+                   deviation_summary=None if deviation is None else
+                   {k: v for k, v in deviation.items() if k not in ("per_vertex", "shift")})
+    sol.record_meta()
+    return sol
 
 
 def _deviation(net: CurvatureNet, X: np.ndarray, scale: float) -> dict[str, Any] | None:
@@ -126,8 +110,8 @@ def _deviation(net: CurvatureNet, X: np.ndarray, scale: float) -> dict[str, Any]
 
 
 def generate_unduloid(neck: float, cells: tuple[int, int], step: float, scale: float = 1.0,
-                      units: str = "m", sheet: Sheet = "plus", t: float | None = None,
-                      progress: Progress | None = None) -> tuple[SCMCMesh, SCMCSolution]:
+                      units: str = "m", branch: Branch = "plus", t: float | None = None,
+                      progress: Progress | None = None) -> tuple[SCMCMesh, Solution]:
     """S-CMC mesh of an unduloid patch (see :func:`scmc.surfaces.unduloid_patch`).
 
     ``t`` defaults to sqrt(1 + q ε²), the value matching the smooth unduloid; any other
@@ -135,20 +119,19 @@ def generate_unduloid(neck: float, cells: tuple[int, int], step: float, scale: f
     """
     start = time.perf_counter()
     net = unduloid_patch(neck, cells, step)
-    sol = solve_net(net, scale=scale, units=units, sheet=sheet, t=t, progress=progress)
+    sol = solve_net(net, scale=scale, units=units, branch=branch, t=t, progress=progress)
     sol.timings["total_s"] = time.perf_counter() - start
-    sol.mesh.meta["timings_s"] = sol.timings
-    return sol.mesh, sol
+    return sol.record_meta(), sol
 
 
 def generate_unduloid_file(neck: float, cells: tuple[int, int], step: float, output: str | os.PathLike,
-                           scale: float = 1.0, units: str = "m", sheet: Sheet = "plus",
+                           scale: float = 1.0, units: str = "m", branch: Branch = "plus",
                            t: float | None = None, preview: bool = True,
-                           progress: bool = True) -> SCMCSolution:
+                           progress: bool = True) -> Solution:
     """:func:`generate_unduloid`, then write the scmc-mesh file and its PNG preview."""
     out = checked_output(output)
     prog = Progress(6 if preview else 5, enabled=progress)
-    mesh, sol = generate_unduloid(neck, cells, step, scale, units, sheet, t=t, progress=prog)
+    mesh, sol = generate_unduloid(neck, cells, step, scale, units, branch, t=t, progress=prog)
     from .preview import write_preview
 
     write_mesh_outputs(mesh, out, prog, (lambda path: write_preview(sol, path)) if preview else None)

@@ -8,7 +8,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .pipeline import SCMCSolution
+    from .layout import SphereLayout
+    from .model import SCMCMesh
+    from .odcp import Packing
+    from .solution import Solution
 
 MAX_CIRCLE_PAIRS = 4000     # above this only the central part of the packing is drawn
 MAX_FACES_3D = 6000         # above this the 3-D view shows every k-th row of faces
@@ -46,33 +49,54 @@ def circle_polylines(centres: np.ndarray, radii: np.ndarray, samples: int = 48) 
     return cr * c[:, None, :] + sr * ring
 
 
-def write_preview(sol: "SCMCSolution", path: str | os.PathLike) -> None:
+def write_preview(sol: Solution, path: str | os.PathLike) -> None:
     """Two panels: M (a deviation map where the smooth surface is known) and the ODCP."""
-    write_mesh_preview(sol.mesh, sol.layout, sol.odcp, path, deviation=sol.deviation)
+    write_mesh_preview(sol.mesh, sol.layout, sol.odcp.packing, path, deviation=sol.deviation,
+                       solver_note=f"Newton {sol.odcp.iterations} it.")
 
 
-def write_mesh_preview(mesh, lay, od, path: str | os.PathLike, deviation: np.ndarray | None = None,
-                       packing_note: str = "", view: np.ndarray | None = None,
-                       view3d: tuple[float, float] | None = None, solver_note: str | None = None) -> None:
-    """Two panels: M with family-coloured edges, and the circle packing ``lay``/``od``."""
+def write_mesh_preview(mesh: SCMCMesh, lay: SphereLayout, od: Packing, path: str | os.PathLike,
+                       solver_note: str, deviation: np.ndarray | None = None, packing_note: str = "",
+                       view: np.ndarray | None = None,
+                       view3d: tuple[float, float] | None = None) -> None:
+    """Two panels: M with family-coloured edges, and the circle packing ``od`` laid out as
+    ``lay``; ``solver_note`` says how it was solved (in the packing panel's title)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.collections import LineCollection
+
+    fig = plt.figure(figsize=(13, 6.2))
+    _mesh_panel(fig, mesh, deviation, view3d)
+    _packing_panel(fig.add_subplot(1, 2, 2), lay, od, view, packing_note,
+                   f"{solver_note}, closure {lay.closure:.1e}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, format="png")   # the caller stages the file (scmc.staging)
+    plt.close(fig)
+
+
+def _shown_faces(faces: np.ndarray) -> np.ndarray:
+    """All faces, or every k-th row of them above :data:`MAX_FACES_3D`."""
+    return faces if len(faces) <= MAX_FACES_3D else faces[:: int(np.ceil(len(faces) / MAX_FACES_3D))]
+
+
+def _mesh_panel(fig, mesh: SCMCMesh, deviation: np.ndarray | None,
+                view3d: tuple[float, float] | None) -> None:
+    """Left panel: the faces of M (a deviation map where the smooth surface is known, shaded
+    otherwise) and its edges by family, on equal axes."""
+    import matplotlib
+    import matplotlib.pyplot as plt
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
-    X, faces = np.asarray(mesh.vertices), mesh.faces
-    fig = plt.figure(figsize=(13, 6.2))
+    X = np.asarray(mesh.vertices)
     ax = fig.add_subplot(1, 2, 1, projection="3d")
-    shown = faces if len(faces) <= MAX_FACES_3D else faces[:: int(np.ceil(len(faces) / MAX_FACES_3D))]
-    P = X[shown]
+    P = X[_shown_faces(mesh.faces)]
     nrm = np.cross(P[:, 2] - P[:, 0], P[:, 3] - P[:, 1])
     nrm /= np.linalg.norm(nrm, axis=1)[:, None]
     view_dir = nrm.mean(axis=0)
     if deviation is not None:
         # Deviation map: distance of M to the smooth surface, averaged on each face.
-        dev = np.asarray(deviation)[shown].mean(axis=1)
+        dev = np.asarray(deviation)[_shown_faces(mesh.faces)].mean(axis=1)
         norm = matplotlib.colors.Normalize(0.0, float(np.max(deviation)))
         colours = plt.cm.viridis(norm(dev))
         sm = plt.cm.ScalarMappable(norm=norm, cmap="viridis")
@@ -97,19 +121,31 @@ def write_mesh_preview(mesh, lay, od, path: str | os.PathLike, deviation: np.nda
     ax.set_ylabel(f"y [{mesh.units}]")
     ax.set_zlabel(f"z [{mesh.units}]")
 
-    ax2 = fig.add_subplot(1, 2, 2)
-    vc, fc = lay.vertex_centres.astype(float), lay.face_centres.astype(float)
-    if view is None:
-        view = vc.mean(axis=0)
-    view = np.asarray(view, float) / np.linalg.norm(view)
-    e1, e2 = _view_basis(view)
-    keep_v = np.nonzero(vc @ view > 0.25)[0]          # front of the sphere only
+
+def _front_centres(vc: np.ndarray, fc: np.ndarray, view: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the vertex and face centres drawn: the front of the sphere seen from
+    ``view`` (unit), and at most about :data:`MAX_CIRCLE_PAIRS` of them around its centre."""
+    keep_v = np.nonzero(vc @ view > 0.25)[0]
     keep_f = np.nonzero(fc @ view > 0.25)[0]
     if len(keep_v) + len(keep_f) > MAX_CIRCLE_PAIRS:
         vn, fn = view / np.linalg.norm(view), view / np.linalg.norm(view)
         radius = np.sort(np.arccos(np.clip(vc @ vn, -1, 1)))[MAX_CIRCLE_PAIRS // 2]
         keep_v = np.nonzero(np.arccos(np.clip(vc @ vn, -1, 1)) <= radius)[0]
         keep_f = np.nonzero(np.arccos(np.clip(fc @ fn, -1, 1)) <= radius)[0]
+    return keep_v, keep_f
+
+
+def _packing_panel(ax2, lay: SphereLayout, od: Packing, view: np.ndarray | None, packing_note: str,
+                   solver_note: str) -> None:
+    """Right panel: both circles of every vertex and face pair, seen from ``view``."""
+    from matplotlib.collections import LineCollection
+
+    vc, fc = lay.vertex_centres.astype(float), lay.face_centres.astype(float)
+    if view is None:
+        view = vc.mean(axis=0)
+    view = np.asarray(view, float) / np.linalg.norm(view)
+    e1, e2 = _view_basis(view)
+    keep_v, keep_f = _front_centres(vc, fc, view)
     for centres, radii, col, lw in (
             (vc[keep_v], od.R_vertex[keep_v], "tab:blue", 0.5), (vc[keep_v], od.r_vertex[keep_v], "tab:blue", 0.3),
             (fc[keep_f], od.R_face[keep_f], "tab:orange", 0.5), (fc[keep_f], od.r_face[keep_f], "tab:orange", 0.3)):
@@ -125,9 +161,4 @@ def write_mesh_preview(mesh, lay, od, path: str | os.PathLike, deviation: np.nda
     ax2.set_yticks([])
     part = "" if len(keep_v) == len(vc) else f" ({len(keep_v)} of {len(vc)} vertex pairs shown)"
     ax2.set_title(f"orthogonal double circle packing on S²{packing_note}{part}\nblue: vertex pairs (R, r), "
-                  f"orange: face pairs; {solver_note or f'Newton {od.iterations} it.'}, "
-                  f"closure {lay.closure:.1e}",
-                  fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110, format="png")   # the caller stages the file (scmc.io)
-    plt.close(fig)
+                  f"orange: face pairs; {solver_note}", fontsize=9)

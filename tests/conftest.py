@@ -9,8 +9,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_cli(*args: str, cwd: str | os.PathLike | None = None) -> subprocess.CompletedProcess:
-    """Run ``scmc-fab`` as a user would (a fresh interpreter), capturing output."""
-    return subprocess.run([sys.executable, "-m", "scmc.cli", *args], capture_output=True,
+    """Run ``scmc-fab`` as a user would (a fresh interpreter), capturing output; the one way
+    the tests start the command line."""
+    return subprocess.run([sys.executable, "-m", "fabrication.cli", *args], capture_output=True,
                           text=True, cwd=cwd, timeout=600)
 
 

@@ -12,12 +12,10 @@ import pytest
 
 from fabrication.export import ExportOptions, export_gridshell
 from scmc.errors import CheckFailed, SCMCError
-from scmc.io import SCMCMesh, write_scmc_mesh
+from scmc.codec import write_scmc_mesh
+from scmc.model import SCMCMesh
 
-
-def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "scmc.cli", *args], capture_output=True, text=True,
-                          timeout=300)
+from conftest import run_cli
 
 
 @pytest.fixture(scope="module")
@@ -81,13 +79,13 @@ def test_constant_normals_refused_and_forced_without_traceback(tmp_path):
     write_scmc_mesh(flat, path)
     proc = run_cli("export", str(path), "--out", str(tmp_path / "fab"))
     assert_one_line_error(proc, 1, "offset check failed", "node", "edge 0")
-    forced = run_cli("export", str(path), "--out", str(tmp_path / "fab"), "--force")
-    assert "Traceback" not in forced.stderr, forced.stderr
-    if forced.returncode == 0:
-        report = json.loads((tmp_path / "fab" / "offset-check.json").read_text())
-        assert report["ok"] is False and report["undefined_edges"]
-    else:
-        assert_one_line_error(forced, forced.returncode)
+    # --force exports anyway: the degenerate offsets are recorded as undefined, not a crash
+    forced = run_cli("export", str(path), "--out", str(tmp_path / "fab"), "--force", "-q")
+    assert forced.returncode == 0 and forced.stderr == "", forced.stderr
+    report = json.loads((tmp_path / "fab" / "offset-check.json").read_text())
+    assert report["ok"] is False and report["undefined_edges"]
+    assert (tmp_path / "fab" / "gridshell.step").is_file()
+    assert len(list((tmp_path / "fab" / "panels").glob("P*.dxf"))) == flat.n_faces
 
 
 def test_perturbed_mesh_refused_then_forced(mesh, tmp_path):
@@ -194,19 +192,19 @@ def test_help_lists_every_option():
 
 
 def test_top_level_help_is_light():
-    code = ("import sys; from scmc.cli import build_parser; build_parser(); "
+    code = ("import sys; from fabrication.cli import build_parser; build_parser(); "
             "print(any(m.startswith(('OCP', 'matplotlib', 'ezdxf')) for m in sys.modules))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.stdout.strip() == "False", proc.stderr
 
 
 def test_failure_in_side_process_is_one_error_and_cleans_up(mesh, tmp_path, monkeypatch):
-    import fabrication.dxf
+    import fabrication.writers.dxf
 
     def broken(panels, folder):
         raise OSError(f"no space left writing {panels[0].name}")
 
-    monkeypatch.setattr(fabrication.dxf, "write_panel_dxfs", broken)
+    monkeypatch.setattr(fabrication.writers.dxf, "write_panel_dxfs", broken)
     with pytest.raises(SCMCError, match="no space left writing P0"):
         export_gridshell(mesh, tmp_path / "fab", ExportOptions(preview=False))
     assert list(tmp_path.iterdir()) == []

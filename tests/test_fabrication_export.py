@@ -34,7 +34,7 @@ def exported(mesh, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def step_parts(exported):
-    from fabrication.step import read_step_parts
+    from fabrication.writers.step_cadquery import read_step_parts
 
     return dict(read_step_parts(exported[0] / "gridshell.step", "m"))
 
@@ -143,7 +143,7 @@ def _glb_meshes(path) -> dict:
 
 def _z_up_metres(local: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     """glTF (+Y up) vertices back in the mesh frame (+Z up), metres."""
-    from fabrication.glb import Z_UP_TO_Y_UP
+    from fabrication.writers.glb import Z_UP_TO_Y_UP
 
     world = local @ matrix[:3, :3].T + matrix[:3, 3]
     return world @ Z_UP_TO_Y_UP  # the inverse of a rotation is its transpose
@@ -158,9 +158,9 @@ def test_glb_meshes_triangles_bounds_volumes(exported, mesh, step_parts):
     """One named closed mesh per kind from the prism corners: triangle counts, bounds against the
     build123d bounding boxes of the STEP parts, beam volumes against the analytic formula."""
     from fabrication.brep import bounds
-    from fabrication.export import build_gridshell
-    from fabrication.glb import Z_UP_TO_Y_UP, kind_triangles, srgb_to_linear
-    from fabrication.step_direct import COLOURS
+    from fabrication.gridshell import build_gridshell
+    from fabrication.writers.glb import Z_UP_TO_Y_UP, kind_triangles, srgb_to_linear
+    from fabrication.style import KINDS
 
     glb = _glb_meshes(exported[0] / "gridshell.glb")
     assert sorted(glb) == ["beams-F1", "beams-F2", "nodes", "panels"]
@@ -184,7 +184,7 @@ def test_glb_meshes_triangles_bounds_volumes(exported, mesh, step_parts):
         assert np.abs(pts.max(axis=0) - hi).max() <= slack, name
     colours = {name: g.visual.material.baseColorFactor for name, (g, _) in glb.items()}
     assert colours["panels"][3] < 255 and colours["nodes"][3] == 255  # translucent glass
-    assert np.allclose(colours["beams-F2"][:3] / 255, srgb_to_linear(COLOURS["beam-2"]), atol=3e-3)
+    assert np.allclose(colours["beams-F2"][:3] / 255, srgb_to_linear(KINDS["beam-2"].rgb), atol=3e-3)
 
     analytic = _analytic_beam_volumes(mesh, exported[1].sizes.clearance)
     exact = kind_triangles(mesh, shell)
@@ -284,7 +284,7 @@ def cadquery_export(mesh, tmp_path_factory):
 
 def test_cadquery_writer_agrees(cadquery_export, exported, step_parts):
     """cadquery's Assembly route gives the same tree, part names, counts, colours and volumes."""
-    from fabrication.step import read_step_parts
+    from fabrication.writers.step_cadquery import read_step_parts
 
     other = read_step_parts(cadquery_export / "gridshell.step", "m")
     assert len(other) == len(step_parts)
@@ -299,11 +299,11 @@ def test_cadquery_writer_agrees(cadquery_export, exported, step_parts):
 def test_cadquery_writer_units(tmp_path, units, si):
     """Lengths are written in the mesh's units and come back unchanged in them."""
     from fabrication.brep import prism_solid
-    from fabrication.step import Part, read_step_parts, write_step
+    from fabrication.writers.step_cadquery import NamedSolid, read_step_parts, write_step
 
     base = np.array([[0, 0, 0], [3, 0, 0], [3, 2, 0], [0, 1, 0]], float)
-    parts = [Part("B0-F1", "beam-1", prism_solid(base, np.array([0, 0, 0.5]))),
-             Part("N0", "node", prism_solid(base + [5, 0, 0], np.array([0.1, 0, 2.0])))]
+    parts = [NamedSolid("B0-F1", "beam-1", prism_solid(base, np.array([0, 0, 0.5]))),
+             NamedSolid("N0", "node", prism_solid(base + [5, 0, 0], np.array([0.1, 0, 2.0])))]
     assert write_step(parts, tmp_path / "p.step", units) == 2
     text = (tmp_path / "p.step").read_text()
     assert si in text and text.count("LENGTH_UNIT") == text.count(si)
@@ -318,7 +318,7 @@ def test_cadquery_writer_repeatable(mesh, tmp_path):
     same colours and as many styled items. (Fresh processes: OCCT numbers the assembly links
     with a counter that runs on within a process.)"""
     from conftest import run_cli
-    from scmc.io import write_scmc_mesh
+    from scmc.codec import write_scmc_mesh
 
     write_scmc_mesh(mesh, tmp_path / "mesh.json")
     texts = []
@@ -370,7 +370,7 @@ def test_millimetre_mesh(mesh, exported, tmp_path):
 
 def test_dxf_sheets_identical_to_ezdxf_documents(exported, mesh, tmp_path):
     """The sheets filled into the ezdxf-written template equal ezdxf's own output byte for byte."""
-    from fabrication.dxf import write_panel_dxf
+    from fabrication.writers.dxf import write_panel_dxf
 
     for p in panel_outlines(mesh, joint=J)[::9]:
         write_panel_dxf(p, tmp_path / "ref.dxf")
@@ -387,7 +387,7 @@ def _xcaf_tree(path) -> tuple[str, list[str], dict[str, tuple[float, ...]]]:
     from OCP.TDocStd import TDocStd_Document
     from OCP.XCAFDoc import XCAFDoc_ColorSurf, XCAFDoc_DocumentTool
 
-    from fabrication.step import _label_name as name
+    from fabrication.writers.step_cadquery import _label_name as name
 
     doc = TDocStd_Document(TCollection_ExtendedString("XmlXCAF"))
     reader = STEPCAFControl_Reader()
@@ -423,17 +423,17 @@ def _xcaf_tree(path) -> tuple[str, list[str], dict[str, tuple[float, ...]]]:
 
 def test_step_assembly_tree_and_colours_through_xcaf(exported):
     """One root 'gridshell' holding beams/nodes/panels, one colour per kind."""
-    from fabrication.step_direct import COLOURS
+    from fabrication.style import KINDS
 
     root, groups, colours = _xcaf_tree(exported[0] / "gridshell.step")
     assert root == "gridshell" and groups == ["beams", "nodes", "panels"]
-    assert colours == {kind: tuple(round(c, 3) for c in rgb) for kind, rgb in COLOURS.items()}
+    assert colours == {kind: tuple(round(c, 3) for c in rgb) for kind, rgb in ((k, v.rgb) for k, v in KINDS.items())}
 
 
 def test_step_names_escaped_and_encoded(tmp_path):
     """Quotes, backslashes and non-ASCII names survive the direct writer and OCCT's reader."""
-    from fabrication.step import read_step_parts
-    from fabrication.step_direct import prism_records, write_step_direct
+    from fabrication.writers.step_cadquery import read_step_parts
+    from fabrication.writers.step_direct import prism_records, write_step_direct
 
     base = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
     name = "Glasé'\\P€\U0001F600"

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fabrication.export import ExportOptions, build_gridshell
+from fabrication.export import ExportOptions
+from fabrication.gridshell import build_gridshell
 from fabrication.geometry import incident, polygon_area_vector
 
 H, W = 0.12, 0.06
@@ -15,7 +16,7 @@ H, W = 0.12, 0.06
 def case(request):
     from scmc.pipeline import generate_unduloid
 
-    mesh = generate_unduloid(0.3, (12, 8), 0.1, scale=10, sheet=request.param)[0]
+    mesh = generate_unduloid(0.3, (12, 8), 0.1, scale=10, branch=request.param)[0]
     return mesh, build_gridshell(mesh, ExportOptions(beam_height=H, beam_width=W).resolved("m"))
 
 

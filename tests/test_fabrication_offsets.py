@@ -1,4 +1,4 @@
-"""Orthotropic edge-offset check (METHOD.md): exact on generated meshes, failing on a perturbed one."""
+"""Orthotropic edge-offset check (docs/method.md): exact on generated meshes, failing on a perturbed one."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def acceptance_mesh():
 def minus_mesh():
     from scmc.pipeline import generate_unduloid
 
-    return generate_unduloid(0.3, (10, 10), 0.08, scale=5, sheet="minus")[0]
+    return generate_unduloid(0.3, (10, 10), 0.08, scale=5, branch="minus")[0]
 
 
 def perturbed(mesh, vertex: int, amount: float):
@@ -40,7 +40,7 @@ def test_residuals_exact_on_generated_mesh(acceptance_mesh, h):
     assert len(report.node_worst()) == acceptance_mesh.n_vertices
 
 
-def test_both_sides_and_minus_sheet(minus_mesh):
+def test_both_sides_and_minus_branch(minus_mesh):
     for side in (-1, 1):
         report = check_offsets(minus_mesh, 0.1, tol=1e-9, side=side)
         assert report.ok, report.table()
@@ -98,19 +98,15 @@ def test_bad_height(acceptance_mesh, h):
 
 def test_check_cli_with_beam_height(acceptance_mesh, tmp_path):
     """``scmc-fab check --beam-height`` prints the offset table and passes on a generated mesh."""
-    import subprocess
-    import sys
-
-    from scmc.io import write_scmc_mesh
+    from conftest import run_cli
+    from scmc.codec import write_scmc_mesh
 
     path = tmp_path / "mesh.json"
     write_scmc_mesh(acceptance_mesh, path)
-    proc = subprocess.run([sys.executable, "-m", "scmc.cli", "check", str(path), "--beam-height", "0.12"],
-                          capture_output=True, text=True, timeout=120)
+    proc = run_cli("check", str(path), "--beam-height", "0.12")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "edge-line distance" in proc.stdout and "FAIL" not in proc.stdout
     bad = perturbed(acceptance_mesh, 50, 1e-3)
     write_scmc_mesh(bad, path)
-    proc = subprocess.run([sys.executable, "-m", "scmc.cli", "check", str(path), "--beam-height", "0.12"],
-                          capture_output=True, text=True, timeout=120)
+    proc = run_cli("check", str(path), "--beam-height", "0.12")
     assert proc.returncode == 1

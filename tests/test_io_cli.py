@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import run_cli
-from scmc.io import read_scmc_mesh, write_scmc_mesh
+from scmc.codec import mesh_to_json_dict, read_scmc_mesh, write_scmc_mesh
 
 
 def test_round_trip_is_exact(tmp_path, unduloid_16):
@@ -68,7 +68,7 @@ CASES = {"missing": "'gauss' is missing", "length": "'sphere_radius' has", "nan"
 @pytest.mark.parametrize("what", sorted(CASES))
 def test_check_rejects_malformed_files(tmp_path, unduloid_16, what):
     mesh, _ = unduloid_16
-    data = _corrupt(mesh.to_json_dict(), what)
+    data = _corrupt(mesh_to_json_dict(mesh), what)
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(data))
     proc = run_cli("check", str(path))

@@ -235,7 +235,7 @@ def test_thousand_panels_within_time_limit():
 
 def test_cli_on_mesh(tmp_path):
     pytest.importorskip("fabrication.panels")
-    from scmc.io import write_scmc_mesh
+    from scmc.codec import write_scmc_mesh
     from scmc.pipeline import generate_unduloid
 
     mesh, _ = generate_unduloid(0.3, (6, 4), 0.1, scale=10)
@@ -253,7 +253,7 @@ def test_mesh_in_millimetres_gets_the_metre_joint(tmp_path):
     from dataclasses import replace
 
     from fabrication.panels import panel_outlines
-    from scmc.io import write_scmc_mesh
+    from scmc.codec import write_scmc_mesh
     from scmc.pipeline import generate_unduloid
 
     mesh, _ = generate_unduloid(0.3, (6, 4), 0.1, scale=10)

@@ -44,18 +44,26 @@ def test_newton_converges_fast(neck, cells, step):
     net = unduloid_patch(neck, cells, step)
     res = solve_odcp(net.mesh, net.t, boundary_angles(net.mesh, net.normals),
                      initial_radii(net.mesh, net.normals))
-    assert res.converged and res.iterations <= 8
+    assert res.success and res.iterations <= 8
     assert res.residual_history[res.iterations] <= 1e-12
     assert res.residual <= 1e-16                                    # extended-precision polish
-    assert np.all(res.R_vertex > res.r_vertex)
-    assert np.allclose(np.cos(res.r_face) / np.cos(res.R_face), net.t, rtol=1e-15)
+    p = res.packing
+    assert np.all(p.R_vertex > p.r_vertex)
+    assert np.allclose(np.cos(p.r_face) / np.cos(p.R_face), net.t, rtol=1e-15)
 
 
-def test_t_beyond_feasible_range_is_reported():
+def test_t_beyond_feasible_range_is_reported_with_its_history():
     net = unduloid_patch(0.3, (16, 16), 0.08)
-    with pytest.raises(ConvergenceError, match="collapsing|did not converge"):
-        solve_odcp(net.mesh, 1.05, boundary_angles(net.mesh, net.normals),
-                   initial_radii(net.mesh, net.normals))
+    res = solve_odcp(net.mesh, 1.05, boundary_angles(net.mesh, net.normals),
+                     initial_radii(net.mesh, net.normals))
+    assert not res.success and "collapsing" in res.message
+    # the history up to the failed step: the last accepted iterate, still far from a solution
+    assert res.iterations >= 1 and len(res.residual_history) >= res.iterations
+    assert res.residual_history[-1] > 1e-3
+    assert res.packing.r_vertex.shape == (net.mesh.n_vertices,)
+    with pytest.raises(ConvergenceError, match="collapsing") as info:
+        res.require()
+    assert info.value.result is res
 
 
 def test_inconsistent_boundary_angles_are_reported():
@@ -63,4 +71,4 @@ def test_inconsistent_boundary_angles_are_reported():
     phi = boundary_angles(net.mesh, net.normals)
     phi[net.mesh.is_boundary_vertex] *= 1.8      # far from any packing of this net
     with pytest.raises(SCMCError, match="boundary angle|did not converge|collapsing|singular"):
-        solve_odcp(net.mesh, net.t, phi, initial_radii(net.mesh, net.normals))
+        solve_odcp(net.mesh, net.t, phi, initial_radii(net.mesh, net.normals)).require()

@@ -11,19 +11,19 @@ PATCHES = [(0.3, (16, 16), 0.08, 1.0), (0.3, (12, 8), 0.1, 10.0), (0.2, (30, 10)
 
 
 @pytest.mark.parametrize("neck,cells,step,scale", PATCHES)
-@pytest.mark.parametrize("sheet", ["plus", "minus"])
-def test_every_invariant_holds(neck, cells, step, scale, sheet):
-    mesh, sol = generate_unduloid(neck, cells, step, scale=scale, sheet=sheet)
+@pytest.mark.parametrize("branch", ["plus", "minus"])
+def test_every_invariant_holds(neck, cells, step, scale, branch):
+    mesh, sol = generate_unduloid(neck, cells, step, scale=scale, branch=branch)
     report = check_mesh(mesh, tol=1e-9)
     assert report.ok, report.table()
     assert len(report.rows) == 10
     assert sol.layout.closure < 1e-13 and sol.layout.frame_closure < 1e-13
     rho = mesh.sphere_radius / scale
-    if sheet == "plus":
+    if branch == "plus":
         assert np.all(rho > 0)
-    # ρ+ ρ− = (t² − 1)/4 at every vertex (Prop. 3), read back from both sheets.
+    # ρ+ ρ− = (t² − 1)/4 at every vertex (Prop. 3), read back from both branches.
     other, _ = generate_unduloid(neck, cells, step, scale=scale,
-                                 sheet="minus" if sheet == "plus" else "plus")
+                                 branch="minus" if branch == "plus" else "plus")
     prod = rho * other.sphere_radius / scale
     assert np.allclose(prod, (mesh.t - 1) * (mesh.t + 1) / 4, rtol=1e-12, atol=0)
 
@@ -57,13 +57,13 @@ def test_gauss_map_is_near_unit_and_tangent_cones(unduloid_16):
     assert np.all(np.sum(mesh.gauss * sol.net.normals, axis=1) > 0.999)
 
 
-@pytest.mark.parametrize("sheet", ["plus", "minus"])
-def test_second_order_convergence_to_the_smooth_unduloid(sheet):
+@pytest.mark.parametrize("branch", ["plus", "minus"])
+def test_second_order_convergence_to_the_smooth_unduloid(branch):
     """Fixed patch, step halved and cells doubled: the deviation falls as O(ε²). M+ follows
     the bulge; M− the neck (the point reflection of the parallel surface f − n)."""
     errs = []
     for k in range(4):
-        mesh, _ = generate_unduloid(0.3, (16 * 2 ** k, 16 * 2 ** k), 0.08 / 2 ** k, sheet=sheet)
+        mesh, _ = generate_unduloid(0.3, (16 * 2 ** k, 16 * 2 ** k), 0.08 / 2 ** k, branch=branch)
         errs.append(mesh.meta["deviation"]["max_over_span"])
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert errs[0] < 1e-3

@@ -9,8 +9,7 @@ from scmc.boundary import PlanarBoundary, solve_planar_boundaries
 from scmc.checks import check_mesh
 from scmc.errors import SCMCError
 from scmc.gauss_map import initial_radii
-from scmc.io import read_scmc_mesh
-from scmc.mesh import QuadMesh
+from scmc.codec import read_scmc_mesh
 from scmc.noid import generate_noid
 from scmc.surfaces.noid import noid_piece
 
@@ -40,7 +39,7 @@ def test_invariants_valences_and_boundaries(trinoid):
     mesh, sol = trinoid
     report = check_mesh(mesh)
     assert report.ok, report.table()
-    q = QuadMesh(mesh.n_vertices, mesh.faces, mesh.edges, mesh.family)
+    q = mesh.combinatorics
     val = q.valence[~q.is_boundary_vertex]
     assert np.sum(val == 6) == 2 and np.all((val == 4) | (val == 6))
     six = np.nonzero((q.valence == 6) & ~q.is_boundary_vertex)[0]
@@ -76,7 +75,7 @@ def test_symmetry_group(trinoid):
 def test_morphologies_pass_the_same_checks(kwargs):
     mesh, sol = generate_noid(**kwargs)
     assert check_mesh(mesh).ok
-    q = QuadMesh(mesh.n_vertices, mesh.faces, mesh.edges, mesh.family)
+    q = mesh.combinatorics
     span = np.ptp(mesh.vertices, axis=0).max()
     for loop in q.boundary_loops:
         P = mesh.vertices[loop] - mesh.vertices[loop].mean(axis=0)
@@ -100,7 +99,7 @@ def test_tilted_ends_only_close_as_a_cut_sphere():
 def test_four_noid_has_valence_eight_umbilics():
     mesh, _ = generate_noid(4, (8, 16), None, t=1.0005)
     assert check_mesh(mesh).ok
-    q = QuadMesh(mesh.n_vertices, mesh.faces, mesh.edges, mesh.family)
+    q = mesh.combinatorics
     val = q.valence[~q.is_boundary_vertex]
     assert np.sum(val == 8) == 2 and np.all((val == 4) | (val == 8))
     assert symmetry_error(mesh.vertices, rot_z(np.pi / 2)) < 1e-9

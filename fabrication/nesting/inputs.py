@@ -113,7 +113,7 @@ def read_outline_csv(path: str | os.PathLike) -> list[Part]:
 def parts_from_mesh(path: str | os.PathLike, joint: float | None = None) -> list[Part]:
     """Panel outlines of an scmc-mesh, exported on the fly (joint in the mesh's units;
     ``None``: 0.02 m in those units)."""
-    from scmc.io import read_scmc_mesh
+    from scmc.codec import read_scmc_mesh
 
     try:
         from fabrication.panels import panel_outlines

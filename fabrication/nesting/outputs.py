@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.io import staged_folder
+from scmc.staging import staged_folder
 
 from ..geometry import ccw_2d
 from .model import NestingResult, Placement
@@ -51,7 +51,7 @@ def write_sheet_dxf(result: NestingResult, index: int, path: str | os.PathLike) 
     ``LABEL``; R2010, millimetres."""
     import ezdxf
 
-    from fabrication.dxf import new_mm_doc, save_fixed
+    from fabrication.writers.dxf import new_mm_doc, save_fixed
 
     doc = new_mm_doc(LAYERS)
     msp = doc.modelspace()

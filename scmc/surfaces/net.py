@@ -16,7 +16,8 @@ class CurvatureNet:
 
     ``points`` and ``normals`` are the smooth surface and its Gauss map at the net vertices
     (normals on the convex side, faces oriented CCW around them); ``hopf`` is the Hopf
-    constant q = e^{2ω}|κ1 − κ2|/2 that fixes t² = 1 + q ε² (METHOD.md).
+    constant q = e^{2ω}|κ1 − κ2|/2 that fixes t² = 1 + q ε² (``docs/method.md``,
+    "The unduloid input net").
     """
 
     mesh: QuadMesh

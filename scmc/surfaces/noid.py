@@ -5,7 +5,7 @@ azimuths 0 and π/n: a grid of m × k cells, vertex (i, j) at index i(k + 1) + j
 
 - corner U_top = (0, 0) and U_bot = (0, k): the umbilics on the n-fold axis (Gauss map at the
   poles); reflected 2n times they become interior vertices of valence 2n (6 for the trinoid,
-  4 + 2m with m = n − 2 in METHOD.md's notation);
+  4 + 2m with m = n − 2, see ``docs/method.md``, "n-noids");
 - side j = 0 (U_top → T_top) and j = k (U_bot → T_bot) on the mirror at azimuth 0 (the top and
   bottom lines of one end), side i = 0 on the mirror at azimuth π/n (the gap between two ends);
 - side i = m: the end boundary, planar with unit normal a = (cos τ, 0, sin τ) and

@@ -3,7 +3,7 @@
 With B ∈ (0, 1), R = (1 + B)/2, m = 4B/(1 + B)², w = (1 + B)u/2 the profile is
 y = R dn(w|m) (distance to the axis) and x = R[(1 − B)u/2 + E(am(w|m)|m)] (along the axis);
 the metric is y²(du² + dv²) with v the rotation angle. The neck radius is a = (1 − B)/2 and
-the bulge radius 1 − a; the Hopf constant is q = a − a² (METHOD.md). The axis is z and u = 0
+the bulge radius 1 − a; the Hopf constant is q = a − a² (``docs/method.md``, "The unduloid input net"). The axis is z and u = 0
 is a bulge.
 """
 

@@ -1,9 +1,9 @@
 """Reading and writing scmc-mesh files (the core → fabrication exchange format).
 
-The format is specified in ``scmc-mesh.md``: one JSON object with the S-CMC mesh M, its
+The format is described in ``docs/scmc-mesh.md``: one JSON object with the S-CMC mesh M, its
 discrete Gauss map G, the vertex sphere radii ρ, the edge families and the ODCP constant t.
 Readers reject a file breaking the rules with a one-line :class:`MeshFormatError` naming the
-field; writers are atomic (temporary file in the target folder, then rename).
+field; writers are atomic (:mod:`scmc.staging`).
 """
 
 from __future__ import annotations
@@ -11,166 +11,40 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
-import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .errors import CombinatoricsError, MeshFormatError, SCMCError
-from .mesh import QuadMesh
+from .errors import CombinatoricsError, MeshFormatError
+from .model import UNITS, SCMCMesh
+from .staging import atomic_write_text
 
 FORMAT = "scmc-mesh"
 VERSION = 1
-UNITS = ("m", "mm")
-METRES_PER_UNIT = {"m": 1.0, "mm": 0.001}
 
 
-@dataclass(frozen=True)
-class SCMCMesh:
-    """An S-CMC mesh as exchanged between the core and the fabrication stage.
-
-    Arrays: ``vertices`` (V, 3), ``faces`` (F, 4) int, ``edges`` (E, 2) int,
-    ``family`` (E,) in {1, 2}, ``gauss`` (V, 3), ``sphere_radius`` (V,),
-    ``curvature_sign`` (V,) in {+1, -1}.
-    """
-
-    vertices: np.ndarray
-    faces: np.ndarray
-    edges: np.ndarray
-    family: np.ndarray
-    gauss: np.ndarray
-    sphere_radius: np.ndarray
-    curvature_sign: np.ndarray
-    t: float
-    scale: float = 1.0
-    units: str = "m"
-    meta: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def n_vertices(self) -> int:
-        return len(self.vertices)
-
-    @property
-    def n_faces(self) -> int:
-        return len(self.faces)
-
-    @property
-    def n_edges(self) -> int:
-        return len(self.edges)
-
-    def to_json_dict(self) -> dict[str, Any]:
-        return {
-            "format": FORMAT,
-            "version": VERSION,
-            "units": self.units,
-            "t": float(self.t),
-            "scale": float(self.scale),
-            "vertices": np.asarray(self.vertices, float).tolist(),
-            "faces": np.asarray(self.faces, int).tolist(),
-            "edges": np.column_stack([self.edges, self.family]).astype(int).tolist(),
-            "gauss": np.asarray(self.gauss, float).tolist(),
-            "sphere_radius": np.asarray(self.sphere_radius, float).tolist(),
-            "curvature_sign": np.asarray(self.curvature_sign, int).tolist(),
-            "meta": self.meta,
-        }
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def default_file_mode() -> int:
-    """0o666 less the process umask: what ``open()`` would have given (mkstemp gives 0o600)."""
-    return 0o666 & ~_umask()
-
-
-def output_path(path: str | os.PathLike) -> Path:
-    """Where an output really goes: symlinks resolved; refuses folders, devices and other
-    non-regular files (an atomic rename would replace them), and missing folders."""
-    path = Path(path)
-    real = Path(os.path.realpath(path))
-    if real.exists() and not real.is_file():
-        raise SCMCError(f"cannot write {path}: it exists and is not a regular file")
-    if not real.parent.is_dir():
-        raise SCMCError(f"cannot write {path}: folder {path.parent} does not exist")
-    return real
-
-
-@contextmanager
-def staged_outputs(*paths: str | os.PathLike) -> Iterator[list[Path]]:
-    """Temporary paths beside each output; all are renamed into place when the block
-    succeeds, and all are removed when it fails — nothing is left half-written."""
-    finals = [output_path(p) for p in paths]
-    temps: list[Path] = []
-    try:
-        for final in finals:
-            fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
-            os.close(fd)
-            temps.append(Path(tmp))
-        yield temps
-        for tmp, final in zip(temps, finals):
-            os.chmod(tmp, default_file_mode())
-            os.replace(tmp, final)
-    except OSError as exc:
-        raise SCMCError(f"cannot write {exc.filename or finals[0]}: {exc.strerror}") from None
-    finally:
-        for tmp in temps:
-            if tmp.exists():
-                tmp.unlink()
-
-
-@contextmanager
-def staged_folder(path: str | os.PathLike) -> Iterator[Path]:
-    """A temporary folder beside ``path`` to write into; on success it replaces ``path`` (an
-    existing folder is removed only after the new one is in place), on failure it is removed."""
-    out = Path(path)
-    if not out.parent.is_dir():
-        raise SCMCError(f"cannot write {out}: folder {out.parent} does not exist")
-    if out.exists() and not out.is_dir():
-        raise SCMCError(f"cannot write {out}: it exists and is not a folder")
-    try:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
-    except OSError as exc:
-        raise SCMCError(f"cannot write {out}: {exc.strerror}") from None
-    try:
-        os.chmod(tmp, 0o777 & ~_umask())   # mkdtemp makes it private; the result is ordinary
-        yield tmp
-        old = None
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
-            os.rmdir(old)
-            os.rename(out, old)
-        try:
-            os.rename(tmp, out)
-        except OSError:
-            if old is not None:
-                os.rename(old, out)
-            raise
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except OSError as exc:
-        raise SCMCError(f"cannot write {out}: {exc.strerror}") from None
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder, then rename."""
-    with staged_outputs(path) as (tmp,):
-        tmp.write_text(text, encoding="utf-8")
+def mesh_to_json_dict(mesh: SCMCMesh) -> dict[str, Any]:
+    """The scmc-mesh JSON object of ``mesh`` (plain lists, in the field order of the format)."""
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "units": mesh.units,
+        "t": float(mesh.t),
+        "scale": float(mesh.scale),
+        "vertices": np.asarray(mesh.vertices, float).tolist(),
+        "faces": np.asarray(mesh.faces, int).tolist(),
+        "edges": np.column_stack([mesh.edges, mesh.family]).astype(int).tolist(),
+        "gauss": np.asarray(mesh.gauss, float).tolist(),
+        "sphere_radius": np.asarray(mesh.sphere_radius, float).tolist(),
+        "curvature_sign": np.asarray(mesh.curvature_sign, int).tolist(),
+        "meta": mesh.meta,
+    }
 
 
 def mesh_json_text(mesh: SCMCMesh) -> str:
     """The scmc-mesh JSON document of ``mesh`` (compact, floats round-trip exactly)."""
-    return json.dumps(mesh.to_json_dict(), separators=(",", ":"), allow_nan=False) + "\n"
+    return json.dumps(mesh_to_json_dict(mesh), separators=(",", ":"), allow_nan=False) + "\n"
 
 
 def write_scmc_mesh(mesh: SCMCMesh, path: str | os.PathLike) -> None:
@@ -274,14 +148,15 @@ def mesh_from_json_dict(data: Any) -> SCMCMesh:
     if np.any(rho == 0):
         raise MeshFormatError("field 'sphere_radius' has a zero radius")
     _check_edge_set(faces, edges_f[:, :2])
+    mesh = SCMCMesh(vertices=vertices, faces=faces, edges=edges_f[:, :2], family=edges_f[:, 2],
+                    gauss=gauss, sphere_radius=rho, curvature_sign=sign, t=t, scale=scale,
+                    units=units, meta=meta)
     try:
-        QuadMesh(nv, faces, edges_f[:, :2], edges_f[:, 2])
+        mesh.combinatorics  # validated here once, then cached for every later use
     except CombinatoricsError as exc:
         field_name = "edges" if "famil" in str(exc) else "faces"
         raise MeshFormatError(f"field '{field_name}': {exc}") from None
-    return SCMCMesh(vertices=vertices, faces=faces, edges=edges_f[:, :2], family=edges_f[:, 2],
-                    gauss=gauss, sphere_radius=rho, curvature_sign=sign, t=t, scale=scale,
-                    units=units, meta=meta)
+    return mesh
 
 
 def _check_edge_set(faces: np.ndarray, edges: np.ndarray) -> None:

@@ -3,32 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import re
 from pathlib import Path
 
-_SIZE = re.compile(r"^\s*(\d+(?:\.\d*)?)\s*[xX×]\s*(\d+(?:\.\d*)?)\s*$")
-
-
-def _sheet_size(text: str) -> tuple[float, float]:
-    match = _SIZE.match(text)
-    if not match:
-        raise argparse.ArgumentTypeError(f"expected LENGTHxHEIGHT in mm (e.g. 6000x3210), "
-                                         f"got {text!r}")
-    return float(match.group(1)), float(match.group(2))
-
-
-def _number(text: str) -> float:
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-
-
-def _whole(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+from .args import number, sheet_size, whole
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -39,11 +16,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "of P*.dxf, a panel,x_mm,y_mm CSV, or an scmc-mesh JSON) on as few stock "
                     "sheets as possible; write sheets/S<nn>.dxf, nesting.csv and nesting.png.")
     nest.add_argument("source", metavar="DIR_OR_MESH", help="export folder, mesh .json or .csv")
-    nest.add_argument("--sheet", type=_sheet_size, default=(6000.0, 3210.0), metavar="LxH",
+    nest.add_argument("--sheet", type=sheet_size, default=(6000.0, 3210.0), metavar="LxH",
                       help="stock sheet size in mm (default 6000x3210)")
-    nest.add_argument("--spacing", type=_number, default=10.0, metavar="MM",
+    nest.add_argument("--spacing", type=number, default=10.0, metavar="MM",
                       help="minimum gap between panels in mm (default 10)")
-    nest.add_argument("--trim", type=_number, default=20.0, metavar="MM",
+    nest.add_argument("--trim", type=number, default=20.0, metavar="MM",
                       help="unusable border along every sheet edge in mm (default 20)")
     nest.add_argument("--rotations", choices=("free", "90", "none"), default="free",
                       help="panel rotations allowed: any angle, quarter turns, or none "
@@ -53,13 +30,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="let panels be flipped (only for glass without a coated side)")
     mirror.add_argument("--no-mirror", dest="allow_mirror", action="store_false",
                         help="never flip panels (the default: coated glass has a side)")
-    nest.add_argument("--time-limit", type=_number, default=120.0, metavar="S",
+    nest.add_argument("--time-limit", type=number, default=120.0, metavar="S",
                       help="wall-clock limit for the nesting in seconds (default 120)")
-    nest.add_argument("--seed", type=_whole, default=0, help="solver seed (default 0)")
-    nest.add_argument("--evaluations", type=_whole, default=None, metavar="N",
+    nest.add_argument("--seed", type=whole, default=0, help="solver seed (default 0)")
+    nest.add_argument("--evaluations", type=whole, default=None, metavar="N",
                       help="solver evaluations per panel and solve (default: sized from the "
                            "job and the time limit)")
-    nest.add_argument("--joint", type=_number, default=None, metavar="W",
+    nest.add_argument("--joint", type=number, default=None, metavar="W",
                       help="joint width in mesh units when the source is a mesh (default "
                            "0.02 m, converted to the mesh's units)")
     nest.add_argument("--method", choices=("sparrow", "shelf"), default="sparrow",
@@ -82,9 +59,8 @@ def run(args: argparse.Namespace) -> int:
     from scmc.errors import CheckFailed
     from scmc.progress import Progress
 
-    from . import NestingOptions, Sheet, layout_problems, nest_panels, shelf_nest
-    from .inputs import read_parts
-    from .outputs import write_nesting
+    from fabrication.nesting import (NestingOptions, Sheet, layout_problems, nest_panels, read_parts,
+                                     shelf_nest, write_nesting)
 
     progress = Progress(4, enabled=not args.quiet)
     sheet = Sheet(args.sheet[0], args.sheet[1], args.trim)

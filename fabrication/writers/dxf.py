@@ -20,7 +20,7 @@ from typing import Iterator
 
 import ezdxf
 
-from .panels import PanelOutline
+from ..panels import PanelOutline
 
 LAYERS = (("CUT", 1), ("LABEL", 3), ("ETCH", 5))
 _NAME_SENTINEL = "QZXNAMEQZX"

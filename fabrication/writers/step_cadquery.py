@@ -7,7 +7,7 @@ the settings of cadquery's ``exportAssembly`` and two additions it cannot make: 
 of the sub-assemblies get their names (``toCAF`` leaves them unnamed, so they re-import as
 "4", "5", "6"), and the header carries a fixed time stamp, so the file is deterministic.
 Lengths are written in the mesh's units, so a re-import in the same unit gives the same numbers.
-This is the reference writer; ``step_direct.py`` writes the same parts much faster.
+This is the reference writer; :mod:`fabrication.writers.step_direct` writes the same parts much faster.
 """
 
 from __future__ import annotations
@@ -26,18 +26,21 @@ from OCP.TDocStd import TDocStd_Document
 from OCP.XCAFDoc import XCAFDoc_DocumentTool
 
 from scmc.errors import SCMCError
-from scmc.io import METRES_PER_UNIT
+from scmc.model import METRES_PER_UNIT
 
-from .step_direct import COLOURS, GROUPS
+from ..style import GROUPS, KINDS
 
 STEP_UNIT = {"m": "M", "mm": "MM"}
 TIME_STAMP = "2000-01-01T00:00:00"  # the direct writer's, so both files are reproducible
 
 
 @dataclass(frozen=True)
-class Part:
+class NamedSolid:
+    """One leaf of the assembly: its part name, its kind (a key of :data:`style.KINDS`) and
+    its B-rep."""
+
     name: str
-    kind: str        # a key of COLOURS
+    kind: str
     solid: bd.Solid
 
 
@@ -48,15 +51,15 @@ def quiet_occt() -> None:
         printers.Value(i).SetTraceLevel(Message_Gravity.Message_Fail)
 
 
-def gridshell_assembly(parts: Iterable[Part]):
+def gridshell_assembly(parts: Iterable[NamedSolid]):
     """``cadquery.Assembly`` ``gridshell`` → beams / nodes / panels → one coloured leaf per part."""
     import cadquery as cq
 
-    colours = {kind: cq.Color(*rgb) for kind, rgb in COLOURS.items()}
-    groups = {g: cq.Assembly(name=g) for g in ("beams", "nodes", "panels")}
+    colours = {kind: cq.Color(*style.rgb) for kind, style in KINDS.items()}
+    groups = {g: cq.Assembly(name=g) for g in GROUPS}
     for part in parts:
         # the same TopoDS_Solid: build123d and cadquery share one OCP
-        groups[GROUPS[part.kind]].add(cq.Solid(part.solid.wrapped), name=part.name,
+        groups[KINDS[part.kind].group].add(cq.Solid(part.solid.wrapped), name=part.name,
                                       color=colours[part.kind])
     root = cq.Assembly(name="gridshell")
     for group in groups.values():
@@ -64,7 +67,7 @@ def gridshell_assembly(parts: Iterable[Part]):
     return root
 
 
-def write_step(parts: Iterable[Part], path: str | os.PathLike, units: str) -> int:
+def write_step(parts: Iterable[NamedSolid], path: str | os.PathLike, units: str) -> int:
     """Write ``parts`` as one assembly; returns the number of parts written."""
     from cadquery.occ_impl.assembly import toCAF
     from OCP.STEPCAFControl import STEPCAFControl_Writer

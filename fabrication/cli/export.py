@@ -4,7 +4,18 @@ from __future__ import annotations
 
 import argparse
 
-from scmc.cli import positive_float
+from .args import positive_float
+
+
+# The member sizes: positive numbers in the mesh's units, defaults given in metres.
+SIZE_OPTIONS = (
+    ("--beam-height", "H", "beam height h of family-1 beams; family-2 beams get t*h (default 0.12 m)"),
+    ("--beam-width", "W", "beam width, symmetric about the beam plane; also sizes the node "
+                          "connectors (hub radius, fin plates, clearance) (default 0.06 m)"),
+    ("--joint", "J", "joint width between neighbouring glass panels; each panel is set back by "
+                     "J/2 from every edge (default 0.02 m)"),
+    ("--glass-thickness", "T", "glass thickness in the STEP model and the schedule (default 0.012 m)"),
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -23,17 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     exp.add_argument("--out", required=True, metavar="DIR",
                      help="output folder; written next to DIR first and renamed into place, "
                           "an existing DIR is replaced only after everything succeeded")
-    exp.add_argument("--beam-height", type=positive_float, default=None, metavar="H",
-                     help="beam height h of family-1 beams; family-2 beams get t*h "
-                          "(default 0.12 m)")
-    exp.add_argument("--beam-width", type=positive_float, default=None, metavar="W",
-                     help="beam width, symmetric about the beam plane; also sizes the node "
-                          "connectors (hub radius, fin plates, clearance) (default 0.06 m)")
-    exp.add_argument("--joint", type=positive_float, default=None, metavar="J",
-                     help="joint width between neighbouring glass panels; each panel is set "
-                          "back by J/2 from every edge (default 0.02 m)")
-    exp.add_argument("--glass-thickness", type=positive_float, default=None, metavar="T",
-                     help="glass thickness in the STEP model and the schedule (default 0.012 m)")
+    for flag, metavar, text in SIZE_OPTIONS:
+        exp.add_argument(flag, type=positive_float, default=None, metavar=metavar, help=text)
     exp.add_argument("--force", action="store_true",
                      help="export even if the offset check fails; offset-check.json then "
                           "records the failing residuals (without it, a failed check writes "
@@ -46,14 +48,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="do not write gridshell.glb (the binary glTF preview)")
     exp.add_argument("--no-preview", action="store_true", help="do not render preview.png")
     exp.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
-    exp.set_defaults(func=run_export)
+    exp.set_defaults(func=run)
 
 
-def run_export(args: argparse.Namespace) -> int:
-    from scmc.io import read_scmc_mesh
+def run(args: argparse.Namespace) -> int:
+    """Check, build and write the gridshell; one summary line unless quiet."""
+    from scmc.codec import read_scmc_mesh
     from scmc.progress import Progress
 
-    from .export import STAGES, ExportOptions, export_gridshell
+    from fabrication.export import STAGES, ExportOptions, export_gridshell
 
     mesh = read_scmc_mesh(args.mesh)
     options = ExportOptions(beam_height=args.beam_height, beam_width=args.beam_width,

@@ -1,6 +1,6 @@
 """Direct STEP AP214 writer for planar polyhedral solids (ISO 10303-21 text, no OCCT).
 
-Same product tree, names, colours and units as ``step.write_step`` (cadquery's Assembly), but
+Same product tree, names, colours and units as :func:`fabrication.writers.step_cadquery.write_step` (cadquery's Assembly), but
 the entities are formatted straight from the prism arrays: OCCT's translator costs about 2 ms
 per hexahedron, which dominates an export of 16,000 parts, while formatting the ~130 entities of
 a hexahedron takes a small fraction of that. Each solid is a MANIFOLD_SOLID_BREP whose faces are
@@ -18,7 +18,8 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
-from .geometry import prism_loops
+from ..geometry import prism_loops
+from ..style import GROUPS, KINDS
 
 HEADER = """ISO-10303-21;
 HEADER;
@@ -28,13 +29,6 @@ FILE_SCHEMA(('AUTOMOTIVE_DESIGN {{ 1 0 10303 214 1 1 1 1 }}'));
 ENDSEC;
 DATA;
 """
-COLOURS = {
-    "beam-1": (0.20, 0.35, 0.65),
-    "beam-2": (0.80, 0.45, 0.15),
-    "node": (0.25, 0.25, 0.25),
-    "panel": (0.60, 0.85, 0.95),
-}
-GROUPS = {"beam-1": "beams", "beam-2": "beams", "node": "nodes", "panel": "panels"}
 SI_LENGTH = {"m": "SI_UNIT($,.METRE.)", "mm": "SI_UNIT(.MILLI.,.METRE.)"}
 
 
@@ -243,7 +237,8 @@ def _context(w: _Writer, units: str) -> dict[str, int]:
     z = w.add("DIRECTION('',(0.,0.,1.))")
     x = w.add("DIRECTION('',(1.,0.,0.))")
     ctx["ax"] = w.add(f"AXIS2_PLACEMENT_3D('',#{o},#{z},#{x})")
-    for kind, rgb in COLOURS.items():
+    for kind, style in KINDS.items():
+        rgb = style.rgb
         col = w.add(f"COLOUR_RGB('',{_r(rgb[0])},{_r(rgb[1])},{_r(rgb[2])})")
         fasc = w.add(f"FILL_AREA_STYLE_COLOUR('',#{col})")
         fas = w.add(f"FILL_AREA_STYLE('',(#{fasc}))")
@@ -264,9 +259,9 @@ def write_step_direct(parts: Iterable[tuple[str, str, np.ndarray, Sequence[Seque
     w = _Writer()
     ctx = _context(w, units)
     root = _product(w, "gridshell", ctx, [], brep=False)
-    groups = {g: _product(w, g, ctx, [], brep=False) for g in ("beams", "nodes", "panels")}
+    groups = {g: _product(w, g, ctx, [], brep=False) for g in GROUPS}
     serial = 0
-    for g in ("beams", "nodes", "panels"):
+    for g in GROUPS:
         serial += 1
         _link(w, ctx, serial, g, root, groups[g])
     styled = []
@@ -277,7 +272,7 @@ def write_step_direct(parts: Iterable[tuple[str, str, np.ndarray, Sequence[Seque
         styled.append(w.add(f"STYLED_ITEM('color',(#{ctx['style-' + kind]}),#{brep})"))
         part = _product(w, name, ctx, [brep], brep=True)
         serial += 1
-        _link(w, ctx, serial, name, groups[GROUPS[kind]], part)
+        _link(w, ctx, serial, name, groups[KINDS[kind].group], part)
         count += 1
     for chunk in range(0, len(styled), 1000):
         items = ",".join(f"#{s}" for s in styled[chunk:chunk + 1000])

@@ -19,20 +19,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from scmc.io import METRES_PER_UNIT
+from scmc.model import METRES_PER_UNIT
 
-from .geometry import oriented, polygon_area_vector, prism_loops, rowdot
-from .step_direct import COLOURS
+from ..geometry import oriented, polygon_area_vector, prism_loops, rowdot
+from ..style import GLASS_ALPHA, KINDS
 
 if TYPE_CHECKING:
     import trimesh
 
-    from scmc.io import SCMCMesh
+    from scmc.model import SCMCMesh
 
-    from .export import Gridshell
+    from ..gridshell import Gridshell
 
-MESH_NAMES = {"beam-1": "beams-F1", "beam-2": "beams-F2", "node": "nodes", "panel": "panels"}
-GLASS_ALPHA = 0.35
 # mesh +Z up to glTF +Y up: (x, y, z) -> (x, z, -y)
 Z_UP_TO_Y_UP = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
 
@@ -92,7 +90,7 @@ def _merge(parts: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.n
 
 
 def kind_triangles(mesh: SCMCMesh, shell: Gridshell) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """(vertices, triangles) per kind (a key of COLOURS), in the mesh's units and frame."""
+    """(vertices, triangles) per kind (a key of :data:`style.KINDS`), in the mesh's units and frame."""
     out = {}
     beams = shell.beams
     for fam in (1, 2):
@@ -120,7 +118,7 @@ def srgb_to_linear(c: np.ndarray) -> np.ndarray:
 def _material(kind: str):
     from trimesh.visual.material import PBRMaterial
 
-    rgb = srgb_to_linear(COLOURS[kind]).tolist()
+    rgb = srgb_to_linear(KINDS[kind].rgb).tolist()
     if kind == "panel":
         return PBRMaterial(name="glass", baseColorFactor=rgb + [GLASS_ALPHA], metallicFactor=0.0,
                            roughnessFactor=0.1, alphaMode="BLEND", doubleSided=True)
@@ -145,7 +143,7 @@ def gridshell_scene(mesh: SCMCMesh, shell: Gridshell) -> trimesh.Scene:
     for kind, (verts, tris) in kinds.items():
         part = trimesh.Trimesh(verts * scale - centre, tris, process=False, validate=False,
                                visual=TextureVisuals(material=_material(kind)))
-        name = MESH_NAMES[kind]
+        name = KINDS[kind].mesh_name
         scene.add_geometry(part, node_name=name, geom_name=name, transform=matrix)
     return scene
 

@@ -6,9 +6,9 @@ import os
 
 import numpy as np
 
-from scmc.io import SCMCMesh
+from scmc.model import SCMCMesh
 
-FAMILY_COLOURS = {1: "#3359a6", 2: "#cc7326"}
+from ..style import GLASS_ALPHA, KINDS, beam_kind
 
 
 def write_preview(mesh: SCMCMesh, panels: np.ndarray, path: str | os.PathLike) -> None:
@@ -24,8 +24,10 @@ def write_preview(mesh: SCMCMesh, panels: np.ndarray, path: str | os.PathLike) -
     V = mesh.vertices
     fig = plt.figure(figsize=(8, 6), dpi=120)
     ax = fig.add_subplot(projection="3d")
-    ax.add_collection3d(Poly3DCollection(panels, facecolors="#9fd9f2", edgecolors="none", alpha=0.35))
-    for fam, colour in FAMILY_COLOURS.items():
+    ax.add_collection3d(Poly3DCollection(panels, facecolors=KINDS["panel"].preview, edgecolors="none",
+                                         alpha=GLASS_ALPHA))
+    for fam in (1, 2):
+        colour = KINDS[beam_kind(fam)].preview
         sel = mesh.edges[mesh.family == fam]
         ax.add_collection3d(Line3DCollection(V[sel], colors=colour, linewidths=1.2,
                                              label=f"family {fam} beams"))

@@ -1,0 +1,7 @@
+"""``python -m fabrication.cli``: the same as the ``scmc-fab`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

@@ -1,0 +1,97 @@
+"""``scmc-fab generate``: solve an S-CMC mesh for an analytic CMC surface (unduloid, n-noids)."""
+
+from __future__ import annotations
+
+import argparse
+
+from .args import Parser, positive_float, positive_int
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``generate`` and its surfaces (``unduloid``, ``trinoid``, ``noid``)."""
+    gen = subparsers.add_parser("generate", help="solve an S-CMC mesh for an analytic CMC surface",
+                         description="Solve the orthogonal double circle packing of a CMC's "
+                                     "Gauss map and write the S-CMC mesh (scmc-mesh JSON + PNG).")
+    kinds = gen.add_subparsers(dest="surface", metavar="SURFACE", parser_class=Parser)
+    kinds.required = True
+    und = kinds.add_parser("unduloid", help="patch of a Delaunay unduloid centred on a bulge",
+                           description="Patch of M x N cells of step E (conformal curvature-line "
+                                       "coordinates) on the Delaunay unduloid of mean curvature 1, "
+                                       "axis z, centred on a bulge; scaled by S.")
+    und.add_argument("--neck", type=float, required=True, metavar="A",
+                     help="neck radius a of the unduloid at H = 1, in (0, 0.5)")
+    und.add_argument("--cells", type=positive_int, nargs=2, required=True, metavar=("M", "N"),
+                     help="cells along the axis (M) and around it (N)")
+    und.add_argument("--step", type=positive_float, required=True, metavar="E",
+                     help="cell size ε in conformal coordinates (radians around the axis)")
+    und.add_argument("--scale", type=positive_float, default=1.0, metavar="S",
+                     help="scale factor s to real units: mean curvature becomes 1/s (default 1)")
+    und.add_argument("--units", choices=("m", "mm"), default="m", help="length unit (default m)")
+    und.add_argument("--t", type=float, default=None, metavar="T", dest="t",
+                     help="ODCP constant t >= 1 (default sqrt(1 + q step^2), q = a - a^2, which "
+                          "matches the smooth unduloid)")
+    und.add_argument("--sheet", choices=("plus", "minus"), default="plus",
+                     help="which S-CMC mesh to write: M+ (synclastic, default) or M-")
+    und.add_argument("-o", "--output", required=True, metavar="MESH.json",
+                     help="output scmc-mesh file; a PNG preview is written next to it")
+    und.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
+    und.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    und.set_defaults(func=run_unduloid)
+    tri = kinds.add_parser("trinoid", help="S-CMC trinoid with three planar ends (the paper's Fig. 1)",
+                           description="S-CMC trinoid: a fundamental piece between two symmetry "
+                                       "planes with one planar end is solved and reflected into the "
+                                       "whole surface (two valence-6 umbilics on the 3-fold axis).")
+    _noid_options(tri)
+    tri.set_defaults(func=run_noid, ends=3)
+    noid = kinds.add_parser("noid", help="S-CMC n-noid with n planar ends (valence-2n umbilics)",
+                            description="Like 'trinoid' for any number of ends n >= 2 (n = 4: "
+                                        "valence-8 umbilics).")
+    noid.add_argument("--ends", type=positive_int, default=4, metavar="N",
+                      help="number of ends n >= 2 (default 4)")
+    _noid_options(noid)
+    noid.set_defaults(func=run_noid)
+
+
+def _noid_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cells", type=positive_int, nargs=2, default=[8, 16], metavar=("M", "K"),
+                   help="cells of the fundamental piece: M from the umbilic to the end, K around "
+                        "the end from the top to the bottom umbilic (default 8 16)")
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--end-angle", type=float, default=None, metavar="DEG",
+                      help="angular radius of each end in the Gauss image, i.e. the angle between "
+                           "the end plane and the surface normals along the end (default 30); "
+                           "t is then solved for")
+    size.add_argument("--t", type=float, default=None, metavar="T", dest="t",
+                      help="ODCP constant t > 1 instead of the end angle, which is then solved for")
+    p.add_argument("--scale", type=positive_float, default=1.0, metavar="S",
+                   help="scale factor s to real units: mean curvature becomes 1/s (default 1)")
+    p.add_argument("--units", choices=("m", "mm"), default="m", help="length unit (default m)")
+    p.add_argument("--half", action="store_true",
+                   help="keep the part above the equator: a dome on the plane z = 0 with one "
+                        "umbilic node at its top (K must be even)")
+    p.add_argument("-o", "--output", required=True, metavar="MESH.json",
+                   help="output scmc-mesh file; a PNG preview is written next to it")
+    p.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+
+
+def run_noid(args: argparse.Namespace) -> int:
+    """Solve and write an n-noid (trinoid for 3 ends)."""
+    from scmc.noid import generate_noid_file
+
+    end_angle = 30.0 if args.end_angle is None and args.t is None else args.end_angle
+    generate_noid_file(args.output, n_ends=args.ends, cells=tuple(args.cells), end_angle=end_angle,
+                       t=args.t, scale=args.scale, units=args.units, half=args.half,
+                       preview=not args.no_preview, progress=not args.quiet)
+    return 0
+
+
+def run_unduloid(args: argparse.Namespace) -> int:
+    """Solve and write an unduloid patch."""
+    from scmc.pipeline import generate_unduloid_file
+
+    generate_unduloid_file(neck=args.neck, cells=tuple(args.cells), step=args.step,
+                           scale=args.scale, units=args.units, branch=args.sheet, t=args.t,
+                           output=args.output, preview=not args.no_preview,
+                           progress=not args.quiet)
+    return 0

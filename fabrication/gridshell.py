@@ -1,0 +1,113 @@
+"""The gridshell model: every beam, node connector and glass panel of an S-CMC mesh as a prism.
+
+``build_gridshell`` derives the member sizes (:mod:`fabrication.geometry`), the beam and node
+prisms and the glass panels (:mod:`fabrication.panels`) lifted clear of all steel; the writers
+(:mod:`fabrication.writers`) read this model, never each other.
+
+Side convention (``docs/method.md``, "Orthotropic edge offset"): G points to the convex side of
+M+, so the glass goes on the +G side and the beams inside, between M and M − hG; the edge-line
+distances are the same h and t·h as for M + hG.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from scmc.errors import SCMCError
+from scmc.model import SCMCMesh
+
+from .geometry import (BeamSet, NodeSet, Sizes, beam_prisms, connector_sizes, node_prisms, rowdot,
+                       vertex_solid_points)
+from .panels import FacePlanes, PanelOutline, face_planes, outlines_from, setback_polygons
+from .style import beam_kind, beam_name, node_name, panel_name
+
+
+@dataclass(frozen=True)
+class Gridshell:
+    """All parts as prisms (mesh units), before any B-rep is made."""
+
+    sizes: Sizes
+    beams: BeamSet
+    nodes: NodeSet
+    planes: FacePlanes
+    panel_polys: np.ndarray     # (F, 4, 3) set-back outlines in the face planes
+    glass_base: np.ndarray      # (F, 4, 3) underside of the glass
+    glass_offset: np.ndarray    # (F, 3)
+    glass_setback: float        # distance of the glass underside from the face planes
+    outlines: list[PanelOutline]
+
+
+def build_gridshell(mesh: SCMCMesh, sizes_in: dict[str, float], force: bool = False) -> Gridshell:
+    """Every beam, node and panel prism for the resolved sizes (mesh units).
+
+    Faces must be tangential (S-CMC); with ``force`` a misfit is tolerated and the panels use
+    the least-squares incircle."""
+    sizes = connector_sizes(mesh, sizes_in["beam_height"], sizes_in["beam_width"], side=-1)
+    beams = beam_prisms(mesh, sizes)
+    nodes = node_prisms(mesh, sizes)
+    planes = face_planes(mesh, glass_side=-sizes.side)
+    if not force and np.any(planes.residual > 1e-6):
+        f = int(np.argmax(planes.residual))
+        raise SCMCError(f"face {f} has no incircle (misfit {planes.residual[f]:.2e} of its edge "
+                        "length): not an S-CMC mesh")
+    joint = sizes_in["joint"]
+    polys = setback_polygons(mesh, planes, joint / 2)
+    setback = glass_setback(mesh, planes, vertex_solid_points(beams, nodes, mesh)) + sizes_in["glass_gap"]
+    thick = sizes_in["glass_thickness"]
+    check_glass_joints(mesh, planes, setback + thick, joint / 2)
+    base = polys + setback * planes.normal[:, None]
+    return Gridshell(sizes=sizes, beams=beams, nodes=nodes, planes=planes, panel_polys=polys,
+                     glass_base=base, glass_offset=thick * planes.normal, glass_setback=setback,
+                     outlines=outlines_from(mesh, planes, polys, joint))
+
+
+def glass_setback(mesh: SCMCMesh, planes: FacePlanes, vertex_points: list[np.ndarray]) -> float:
+    """Largest height, over all faces, of any steel corner at a face's nodes above its plane.
+
+    Beams and connectors are convex prisms (or star prisms whose corners bound them), so the
+    glass underside clears all steel attached to a face once it lies above every such corner.
+    """
+    worst = 0.0
+    for f, loop in enumerate(planes.loops):
+        pts = np.concatenate([vertex_points[v] for v in loop])
+        h = (pts - mesh.vertices[loop[0]]) @ planes.normal[f]
+        worst = max(worst, float(h.max()))
+    return worst
+
+
+def check_glass_joints(mesh: SCMCMesh, planes: FacePlanes, top: float, half_joint: float) -> None:
+    """Neighbouring panels must not touch where the surface folds towards the glass.
+
+    Two panels lifted to height ``top`` over faces folding by φ towards the glass side come
+    top·tan(φ/2) closer to the shared edge; that must stay below the half joint.
+    """
+    keys = np.sort(np.stack([planes.loops, np.roll(planes.loops, -1, axis=1)], -1), -1).reshape(-1, 2)
+    face_of = np.repeat(np.arange(mesh.n_faces), 4)
+    order = np.lexsort((keys[:, 1], keys[:, 0]))
+    k, fo = keys[order], face_of[order]
+    same = np.all(k[1:] == k[:-1], axis=1)
+    fa, fb = fo[:-1][same], fo[1:][same]
+    na, nb = planes.normal[fa], planes.normal[fb]
+    rise = rowdot(mesh.vertices[mesh.faces[fb]].mean(axis=1) - mesh.vertices[k[:-1][same][:, 0]], na)
+    phi = np.arccos(np.clip(rowdot(na, nb), -1, 1))
+    need = np.where(rise > 0, top * np.tan(phi / 2), 0.0)
+    if need.size and need.max() >= half_joint:
+        i = int(np.argmax(need))
+        raise SCMCError(f"glass panels P{fa[i]} and P{fb[i]} would touch over their shared edge "
+                        f"(fold {math.degrees(phi[i]):.1f}°); use a wider --joint")
+
+
+def gridshell_parts(mesh: SCMCMesh, shell: Gridshell) -> Iterator[tuple[str, str, np.ndarray, np.ndarray]]:
+    """(name, kind, base, offset) of every part, beams first, then nodes, then panels."""
+    b = shell.beams
+    for e in range(mesh.n_edges):
+        fam = int(mesh.family[e])
+        yield beam_name(e, fam), beam_kind(fam), b.base[e], b.offset[e]
+    for v in range(mesh.n_vertices):
+        yield node_name(v), "node", shell.nodes.base[v], shell.nodes.offset[v]
+    for f in range(mesh.n_faces):
+        yield panel_name(f), "panel", shell.glass_base[f], shell.glass_offset[f]

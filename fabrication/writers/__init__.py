@@ -1,0 +1,1 @@
+"""One module per output format, each over the gridshell model; writers never import each other."""
