@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -17,9 +18,9 @@ from .codec import mesh_json_text
 from .discrete import Branch, discrete_gauss_map, scmc_mesh
 from .errors import SCMCError
 from .gauss_map import boundary_angles, initial_radii
-from .layout import layout_on_sphere
+from .layout import SphereLayout, layout_on_sphere
 from .model import SCMCMesh
-from .odcp import ODCPOptions, solve_odcp
+from .odcp import ODCPOptions, ODCPResult, solve_odcp
 from .progress import Progress
 from .solution import Solution
 from .staging import output_path, staged_outputs
@@ -55,23 +56,8 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
     gauss = discrete_gauss_map(layout.vertex_centres, packing.R_vertex)
     X, rho, mismatch = timed("mesh_s", f"discrete Gauss map and M{'+' if branch == 'plus' else '-'}",
                              scmc_mesh, net.mesh, gauss, packing, branch)
-    X = np.asarray(X, float) * scale
-    # Place M on its smooth counterpart: the surface itself for M+, and for M− the point
-    # reflection of the parallel surface f − n (M− is a translate of −(M+ − G), Prop. 3),
-    # which for an unduloid is the neck region of the same surface.
-    smooth = net.points if branch == "plus" else net.minus_points
-    if smooth is None:
-        smooth = -(net.points - net.normals)
-    X += (smooth * scale).mean(axis=0) - X.mean(axis=0)
-    deviation = _deviation(net, X, scale) if branch == "plus" or net.minus_points is not None else None
-    if deviation is not None:
-        X += deviation["shift"]          # the best translation: the file is where it fits
-    solver = {"iterations": odcp.iterations, "residual": odcp.residual_history[-2]
-              if options.polish else odcp.residual,
-              "residual_polished": odcp.residual if options.polish else None,
-              "residual_history": odcp.residual_history, "line_search_steps": odcp.step_history,
-              "layout_closure": layout.closure, "layout_frame_closure": layout.frame_closure,
-              "alignment_rms": layout.alignment_rms, "edge_closure": mismatch}
+    X, deviation = _placed(net, np.asarray(X, float) * scale, scale, branch)
+    solver = _solver_figures(odcp, layout, mismatch, options.polish)
     mesh = SCMCMesh(vertices=X, faces=net.mesh.faces.copy(), edges=net.mesh.edges.copy(),
                     family=net.mesh.family.copy(), gauss=np.asarray(gauss, float),
                     sphere_radius=np.asarray(rho, float) * scale,
@@ -84,6 +70,36 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
                    {k: v for k, v in deviation.items() if k not in ("per_vertex", "shift")})
     sol.record_meta()
     return sol
+
+
+def _placed(net: CurvatureNet, X: np.ndarray, scale: float,
+            branch: Branch) -> tuple[np.ndarray, dict[str, Any] | None]:
+    """M moved onto its smooth counterpart, and its deviation from it where that is known.
+
+    The counterpart is the surface itself for M+, and for M− the point reflection of the
+    parallel surface f − n (M− is a translate of −(M+ − G), Prop. 3), which for an unduloid is
+    the neck region of the same surface. The centroids are matched, then the best translation
+    found by :func:`_deviation` is applied: the file is where it fits.
+    """
+    smooth = net.points if branch == "plus" else net.minus_points
+    if smooth is None:
+        smooth = -(net.points - net.normals)
+    X = X + ((smooth * scale).mean(axis=0) - X.mean(axis=0))
+    deviation = _deviation(net, X, scale) if branch == "plus" or net.minus_points is not None else None
+    if deviation is not None:
+        X += deviation["shift"]
+    return X, deviation
+
+
+def _solver_figures(odcp: ODCPResult, layout: SphereLayout, mismatch: float,
+                    polished: bool) -> dict[str, Any]:
+    """The ``solver`` entry of ``meta``: Newton history, layout and edge closure."""
+    return {"iterations": odcp.iterations, "residual": odcp.residual_history[-2]
+            if polished else odcp.residual,
+            "residual_polished": odcp.residual if polished else None,
+            "residual_history": odcp.residual_history, "line_search_steps": odcp.step_history,
+            "layout_closure": layout.closure, "layout_frame_closure": layout.frame_closure,
+            "alignment_rms": layout.alignment_rms, "edge_closure": mismatch}
 
 
 def _deviation(net: CurvatureNet, X: np.ndarray, scale: float) -> dict[str, Any] | None:
@@ -138,7 +154,8 @@ def generate_unduloid_file(neck: float, cells: tuple[int, int], step: float, out
     return sol
 
 
-def write_mesh_outputs(mesh: SCMCMesh, out: Path, prog: Progress, preview: Any) -> None:
+def write_mesh_outputs(mesh: SCMCMesh, out: Path, prog: Progress,
+                       preview: Callable[[Path], None] | None) -> None:
     """The scmc-mesh file and (if ``preview`` is a writer) the PNG next to it, staged
     together: either both appear or neither. A mesh that fails its own invariants (a
     degenerate net: t at 1 for M−, a nearly cylindrical patch) is refused, not written."""

@@ -66,8 +66,8 @@ def test_exchange_shapes_both_ways():
 def test_prism_solid_usable_by_both():
     """fabrication.brep builds the topology with raw OCP and hands out a build123d.Solid whose
     TopoDS_Solid is a first-class shape in cadquery too."""
-    np = pytest.importorskip("numpy")
     import build123d as bd
+    import numpy as np
     import cadquery as cq
 
     from fabrication.brep import bounds, prism_solid

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from scmc.errors import ConvergenceError, SCMCError
+from scmc.errors import ConvergenceError
 from scmc.gauss_map import boundary_angles, initial_radii
 from scmc.odcp import angle_targets, gamma_from_radius, residual_and_jacobian, solve_odcp, theta
 from scmc.surfaces.unduloid import unduloid_patch
@@ -70,5 +70,8 @@ def test_inconsistent_boundary_angles_are_reported():
     net = unduloid_patch(0.3, (8, 8), 0.08)
     phi = boundary_angles(net.mesh, net.normals)
     phi[net.mesh.is_boundary_vertex] *= 1.8      # far from any packing of this net
-    with pytest.raises(SCMCError, match="boundary angle|did not converge|collapsing|singular"):
-        solve_odcp(net.mesh, net.t, phi, initial_radii(net.mesh, net.normals)).require()
+    res = solve_odcp(net.mesh, net.t, phi, initial_radii(net.mesh, net.normals))
+    # the line search stalls far from a solution: Newton's failure, naming the boundary angles
+    assert not res.success and res.residual > 1.0
+    with pytest.raises(ConvergenceError, match="did not converge .* the boundary angles are inconsistent"):
+        res.require()
