@@ -172,48 +172,60 @@ def _end_planes(piece: NoidPiece, full: Assembled, half: bool) -> list[dict[str,
             for g, e in zip(group[:piece.n_ends], ends[:piece.n_ends])]
 
 
-def _solve_noid_piece(piece: NoidPiece, phi: np.ndarray, closes: Any, t: float | None,
+def _solve_noid_piece(piece: NoidPiece, phi: np.ndarray, closes: ExtraConditions, t: float | None,
                       tilted: bool) -> BoundaryResult:
-    """Boundary solve of the piece; when the direct solve fails, continuation from t ≈ 1
-    (near the orthogonal circle pattern every packing of the net exists)."""
-    mesh = piece.mesh
-    end = piece.sides["end"]
-    root = piece.corners["U_top"]
-    r0 = initial_radii(mesh, piece.start_normals)
+    """Boundary solve of the piece: t and ψ both free (tilted ends), t free (ψ given), or ψ
+    free (t given)."""
     if tilted:      # both t and ψ solved: start from the untilted solution's t
-        try:
-            return solve_planar_boundaries(mesh, 1.0005, phi, [PlanarBoundary(end, piece.end_normal,
-                                           piece.end_offset)], r0, root=root, extra=closes, n_extra=2,
-                                           free_t=True, free_offsets=True)
-        except SCMCError as exc:
-            raise SCMCError(f"no S-CMC {piece.n_ends}-noid with this end tilt on {piece.cells[0]} x "
-                            f"{piece.cells[1]} cells ({exc}); try a smaller tilt or other cells") from None
+        return _solve_with_free_t(piece, phi, closes, 2, True, "this end tilt",
+                                  "try a smaller tilt or other cells")
     if t is None:   # ψ given, t solved
-        try:
-            return solve_planar_boundaries(mesh, 1.0005, phi, [PlanarBoundary(end, piece.end_normal,
-                                           piece.end_offset)], r0, root=root, extra=closes, n_extra=1,
-                                           free_t=True)
-        except SCMCError as exc:
-            raise SCMCError(
-                f"no S-CMC {piece.n_ends}-noid with end angle {np.degrees(np.arccos(piece.end_offset)):.4g}° "
-                f"on {piece.cells[0]} x {piece.cells[1]} cells ({exc}); try --t instead, or change "
-                "the end angle or the cells") from None
+        return _solve_with_free_t(piece, phi, closes, 1, False,
+                                  f"end angle {np.degrees(np.arccos(piece.end_offset)):.4g}°",
+                                  "try --t instead, or change the end angle or the cells")
+    return _solve_at_t(piece, phi, closes, t)
+
+
+def _end_plane(piece: NoidPiece, offset: float) -> list[PlanarBoundary]:
+    return [PlanarBoundary(piece.sides["end"], piece.end_normal, offset)]
+
+
+def _no_noid(piece: NoidPiece, condition: str, reason: Exception | None, hint: str) -> SCMCError:
+    return SCMCError(f"no S-CMC {piece.n_ends}-noid with {condition} on {piece.cells[0]} x "
+                     f"{piece.cells[1]} cells ({reason}); {hint}")
+
+
+def _solve_with_free_t(piece: NoidPiece, phi: np.ndarray, closes: ExtraConditions, n_extra: int,
+                       free_offsets: bool, condition: str, hint: str) -> BoundaryResult:
+    """t solved (and the end plane's offset if ``free_offsets``), starting from t = 1.0005."""
+    try:
+        return solve_planar_boundaries(piece.mesh, 1.0005, phi, _end_plane(piece, piece.end_offset),
+                                       initial_radii(piece.mesh, piece.start_normals),
+                                       root=piece.corners["U_top"], extra=closes, n_extra=n_extra,
+                                       free_t=True, free_offsets=free_offsets)
+    except SCMCError as exc:
+        raise _no_noid(piece, condition, exc, hint) from None
+
+
+def _solve_at_t(piece: NoidPiece, phi: np.ndarray, closes: ExtraConditions, t: float) -> BoundaryResult:
+    """ψ solved for the given t; when the direct solve fails, continuation from t ≈ 1 (near
+    the orthogonal circle pattern every packing of the net exists)."""
     steps = [t] if t - 1.0 < 2e-4 else [1.0 + (t - 1.0) * f for f in (0.05, 0.25, 0.5, 0.75, 1.0)]
-    offset = piece.end_offset
+    r0 = initial_radii(piece.mesh, piece.start_normals)
     last: Exception | None = None
     for attempt in ([t], steps):
-        phi_k, r_k, off_k = phi, r0, offset
+        phi_k, r_k, off_k = phi, r0, piece.end_offset
         try:
             for t_k in attempt:
-                br = solve_planar_boundaries(mesh, t_k, phi_k, [PlanarBoundary(end, piece.end_normal, off_k)],
-                                             r_k, root=root, extra=closes, n_extra=1, free_offsets=True)
+                br = solve_planar_boundaries(piece.mesh, t_k, phi_k, _end_plane(piece, off_k), r_k,
+                                             root=piece.corners["U_top"], extra=closes, n_extra=1,
+                                             free_offsets=True)
                 phi_k, off_k = br.boundary_angles, float(br.offsets[0])
                 r_k = br.odcp.packing.r_all
             return br
         except SCMCError as exc:
             last = exc
-    raise SCMCError(f"no S-CMC {piece.n_ends}-noid with t = {t:.8g} on {piece.cells[0]} x "
-                    f"{piece.cells[1]} cells ({last}); try a t closer to 1 or other cells") from None
+    raise _no_noid(piece, f"t = {t:.8g}", last, "try a t closer to 1 or other cells") from None
 
 
 def _upper_half(piece: NoidPiece, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

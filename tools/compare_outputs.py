@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import filecmp
+import hashlib
 import json
 import os
 import re
@@ -69,6 +70,9 @@ CASES: list[tuple[str, list[str]]] = [
     ("error-neck", ["generate", "unduloid", "--neck", "0.7", "--cells", "4", "4", "--step", "0.1",
                     "-o", "{out}/bad.json", "-q"]),
     ("error-nest-sheet", ["nest", "{out}/u12-fab", "--sheet", "10x10", "--out", "{out}/nest-bad", "-q"]),
+    # failed solves: the ODCP's reason inside the generator's line
+    ("error-trinoid-cells", ["generate", "trinoid", "--cells", "12", "16", "-o", "{out}/bad.json", "-q"]),
+    ("error-trinoid-t", ["generate", "trinoid", "--t", "1.01", "-o", "{out}/bad.json", "-q"]),
 ]
 # Fields of ``meta`` that measure wall-clock time.
 TIMING_KEYS = ("timings_s",)
@@ -157,16 +161,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--python", default=sys.executable, help="interpreter with the dependencies")
     parser.add_argument("--keep", metavar="DIR", default=None,
                         help="keep both output trees in DIR (ref/, new/); a DIR/ref built for the "
-                             "same revision is reused")
+                             "same revision and cases is reused")
     args = parser.parse_args(argv)
     rev = subprocess.run(["git", "rev-parse", "--verify", args.ref + "^{commit}"], cwd=ROOT,
                          capture_output=True, text=True, check=True).stdout.strip()
     base = Path(args.keep).resolve() if args.keep else Path(tempfile.mkdtemp(prefix="scmc-compare-"))
     base.mkdir(parents=True, exist_ok=True)
     ref_out, new_out = base / "ref", base / "new"
-    stamp = base / "ref.revision"
+    stamp, key = base / "ref.revision", f"{rev} {hashlib.sha256(repr(CASES).encode()).hexdigest()[:16]}"
     try:
-        if not (ref_out.is_dir() and stamp.is_file() and stamp.read_text().strip() == rev):
+        if not (ref_out.is_dir() and stamp.is_file() and stamp.read_text().strip() == key):
             shutil.rmtree(ref_out, ignore_errors=True)
             checkout = Path(tempfile.mkdtemp(prefix="scmc-ref-")) / "tree"
             subprocess.run(["git", "worktree", "add", "--detach", str(checkout), rev], cwd=ROOT,
@@ -178,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
                 subprocess.run(["git", "worktree", "remove", "--force", str(checkout)], cwd=ROOT,
                                check=False, capture_output=True)
                 shutil.rmtree(checkout.parent, ignore_errors=True)
-            stamp.write_text(rev + "\n")
+            stamp.write_text(key + "\n")
         else:
             print(f"reference {rev[:10]}: reusing {ref_out}")
         shutil.rmtree(new_out, ignore_errors=True)
