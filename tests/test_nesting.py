@@ -108,7 +108,9 @@ def test_sparrow_layout_is_valid(parts, nested):
     originals = {p.name: p.outline for p in parts}
     assert_valid(outlines_of(nested), originals, SHEET, 10.0)
     assert layout_problems(nested) == []
-    assert nested.n_sheets >= nested.lower_bound
+    # 1.67 sheets of panels up to 1.2 m²: the area bound (2) would need 84 % on both sheets,
+    # the shelf layout takes 3; the fixed budget makes 3 the one outcome on any machine.
+    assert (nested.lower_bound, nested.n_sheets) == (2, 3), nested.summary()
 
 
 def test_baseline_layout_is_valid_and_not_better(parts, nested):
@@ -198,20 +200,19 @@ def test_default_dome_nests_within_two_of_the_area_bound():
 
     mesh, _ = generate_noid(half=True, scale=8.0)
     dome = [make_part(p.name, p.outline_mm) for p in panel_outlines(mesh, joint=0.02)]
-    from fabrication.nesting.solver import _plan_budget
+    from fabrication.nesting.search import plan_budget
 
-    planned = _plan_budget(dome, SHEET, NestingOptions(), 0.0).evals_per_part
+    planned = plan_budget(dome, SHEET, NestingOptions(), 0.0).evals_per_part
     res = nest_panels(dome, SHEET, NestingOptions(time_limit=600.0, evaluations=planned))
     assert not res.diagnostics, res.diagnostics
     assert_valid(outlines_of(res), {p.name: p.outline for p in dome}, SHEET, 10.0)
     assert res.lower_bound == 18 and shelf_nest(dome, SHEET).n_sheets == 24
-    assert res.n_sheets <= 20, res.summary()
+    assert res.n_sheets == 20, res.summary()
     assert res.utilisation > 0.86
 
 
 def test_unduloid_gridshell_meets_bounds():
-    pytest.importorskip("scmc.pipeline")
-    panels_mod = pytest.importorskip("fabrication.panels")
+    import fabrication.panels as panels_mod
     from scmc.pipeline import generate_unduloid
 
     mesh, _ = generate_unduloid(0.3, (12, 8), 0.1, scale=10)
@@ -219,8 +220,7 @@ def test_unduloid_gridshell_meets_bounds():
     res = nest_panels(gparts, SHEET, NestingOptions(time_limit=30.0, evaluations=8000))
     base = shelf_nest(gparts, SHEET)
     assert_valid(outlines_of(res), {p.name: p.outline for p in gparts}, SHEET, 10.0)
-    assert res.n_sheets <= base.n_sheets
-    assert res.n_sheets <= res.lower_bound + 1
+    assert res.n_sheets == base.n_sheets == res.lower_bound == 3, res.summary()  # the area bound
 
 
 def test_thousand_panels_within_time_limit():
@@ -234,7 +234,6 @@ def test_thousand_panels_within_time_limit():
 
 
 def test_cli_on_mesh(tmp_path):
-    pytest.importorskip("fabrication.panels")
     from scmc.io import write_scmc_mesh
     from scmc.pipeline import generate_unduloid
 
@@ -249,7 +248,6 @@ def test_cli_on_mesh(tmp_path):
 
 def test_mesh_in_millimetres_gets_the_metre_joint(tmp_path):
     """The default joint is 0.02 m whatever the mesh's units, not 0.02 mesh units."""
-    pytest.importorskip("fabrication.panels")
     from dataclasses import replace
 
     from fabrication.panels import panel_outlines

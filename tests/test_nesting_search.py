@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
 
 from fabrication.nesting import NestingOptions, Sheet, layout_problems, make_part
-from fabrication.nesting import solver
+from fabrication.nesting import search
+from fabrication.nesting.search import Budget, Frame, Group, Search
 from fabrication.nesting.model import NestingResult, SheetLayout
 
 
@@ -21,7 +23,7 @@ def square(name: str, side: float, at: float = 0.0):
 def test_top_up_respects_room_and_order():
     pool = [square(f"S{i}", s) for i, s in enumerate([500, 300, 900, 200, 400, 100])]
     room = 0.5e6
-    chosen = solver._top_up(pool, [1], room)
+    chosen = search.top_up(pool, [1], room)
     assert chosen[0] == 1  # the base comes first and stays
     assert sum(pool[i].area for i in chosen) <= room
     assert chosen == [1, 0, 3, 5]  # pool order, skipping what no longer fits (900, 400)
@@ -33,21 +35,21 @@ def test_top_up_respects_room_and_order():
 def test_next_targets_stay_inside_the_bracket():
     inf = math.inf
     # all fitted: at least a half step up, further when the strip left free length
-    assert min(solver._next_targets(0.80, inf, 0.01, 0.79, inf)) == pytest.approx(0.82)
-    assert min(solver._next_targets(0.50, inf, 0.01, 0.90, inf)) == pytest.approx(0.90)
-    assert max(solver._next_targets(0.95, inf, 0.01, 1.20, inf)) <= solver._MAX_TARGET
+    assert min(search.next_targets(0.80, inf, 0.01, 0.79, inf)) == pytest.approx(0.82)
+    assert min(search.next_targets(0.50, inf, 0.01, 0.90, inf)) == pytest.approx(0.90)
+    assert max(search.next_targets(0.95, inf, 0.01, 1.20, inf)) <= search.MAX_TARGET
     # all overflowed: at least a half step down, further by the overflow
-    assert max(solver._next_targets(0.0, 0.90, 0.01, 0.0, 0.91)) == pytest.approx(0.88)
-    assert max(solver._next_targets(0.0, 0.90, 0.01, 0.0, 0.60)) == pytest.approx(0.60)
-    assert min(solver._next_targets(0.0, 0.05, 0.01, 0.0, 0.01)) > 0.0
-    inside = solver._next_targets(0.80, 0.86, 0.01, 0.8, 0.9)
+    assert max(search.next_targets(0.0, 0.90, 0.01, 0.0, 0.91)) == pytest.approx(0.88)
+    assert max(search.next_targets(0.0, 0.90, 0.01, 0.0, 0.60)) == pytest.approx(0.60)
+    assert min(search.next_targets(0.0, 0.05, 0.01, 0.0, 0.01)) > 0.0
+    inside = search.next_targets(0.80, 0.86, 0.01, 0.8, 0.9)
     assert len(inside) == 2 and all(0.80 < t < 0.86 for t in inside)
-    assert solver._next_targets(0.850, 0.855, 0.01, 0.86, 0.85) == []
+    assert search.next_targets(0.850, 0.855, 0.01, 0.86, 0.85) == []
 
 
 def test_anchor_moves_only_the_largest_part():
     pool = [square(f"S{i}", s) for i, s in enumerate([300, 700, 200, 700, 500])]
-    out = solver._anchored(pool)
+    out = search.anchored(pool)
     assert out[0].name == "S3"  # the largest; of equal ones the last by name
     assert [p.name for p in out[1:]] == ["S0", "S1", "S2", "S4"]
 
@@ -55,25 +57,25 @@ def test_anchor_moves_only_the_largest_part():
 def test_ejecta_bounds():
     sheet_parts = [square(f"s{i}", 400) for i in range(12)] + [square("m", 800)]
     big = square("B", 900)
-    give = solver._ejecta(sheet_parts, big)
+    give = search.ejecta(sheet_parts, big)
     area = sum(p.area for p in give)
-    assert solver._SWAP_SHARE * big.area <= area <= big.area
+    assert search.SWAP_SHARE * big.area <= area <= big.area
     assert all(p.area <= big.area / 2 for p in give)
     assert "m" not in {p.name for p in give}  # 0.64 m² is more than half of 0.81 m²
-    assert solver._ejecta([square("a", 400)], big) == []  # not enough small parts
+    assert search.ejecta([square("a", 400)], big) == []  # not enough small parts
 
 
 def _frame_budget(sheet: Sheet, options: NestingOptions):
-    frame = solver._Frame.of(sheet, options)
+    frame = Frame.of(sheet, options)
     frame.boxes = None
-    budget = solver._Budget(3000, 5.0, time.perf_counter() + 120.0)
+    budget = Budget(3000, 5.0, time.perf_counter() + 120.0)
     return frame, budget
 
 
 def _trial_for(parts, frame, options, budget):
-    trial, _, _ = solver._solve(parts, frame, options, budget, seed=1)
-    assert trial is not None and trial.complete
-    return solver._Group(list(parts), trial)
+    run = search.solve_strip(parts, frame, options, budget, seed=1)
+    assert run.trial is not None and run.trial.complete
+    return Group(list(parts), run.trial)
 
 
 def test_plan_swaps_a_part_whose_move_failed():
@@ -83,13 +85,13 @@ def test_plan_swaps_a_part_whose_move_failed():
     big = square("B", 900)
     groups = [_trial_for(small, frame, options, budget), _trial_for([big], frame, options, budget)]
     usable = frame.usable_area
-    plain = solver._plan_moves(groups[:1], [big], set(), set(), usable)
+    plain = search.plan_moves(groups[:1], [big], set(), set(), usable)
     assert len(plain) == 1 and plain[0].add == [big] and plain[0].give == []
-    swap = solver._plan_moves(groups[:1], [big], set(), {"B"}, usable)
+    swap = search.plan_moves(groups[:1], [big], set(), {"B"}, usable)
     assert swap[0].add == [big] and len(swap[0].give) == 4  # 4 × 0.16 ≥ 0.6 × 0.81 m²
 
 
-def test_absorb_with_swap_leaves_a_valid_layout(monkeypatch):
+def test_absorb_with_swap_leaves_a_valid_layout():
     """Fail the first plain move on purpose: the big part is then swapped for small ones,
     which the next round moves; one sheet remains, holding every part exactly once."""
     sheet, options = Sheet(2040.0, 2040.0, 20.0), NestingOptions(spacing=10.0)
@@ -97,17 +99,16 @@ def test_absorb_with_swap_leaves_a_valid_layout(monkeypatch):
     small = [square(f"s{i}", 400, 500 * i) for i in range(12)]
     big = square("B", 900)
     groups = [_trial_for(small, frame, options, budget), _trial_for([big], frame, options, budget)]
-    real, calls = solver._solve, []
+    calls = []
 
     def flaky(subset, *args, **kwargs):
         calls.append({p.name for p in subset})
         if len(calls) == 1:
-            return None, math.inf, False
-        return real(subset, *args, **kwargs)
+            return search.StripRun(None, math.inf, False)
+        return search.solve_strip(subset, *args, **kwargs)
 
-    monkeypatch.setattr(solver, "_solve", flaky)
-    with solver.ThreadPoolExecutor(1) as executor:
-        solver._absorb_last(groups, frame, options, budget, executor)
+    with ThreadPoolExecutor(1) as executor:
+        search.absorb_last(groups, Search(frame, options, budget, executor, solve=flaky))
     assert len(calls) >= 3
     swap_subset = calls[1]
     assert "B" in swap_subset and len(swap_subset) == 12 - 4 + 1  # gave 4 small, took B
@@ -132,9 +133,10 @@ def test_bracket_search_reaches_the_density_of_a_tight_set():
     pool = [square(f"a{i}", 600) for i in range(9)] + \
         [square(f"b{i}", float(s)) for i, s in enumerate(rng.uniform(150, 250, 12))]
     pool = [pool[i] for i in rng.permutation(len(pool))]
-    with solver.ThreadPoolExecutor(2) as executor:
-        trial, solves, _, reached = solver._fill_one(solver._anchored(pool), frame, options,
-                                                    budget, 0.5, 3, executor)
+    with ThreadPoolExecutor(2) as executor:
+        fill = search.fill_sheet(search.anchored(pool), Search(frame, options, budget, executor),
+                                 0.5, 3)
+    trial, reached = fill.trial, fill.reached
     # the bracket rose from the first guess (0.5) to well above it
     assert reached > 0.7, reached
     # the layout returned is feasible on the sheet as it stands
@@ -146,19 +148,18 @@ def test_bracket_search_reaches_the_density_of_a_tight_set():
     assert layout_problems(result) == []
 
 
-def test_bracket_never_solves_a_set_twice(monkeypatch):
+def test_bracket_never_solves_a_set_twice():
     """Parts far larger than the bracket's tolerance: the thirds of a narrow bracket give the
     same set as the one known to fit, which must not be solved again."""
     sheet, options = Sheet(1880.0, 1880.0, 20.0), NestingOptions(spacing=10.0)
     frame, budget = _frame_budget(sheet, options)
     pool = [square(f"a{i}", 600) for i in range(12)]
-    seen, real = [], solver._solve
+    seen = []
 
     def counting(subset, *args, **kwargs):
         seen.append(frozenset(p.name for p in subset))
-        return real(subset, *args, **kwargs)
+        return search.solve_strip(subset, *args, **kwargs)
 
-    monkeypatch.setattr(solver, "_solve", counting)
-    with solver.ThreadPoolExecutor(2) as executor:
-        solver._fill_one(pool, frame, options, budget, 0.5, 3, executor)
+    with ThreadPoolExecutor(2) as executor:
+        search.fill_sheet(pool, Search(frame, options, budget, executor, solve=counting), 0.5, 3)
     assert len(seen) == len(set(seen)), seen
