@@ -1,24 +1,39 @@
-"""Nesting benchmark: sheets used and utilisation of ``nest_panels`` against the area lower
-bound and the bounding-rectangle shelf baseline, for the default gridshell (the trinoid dome
-of ``make demo``) and larger ones. ``kept`` says whether the sparrow layout or, when it
-needed more sheets, the shelf layout was returned.
+"""Nesting benchmark: sheets, utilisation, solver evaluations and wall time of the default
+``scmc-fab nest`` on the default gridshell (the trinoid dome of ``make demo``) and larger
+ones, with a baseline revision side by side, and the same run again with the machine loaded.
+
+Every run is a fresh interpreter nesting one case with the default options of the tree it
+imports (this checkout, or ``--baseline REV`` extracted with ``git archive``) and writing the
+layout; the table gives the new figures, the baseline's, and the ratio of their times
+measured in this run, under the same conditions. The loaded run starts one CPU-burning
+process per core beside the nesting; its layout (``nesting.csv`` and every sheet DXF) must
+be byte for byte the one of the run without them (column ``same``).
 
 ``--strip`` adds a relaxation that shows what the parts allow: all of them packed into one
-endless strip as high as the usable sheet (sparrow, both cores, the same time limit). Any
-layout on N sheets, laid end to end, is such a strip of length N·(usable length + spacing),
-so ``strip`` (that length in sheet lengths) estimates from below the sheets any layout
-needs; it is a heuristic figure, not a proof, since the strip solve is not exact.
+endless strip as high as the usable sheet (sparrow, both cores, 120 s). Any layout on N
+sheets, laid end to end, is such a strip of length N·(usable length + spacing), so ``strip``
+(that length in sheet lengths) estimates from below the sheets any layout needs; it is a
+heuristic figure, not a proof, since the strip solve is not exact.
 
-    python benchmarks/nesting.py                 # default and larger gridshell
-    python benchmarks/nesting.py --strip         # plus the strip relaxation
-    python benchmarks/nesting.py --all           # plus the full trinoid and ~1,000-panel jobs
-    python benchmarks/nesting.py --time-limit 60 --seed 3
+    python benchmarks/nesting.py                  # dome and unduloid 24x16
+    python benchmarks/nesting.py --all            # plus the full trinoid and ~1,000 panels
+    python benchmarks/nesting.py --no-baseline --no-loaded
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import multiprocessing
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
 import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
 
 # name, ("noid", half, scale) or ("unduloid", neck, cells, step, scale)
 CASES = [
@@ -30,6 +45,7 @@ BIG_CASES = [
     ("1000 small 40x25", ("unduloid", 0.3, (40, 25), 0.06, 10.0)),
     ("1024 32x32", ("unduloid", 0.3, (32, 32), 0.05, 20.0)),
 ]
+SHEET = (6000.0, 3210.0, 20.0)
 
 
 def gridshell_parts(kind: str, *spec) -> list:
@@ -45,85 +61,154 @@ def gridshell_parts(kind: str, *spec) -> list:
         mesh, _ = generate_noid(half=half, scale=scale)
     else:
         neck, cells, step, scale = spec
-        mesh, _ = generate_unduloid(neck, cells, step, scale=scale)
+        mesh, _ = generate_unduloid(neck, tuple(cells), step, scale=scale)
     return [make_part(p.name, p.outline_mm) for p in panel_outlines(mesh, joint=0.02)]
 
 
-def strip_relaxation(parts: list, sheet, options, seconds: float) -> float:
+def nest_case(spec: list, out: str) -> dict:
+    """One case at the default options of the imported tree; the layout written to ``out``."""
+    from fabrication.nesting import NestingOptions, Sheet, layout_problems, nest_panels
+    from fabrication.nesting import shelf_nest, write_nesting
+
+    parts = gridshell_parts(*spec)
+    sheet = Sheet(*SHEET)
+    start = time.perf_counter()
+    res = nest_panels(parts, sheet, NestingOptions())
+    wall = time.perf_counter() - start
+    write_nesting(res, out, preview=False)
+    return {"panels": len(parts), "bound": res.lower_bound, "sheets": res.n_sheets,
+            "util": res.utilisation, "seconds": wall, "solves": res.solves,
+            "evaluations": getattr(res, "evaluations", None),
+            "shelf": shelf_nest(parts, sheet).n_sheets,
+            "kept": "shelf" if res.method.startswith("shelf") else "sparrow",
+            "valid": not layout_problems(res), "notes": res.diagnostics}
+
+
+def run_worker(tree: Path, spec: tuple, out: Path) -> dict:
+    """``nest_case`` in a fresh interpreter importing ``tree``."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    proc = subprocess.run([sys.executable, __file__, "--worker", json.dumps(spec), str(out)],
+                          env=env, capture_output=True, text=True, cwd=tree)
+    if proc.returncode != 0:
+        raise SystemExit(f"worker failed on {spec}: {proc.stderr.strip().splitlines()[-1:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def same_files(a: Path, b: Path) -> bool:
+    """Whether two layout folders hold the same files, byte for byte."""
+    files = lambda d: sorted(p.relative_to(d) for p in d.rglob("*") if p.is_file())
+    return files(a) == files(b) and all((a / f).read_bytes() == (b / f).read_bytes()
+                                        for f in files(a))
+
+
+def _burn(stop) -> None:
+    while not stop.is_set():
+        sum(i * i for i in range(10_000))
+
+
+class Burners:
+    """One CPU-burning process per core for the duration of a ``with`` block."""
+
+    def __enter__(self):
+        self.stop = multiprocessing.Event()
+        self.procs = [multiprocessing.Process(target=_burn, args=(self.stop,), daemon=True)
+                      for _ in range(os.cpu_count() or 1)]
+        for p in self.procs:
+            p.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.stop.set()
+        for p in self.procs:
+            p.join(5)
+            if p.is_alive():
+                p.terminate()
+
+
+def baseline_tree(rev: str, where: Path) -> Path:
+    """The revision ``rev`` of this repository extracted into ``where``."""
+    archive = where / "base.tar"
+    with open(archive, "wb") as fh:
+        subprocess.run(["git", "-C", str(ROOT), "archive", rev], stdout=fh, check=True)
+    with tarfile.open(archive) as tar:
+        tar.extractall(where / "base", filter="data")
+    return where / "base"
+
+
+def strip_relaxation(parts: list, seconds: float = 120.0) -> float:
     """Length, in usable sheet lengths plus spacing, of one strip holding every part."""
     from datetime import timedelta
 
     import spyrrow
 
-    from fabrication.nesting.geometry import rotation_angles
-
-    # Quarter turns under free rotation: on these near-rectangular panels they pack denser
-    # than sampled angles (89 % against 87 % on the dome in 120 s).
-    angles = rotation_angles("90" if options.rotations == "free" else options.rotations)
+    length, height, trim = SHEET
+    spacing = 10.0
+    # Quarter turns: on these near-rectangular panels they pack denser than sampled angles.
     items = [spyrrow.Item(str(i), [tuple(v) for v in p.outline - p.outline.mean(axis=0)], 1,
-                          angles) for i, p in enumerate(parts)]
-    config = spyrrow.StripPackingConfig(min_items_separation=options.spacing + 0.05,
+                          [0.0, 90.0, 180.0, 270.0]) for i, p in enumerate(parts)]
+    config = spyrrow.StripPackingConfig(min_items_separation=spacing + 0.05,
                                         total_computation_time=None, exploration_time=1,
-                                        compression_time=1, num_workers=2, seed=options.seed)
+                                        compression_time=1, num_workers=2, seed=0)
     config.exploration_time = timedelta(seconds=0.8 * seconds)
     config.compression_time = timedelta(seconds=0.2 * seconds)
-    height = sheet.usable_height + 2 * options.spacing
-    solution = spyrrow.StripPackingInstance("strip", height, items).solve(config)
-    return (solution.width - options.spacing) / (sheet.usable_length + options.spacing)
-
-
-def run_case(name: str, spec: tuple, options, sheet, strip: bool) -> dict:
-    """Nest one case both ways (and in one strip) and check both layouts."""
-    from fabrication.nesting import layout_problems, nest_panels, shelf_nest
-
-    parts = gridshell_parts(*spec)
-    base = shelf_nest(parts, sheet, options)
-    start = time.perf_counter()
-    best = nest_panels(parts, sheet, options)
-    wall = time.perf_counter() - start
-    bad = layout_problems(best) + layout_problems(base)
-    return {"case": name, "panels": len(parts), "bound": best.lower_bound,
-            "shelf": base.n_sheets, "shelf_util": base.utilisation,
-            "sparrow": best.n_sheets, "sparrow_util": best.utilisation,
-            "kept": "shelf" if best.method.startswith("shelf") else "sparrow",
-            "per_sheet": " ".join(f"{s.utilisation:.0%}" for s in best.sheets),
-            "solves": best.solves, "seconds": wall, "valid": not bad,
-            "strip": strip_relaxation(parts, sheet, options, options.time_limit) if strip
-            else float("nan")}
+    solution = spyrrow.StripPackingInstance("strip", height - 2 * trim + 2 * spacing,
+                                            items).solve(config)
+    return (solution.width - spacing) / (length - 2 * trim + spacing)
 
 
 def table(rows: list[dict]) -> str:
-    head = (f"{'case':<18} {'panels':>6} {'bound':>5} {'strip':>6} {'shelf':>5} {'util':>6} "
-            f"{'nest':>5} {'util':>6} {'kept':>7} {'solves':>6} {'time s':>7} {'valid':>5}")
+    head = (f"{'case':<17} {'panels':>6} {'bound':>5} {'strip':>5} {'shelf':>5} "
+            f"{'sheets':>6} {'util':>6} {'evals M':>7} {'time s':>7} {'loaded s':>8} "
+            f"{'same':>4} | {'base':>4} {'util':>6} {'base s':>6} {'ratio':>5} {'valid':>5}")
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['case']:<18} {r['panels']:>6} {r['bound']:>5} {r['strip']:>6.2f} "
-                     f"{r['shelf']:>5} "
-                     f"{r['shelf_util']:>6.1%} {r['sparrow']:>5} {r['sparrow_util']:>6.1%} {r['kept']:>7} "
-                     f"{r['solves']:>6} {r['seconds']:>7.1f} {str(r['valid']):>5}")
+        n, b, ld = r["new"], r.get("base"), r.get("loaded")
+        evals = f"{n['evaluations'] / 1e6:7.1f}" if n["evaluations"] else f"{'-':>7}"
+        loaded = (f"{ld['seconds']:8.1f} {'yes' if r['same'] else 'NO':>4}" if ld
+                  else f"{'-':>8} {'-':>4}")
+        base = (f"{b['sheets']:>4} {b['util']:>6.1%} {b['seconds']:>6.1f} "
+                f"{n['seconds'] / b['seconds']:>5.2f}" if b else f"{'-':>4} {'-':>6} {'-':>6} {'-':>5}")
+        strip = f"{r['strip']:5.2f}" if r.get("strip") else f"{'-':>5}"
+        lines.append(f"{r['case']:<17} {n['panels']:>6} {n['bound']:>5} {strip} "
+                     f"{n['shelf']:>5} {n['sheets']:>6} {n['util']:>6.1%} {evals} "
+                     f"{n['seconds']:>7.1f} {loaded} | {base} {str(n['valid']):>5}")
     return "\n".join(lines)
 
 
 def main() -> None:
-    from fabrication.nesting import NestingOptions, Sheet
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--all", action="store_true",
                     help="also run the full trinoid and the ~1,000-panel jobs")
+    ap.add_argument("--baseline", default="43ff2fe", metavar="REV",
+                    help="revision run side by side (default 43ff2fe)")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the baseline runs")
+    ap.add_argument("--no-loaded", action="store_true", help="skip the loaded runs")
     ap.add_argument("--strip", action="store_true", help="also run the strip relaxation")
-    ap.add_argument("--time-limit", type=float, default=120.0)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--sheet", default="6000x3210")
+    ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
-    length, height = map(float, args.sheet.lower().split("x"))
-    sheet = Sheet(length, height, 20.0)
-    options = NestingOptions(spacing=10.0, time_limit=args.time_limit, seed=args.seed)
+    if args.worker:
+        print(json.dumps(nest_case(json.loads(args.worker[0]), args.worker[1])))
+        return
     rows = []
-    for name, spec in CASES + (BIG_CASES if args.all else []):
-        rows.append(run_case(name, spec, options, sheet, args.strip))
-        print(f"{name}: sparrow per sheet {rows[-1]['per_sheet']}", flush=True)
-    print(f"sheet {args.sheet} mm, trim 20, spacing 10, free rotation, no mirror, "
-          f"time limit {args.time_limit:g} s, seed {args.seed}")
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        base_tree = None if args.no_baseline else baseline_tree(args.baseline, tmp)
+        for k, (name, spec) in enumerate(CASES + (BIG_CASES if args.all else [])):
+            row = {"case": name, "new": run_worker(ROOT, spec, tmp / f"new{k}")}
+            if not args.no_loaded:
+                with Burners():
+                    row["loaded"] = run_worker(ROOT, spec, tmp / f"loaded{k}")
+                row["same"] = same_files(tmp / f"new{k}", tmp / f"loaded{k}")
+            if base_tree is not None:
+                row["base"] = run_worker(base_tree, spec, tmp / f"base{k}")
+            if args.strip:
+                row["strip"] = strip_relaxation(gridshell_parts(*spec))
+            rows.append(row)
+            print(f"{name}: {json.dumps(row)}", flush=True)
+    print(f"sheet {SHEET[0]:g}x{SHEET[1]:g} mm, trim 20, spacing 10, free rotation, no mirror, "
+          f"default options of each tree; loaded: {os.cpu_count()} CPU burners; baseline "
+          f"{'none' if args.no_baseline else args.baseline} (its default 120 s limit); "
+          f"machine shared with other work, so times are loaded")
     print(table(rows))
 
 

@@ -190,21 +190,18 @@ def test_same_seed_same_layout(parts):
 
 
 def test_default_dome_nests_within_two_of_the_area_bound():
-    """The default example (the trinoid dome of ``make demo``) at the default budget: 20
+    """The default example (the trinoid dome of ``make demo``) at the default options: 20
     sheets against an area bound of 18 and a shelf baseline of 24. 19 would need 90.6 %
     on every sheet, more than a single strip of all its panels reaches (89 %, see
-    benchmarks/nesting.py --strip). The evaluation budget is the one a 120 s limit plans;
-    the generous limit keeps the clock from cutting solves short on a slow machine."""
+    benchmarks/nesting.py --strip). The budget comes from the job alone, so this is the
+    layout on any machine, idle or loaded, as long as the time limit does not bind."""
     from fabrication.panels import panel_outlines
     from scmc.noid import generate_noid
 
     mesh, _ = generate_noid(half=True, scale=8.0)
     dome = [make_part(p.name, p.outline_mm) for p in panel_outlines(mesh, joint=0.02)]
-    from fabrication.nesting.search import plan_budget
-
-    planned = plan_budget(dome, SHEET, NestingOptions(), 0.0).evals_per_part
-    res = nest_panels(dome, SHEET, NestingOptions(time_limit=600.0, evaluations=planned))
-    assert not res.diagnostics, res.diagnostics
+    res = nest_panels(dome, SHEET, NestingOptions())
+    assert res.reproducible and not res.diagnostics, res.diagnostics
     assert_valid(outlines_of(res), {p.name: p.outline for p in dome}, SHEET, 10.0)
     assert res.lower_bound == 18 and shelf_nest(dome, SHEET).n_sheets == 24
     assert res.n_sheets == 20, res.summary()
@@ -224,11 +221,14 @@ def test_unduloid_gridshell_meets_bounds():
 
 
 def test_thousand_panels_within_time_limit():
+    """The time limit is a safety cap that holds on a large job."""
     many = [make_part(f"P{i}", q) for i, q in enumerate(convex_quads(1000, seed=3, lo=300, hi=420))]
     limit = 15.0
     res = nest_panels(many, SHEET, NestingOptions(time_limit=limit))
     # the limit bounds the search; finishing the last solve and checking may take a little more
-    assert res.elapsed <= limit + 2.0, res.elapsed
+    assert res.elapsed <= limit + 5.0, res.elapsed  # (on a machine shared with other work)
+    # its budget needs about a minute on one idle core: the cap binds and says so
+    assert not res.reproducible and "not reproducible" in res.diagnostics[-1]
     assert_valid(outlines_of(res), {p.name: p.outline for p in many}, SHEET, 10.0)
     assert res.n_sheets <= shelf_nest(many, SHEET).n_sheets
 
@@ -457,3 +457,22 @@ def test_failed_write_keeps_old_output(tmp_path, nested, monkeypatch):
         write_nesting(nested, out)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["nest"]
     assert (out / "nesting.csv").read_text() == before
+
+
+def test_time_limit_that_binds_is_reported(tmp_path, parts):
+    """A cap far below the budget's needs: the cut solves are named, the summary and every
+    row of nesting.csv say the layout is not reproducible; the layout is still valid."""
+    few = parts[:16]
+    res = nest_panels(few, SHEET, NestingOptions(time_limit=0.3, evaluations=10**6))
+    assert not res.reproducible and res.cut[0] == "S01 round 1", res.cut
+    assert "not reproducible" in res.diagnostics[-1] and "S01 round 1" in res.diagnostics[-1]
+    assert "NOT reproducible" in res.summary()
+    assert_valid(outlines_of(res), {p.name: p.outline for p in few}, SHEET, 10.0)
+    write_nesting(res, tmp_path / "n", preview=False)
+    with open(tmp_path / "n" / "nesting.csv", newline="") as fh:
+        assert {r["reproducible"] for r in csv.DictReader(fh)} == {"no"}
+    ok = nest_panels(few[:4], SHEET, NestingOptions(**FAST))
+    assert ok.reproducible and ok.cut == [] and "M evaluations" in ok.summary()
+    write_nesting(ok, tmp_path / "m", preview=False)
+    with open(tmp_path / "m" / "nesting.csv", newline="") as fh:
+        assert {r["reproducible"] for r in csv.DictReader(fh)} == {"yes"}

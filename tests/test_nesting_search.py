@@ -68,7 +68,7 @@ def test_ejecta_bounds():
 def _frame_budget(sheet: Sheet, options: NestingOptions):
     frame = Frame.of(sheet, options)
     frame.boxes = None
-    budget = Budget(3000, 5.0, time.perf_counter() + 120.0)
+    budget = Budget(3000, time.perf_counter() + 600.0)
     return frame, budget
 
 
@@ -163,3 +163,31 @@ def test_bracket_never_solves_a_set_twice():
     with ThreadPoolExecutor(2) as executor:
         search.fill_sheet(pool, Search(frame, options, budget, executor, solve=counting), 0.5, 3)
     assert len(seen) == len(set(seen)), seen
+
+
+def test_layout_does_not_depend_on_solve_timing():
+    """Solves run side by side finish in any order: delaying them at random (as a loaded
+    machine does) must give the same sheets, placements and budget."""
+    import random
+
+    sheet, options = Sheet(2040.0, 2040.0, 20.0), NestingOptions(spacing=10.0)
+    frame, budget = _frame_budget(sheet, options)
+    rng = np.random.default_rng(5)
+    pool = [square(f"q{i}", float(s)) for i, s in enumerate(rng.uniform(250, 700, 18))]
+    jitter = random.Random(1)
+
+    def slow(subset, *args, **kwargs):
+        time.sleep(jitter.uniform(0.0, 0.3))
+        return search.solve_strip(subset, *args, **kwargs)
+
+    def layout(solve):
+        with ThreadPoolExecutor(2) as executor:
+            job = Search(frame, options, budget, executor, solve=solve)
+            groups = search.fill_sheets(list(pool), job)
+        return job.tally, [(p.part, p.sheet, round(p.x, 9), round(p.y, 9), round(p.rotation, 9))
+                           for s in search.sheet_layouts(groups, job) for p in s.placements]
+
+    (plain, a), (delayed, b) = layout(search.solve_strip), layout(slow)
+    assert a == b
+    assert (plain.solves, plain.evaluations, plain.cut) == (delayed.solves,
+                                                            delayed.evaluations, [])

@@ -6,6 +6,8 @@ import argparse
 import re
 from pathlib import Path
 
+from .limits import DEFAULT_TIME_LIMIT
+
 _SIZE = re.compile(r"^\s*(\d+(?:\.\d*)?)\s*[xX×]\s*(\d+(?:\.\d*)?)\s*$")
 
 
@@ -28,7 +30,8 @@ def _whole(text: str) -> int:
     try:
         return int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        shown = f"a {len(text)}-character text" if len(text) > 40 else repr(text)
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {shown}") from None
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -53,12 +56,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="let panels be flipped (only for glass without a coated side)")
     mirror.add_argument("--no-mirror", dest="allow_mirror", action="store_false",
                         help="never flip panels (the default: coated glass has a side)")
-    nest.add_argument("--time-limit", type=_number, default=120.0, metavar="S",
-                      help="wall-clock limit for the nesting in seconds (default 120)")
+    nest.add_argument("--time-limit", type=_number, default=DEFAULT_TIME_LIMIT, metavar="S",
+                      help="safety cap on the nesting time in seconds (default "
+                           f"{DEFAULT_TIME_LIMIT:g}); a run that reaches it says which solves "
+                           "it cut and is marked non-reproducible in nesting.csv")
     nest.add_argument("--seed", type=_whole, default=0, help="solver seed (default 0)")
     nest.add_argument("--evaluations", type=_whole, default=None, metavar="N",
                       help="solver evaluations per panel and solve (default: sized from the "
-                           "job and the time limit)")
+                           "job alone, so that every machine gives the same layout)")
     nest.add_argument("--joint", type=_number, default=None, metavar="W",
                       help="joint width in mesh units when the source is a mesh (default "
                            "0.02 m, converted to the mesh's units)")

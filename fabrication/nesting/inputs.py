@@ -83,31 +83,51 @@ def _polyline_points(poly) -> np.ndarray:
 
 
 def read_outline_csv(path: str | os.PathLike) -> list[Part]:
-    """Outlines from a CSV with columns ``panel,x_mm,y_mm``: one row per vertex, in order."""
+    """Outlines from a CSV with columns ``panel,x_mm,y_mm``: one row per vertex, in order,
+    the rows of a panel together (a panel whose rows are split by another's is refused: two
+    panels of one name would otherwise merge into one outline). UTF-8, with or without a
+    byte-order mark."""
     path = Path(path)
     rows: dict[str, list[tuple[float, float]]] = {}
-    first_row: dict[str, int] = {}
+    lines: dict[str, tuple[int, int]] = {}  # first and last line of each panel's rows
+    line = 1
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
             reader = csv.DictReader(fh)
             missing = {"panel", "x_mm", "y_mm"} - set(reader.fieldnames or [])
             if missing:
                 raise SCMCError(f"{path}: missing column(s) {', '.join(sorted(missing))}")
+            previous = None
             for line, row in enumerate(reader, start=2):
                 name = (row["panel"] or "").strip()
                 if not name:
                     raise SCMCError(f"{path}:{line}: empty panel name")
+                if name != previous and name in rows:
+                    first, last = lines[name]
+                    raise SCMCError(f"{path}:{line}: panel {_clip(name)} appears again "
+                                    f"(its rows were lines {first}-{last}): two panels of one "
+                                    f"name, or rows out of order")
                 try:
                     xy = (float(row["x_mm"]), float(row["y_mm"]))
                 except (TypeError, ValueError):
                     raise SCMCError(f"{path}:{line}: x_mm, y_mm must be numbers") from None
                 rows.setdefault(name, []).append(xy)
-                first_row.setdefault(name, line)
+                lines[name] = (lines.get(name, (line, line))[0], line)
+                previous = name
     except OSError as exc:
         raise SCMCError(f"{path}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise SCMCError(f"{path}: not UTF-8 text ({exc.reason} after line {line})") from None
+    except csv.Error as exc:
+        raise SCMCError(f"{path}:{line + 1}: not a readable CSV ({exc})") from None
     if not rows:
         raise SCMCError(f"{path}: no outline rows")
-    return [make_part(n, pts, where=f"{path}:{first_row[n]}") for n, pts in rows.items()]
+    return [make_part(n, pts, where=f"{path}:{lines[n][0]}") for n, pts in rows.items()]
+
+
+def _clip(name: str, length: int = 40) -> str:
+    """A name short enough for a one-line message."""
+    return name if len(name) <= length else f"{name[:length]}… ({len(name)} characters)"
 
 
 def parts_from_mesh(path: str | os.PathLike, joint: float | None = None) -> list[Part]:

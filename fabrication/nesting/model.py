@@ -17,6 +17,7 @@ import numpy as np
 from scmc.errors import SCMCError
 
 from ..geometry import signed_area
+from .limits import DEFAULT_TIME_LIMIT, MAX_EVALUATIONS, MAX_SEED, MAX_TIME_LIMIT
 
 Rotations = Literal["free", "90", "none"]
 ROTATIONS: tuple[str, ...] = ("free", "90", "none")
@@ -67,6 +68,12 @@ class Sheet:
                             f"{self.length:g}x{self.height:g} mm sheet")
 
 
+def _short(number: int) -> str:
+    """An integer for a message: in full, or its size when it is huge."""
+    text = str(number) if abs(number) < 10**30 else f"a {len(str(abs(number)))}-digit number"
+    return text
+
+
 @dataclass(frozen=True)
 class NestingOptions:
     """How to nest.
@@ -74,17 +81,17 @@ class NestingOptions:
     ``spacing``: minimum gap between parts (mm); parts may touch the trimmed border.
     ``rotations``: ``"free"`` (any angle), ``"90"`` (quarter turns) or ``"none"``.
     ``allow_mirror``: let the solver flip parts; off by default because coated glass has a side.
-    ``time_limit``: wall-clock cap (s) for :func:`nest_panels` (reading and writing files
-    come on top). ``seed``: solver seed.
-    ``evaluations``: solver evaluations per part and solve; the budget that makes a run
-    reproducible (it binds before the time cap on ordinary jobs). ``None`` picks it from the
-    job size so that large jobs stay inside ``time_limit``.
+    ``time_limit``: wall-clock safety cap (s) for :func:`nest_panels` (reading and writing
+    files come on top); a default job ends far before it, one that reaches it is marked
+    non-reproducible. ``seed``: solver seed.
+    ``evaluations``: solver evaluations per part and solve, the budget that fixes the
+    layout; ``None`` sizes it from the job alone (never from the clock).
     """
 
     spacing: float = 10.0
     rotations: Rotations = "free"
     allow_mirror: bool = False
-    time_limit: float = 120.0
+    time_limit: float = DEFAULT_TIME_LIMIT
     seed: int = 0
     evaluations: int | None = None
 
@@ -98,11 +105,15 @@ class NestingOptions:
         if self.rotations not in ROTATIONS:
             raise SCMCError(f"rotations must be one of {', '.join(ROTATIONS)}, "
                             f"got {self.rotations!r}")
-        if not self.time_limit > 0 or not math.isfinite(self.time_limit):
-            raise SCMCError(f"time limit must be a positive number of seconds, "
-                            f"got {self.time_limit:g}")
-        if self.evaluations is not None and self.evaluations <= 0:
-            raise SCMCError(f"evaluations must be positive, got {self.evaluations}")
+        if not 0 < self.time_limit <= MAX_TIME_LIMIT:
+            raise SCMCError(f"time limit must be a number of seconds in (0, "
+                            f"{MAX_TIME_LIMIT:g}], got {self.time_limit:g}")
+        if not 0 <= self.seed <= MAX_SEED:
+            raise SCMCError(f"seed must be a whole number from 0 to {MAX_SEED}, "
+                            f"got {_short(self.seed)}")
+        if self.evaluations is not None and not 0 < self.evaluations <= MAX_EVALUATIONS:
+            raise SCMCError(f"evaluations must be a whole number from 1 to "
+                            f"{MAX_EVALUATIONS}, got {_short(self.evaluations)}")
 
 
 @dataclass(frozen=True)
@@ -150,7 +161,14 @@ class NestingResult:
     elapsed: float
     method: str
     solves: int = 0
+    evaluations: int = 0  # solver evaluations given to the solves (sparrow)
     diagnostics: list[str] = field(default_factory=list)
+    cut: list[str] = field(default_factory=list)  # solves the time limit cut or skipped
+
+    @property
+    def reproducible(self) -> bool:
+        """Whether the layout depends only on the inputs and options (no solve was cut)."""
+        return not self.cut
 
     @property
     def n_sheets(self) -> int:
@@ -175,7 +193,9 @@ class NestingResult:
     def summary(self) -> str:
         """One line: sheets used, utilisation, area lower bound, time."""
         per = " ".join(f"{s.utilisation:.0%}" for s in self.sheets)
+        work = f"{self.evaluations / 1e6:.1f} M evaluations, " if self.evaluations else ""
+        cut = "" if self.reproducible else f"; NOT reproducible ({len(self.cut)} solve(s) cut)"
         return (f"{len(self.parts)} panels on {self.n_sheets} sheet(s) of "
                 f"{self.sheet.length:g}x{self.sheet.height:g} mm; utilisation "
                 f"{self.utilisation:.1%} ({per}); area lower bound {self.lower_bound} sheet(s); "
-                f"{self.method}, {self.elapsed:.1f} s")
+                f"{self.method}, {work}{self.elapsed:.1f} s{cut}")

@@ -21,8 +21,10 @@ from .model import NestingResult, Placement
 
 # Layers of a sheet DXF and their colours (AutoCAD colour index).
 LAYERS = (("SHEET", 7), ("TRIM", 8), ("CUT", 1), ("LABEL", 3))
+# ``reproducible`` is "no" on every row of a layout the time limit cut short (it depends on
+# the machine's speed), "yes" otherwise.
 CSV_COLUMNS = ("panel", "sheet", "x_mm", "y_mm", "rotation_deg", "mirrored",
-               "centre_x_mm", "centre_y_mm", "area_mm2")
+               "centre_x_mm", "centre_y_mm", "area_mm2", "reproducible")
 
 
 def sheet_name(index: int) -> str:
@@ -99,7 +101,7 @@ def _csv_row(result: NestingResult, p: Placement) -> list[str]:
     centre = result.placed_outline(p).mean(axis=0)
     return [p.part, sheet_name(p.sheet), f"{p.x:.4f}", f"{p.y:.4f}", f"{p.rotation:.6f}",
             "yes" if p.mirrored else "no", f"{centre[0]:.3f}", f"{centre[1]:.3f}",
-            f"{part.area:.1f}"]
+            f"{part.area:.1f}", "yes" if result.reproducible else "no"]
 
 
 def draw_nesting(result: NestingResult, path: str | os.PathLike) -> None:

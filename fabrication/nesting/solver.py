@@ -23,6 +23,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Sequence
 
 from .baseline import flat_boxes, shelf_nest
+from .congruence import congruent_classes
 from .geometry import area_lower_bound, check_parts_fit, index_parts
 from .model import NestingOptions, NestingResult, Part, Sheet
 from .search import (PARALLEL, Frame, Search, fill_sheets, plan_budget, pool_order,
@@ -44,15 +45,21 @@ def nest_panels(parts: Sequence[Part], sheet: Sheet,
     frame = Frame.of(sheet, options)
     frame.boxes = flat_boxes(list(by_name.values()), frame.along, frame.across,
                              options.rotations)
+    # Congruent parts are one item with a demand for the solver. The pool stays in its
+    # random order: ordering it by shape, so that sheets take congruent parts together, cost
+    # the dome a sheet (21 instead of 20) and twice the time.
+    shapes = congruent_classes(sorted(by_name.values(), key=lambda p: p.name),
+                               options.rotations)
     order = pool_order(by_name.values(), options.seed)
     budget = plan_budget(order, sheet, options, start)
     with ThreadPoolExecutor(PARALLEL) as executor:
-        search = Search(frame, options, budget, executor)
+        search = Search(frame, options, budget, executor, shapes=shapes)
         layouts = sheet_layouts(fill_sheets(order, search), search)
     result = NestingResult(sheet=sheet, options=options, parts=by_name, sheets=layouts,
                            lower_bound=area_lower_bound(order, sheet),
                            elapsed=time.perf_counter() - start, method="sparrow",
-                           solves=search.tally.solves)
+                           solves=search.tally.solves,
+                           evaluations=search.tally.evaluations)
     # Rows of near-identical rectangles can beat short solves on large jobs; never return
     # more sheets than the plain shelf layout of all the parts.
     shelf = shelf_nest(list(by_name.values()), sheet, options,
@@ -62,7 +69,14 @@ def nest_panels(parts: Sequence[Part], sheet: Sheet,
                                   f"sparrow one {result.n_sheets}: shelf layout kept")
         result.sheets, result.method = shelf.sheets, "shelf (fewer sheets than sparrow)"
     result.elapsed = time.perf_counter() - start
-    if search.tally.capped:
-        result.diagnostics.append(f"{search.tally.capped} solve(s) hit the time limit; the "
-                                  f"layout may differ between runs")
+    result.cut = list(search.tally.cut)
+    if result.cut:
+        result.diagnostics.append(_cut_note(result.cut, options.time_limit))
     return result
+
+
+def _cut_note(cut: list[str], limit: float) -> str:
+    """The note naming what the time limit cut (the first few, then a count)."""
+    shown = ", ".join(cut[:8]) + (f" and {len(cut) - 8} more" if len(cut) > 8 else "")
+    return (f"the {limit:g} s time limit cut {len(cut)} solve(s) short ({shown}): this layout "
+            f"is not reproducible; raise --time-limit for one that is")

@@ -53,7 +53,7 @@ def absorb_last(groups: list[Group], search: Search) -> None:
     before = list(groups)  # groups are replaced, never changed in place: a shallow copy
     state = _Absorb(list(last.parts))
     for attempt in range(ABSORB_ROUNDS):
-        if not state.pending or search.out_of_time():
+        if not state.pending or search.out_of_time(f"absorb rounds {attempt + 1}+ skipped"):
             break
         if not _absorb_round(groups, state, search, attempt):
             break
@@ -88,7 +88,8 @@ def _absorb_round(groups: list[Group], state: _Absorb, search: Search, attempt: 
     quarter = [options.rotations == "free" and (attempt % 2 == 0 or k % 2 == 0)
                for k in range(len(moves))]
     subsets = [kept(groups[m.sheet].parts, m.give) + m.add for m in moves]
-    runs = search.run(subsets, seeds, quarter, ABSORB_BOOST)
+    labels = [f"absorb round {attempt + 1} into S{m.sheet + 1:02d}" for m in moves]
+    runs = search.run(subsets, seeds, quarter, labels, ABSORB_BOOST)
     moved: set[str] = set()
     given: list[Part] = []
     for m, subset, run in zip(moves, subsets, runs):

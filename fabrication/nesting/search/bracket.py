@@ -106,17 +106,19 @@ class _SheetSearch:
         return packing
 
 
-def fill_sheet(pool: list[Part], search: Search, density: float, seed: int) -> SheetFill:
+def fill_sheet(pool: list[Part], search: Search, density: float, seed: int,
+               name: str = "sheet") -> SheetFill:
     """Best sheet layout over a few rounds of parallel solves of candidate part sets, from a
-    first target ``density``; the shelf layout competes and guarantees progress."""
+    first target ``density``; the shelf layout competes and guarantees progress. ``name``
+    labels its solves in reports."""
     usable = search.frame.usable_area
     total = sum(p.area for p in pool)
     tol = max(BRACKET_TOL, min(p.area for p in pool) / usable)
     state = _SheetSearch(pool, first_strategies(search.options))
     targets = [density, density + TARGET_STEP]
     shelf = shelf_trial(pool, search.frame, search.options)
-    for _ in range(ROUNDS):
-        if search.out_of_time():
+    for round_ in range(1, ROUNDS + 1):
+        if search.out_of_time(f"{name} rounds {round_}+ skipped"):
             break  # the shelf layout below fills the sheet
         if total <= targets[0] * usable:
             cands = [list(range(len(pool)))]  # everything left may fit on this sheet
@@ -126,7 +128,8 @@ def fill_sheet(pool: list[Part], search: Search, density: float, seed: int) -> S
         if not cands:
             break
         seeds = [seed + state.solves + j for j in range(len(cands))]
-        runs = search.run([[pool[i] for i in c] for c in cands], seeds, state.quarter)
+        runs = search.run([[pool[i] for i in c] for c in cands], seeds, state.quarter,
+                          [f"{name} round {round_}"] * len(cands))
         state.solves += len(cands)
         packing = state.record(cands, runs, search)
         if state.best is not None and len(state.best.items) == len(pool):

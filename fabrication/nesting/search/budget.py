@@ -13,9 +13,11 @@ from ..model import NestingOptions, Part, Sheet
 SEPARATION_PAD = 0.05
 # Solver evaluations per part and solve when the job is small enough (≈ 3 s for 35 parts).
 EVALS_PER_PART = 40_000
-# Single-thread evaluation rate (measured on quads, ~20 % margin) that sizes the budgets of
-# large jobs; a slower machine meets the time cap instead and says so in the diagnostics.
+# The work a job is planned for: what one core does in NOMINAL_SECONDS at the reference
+# rate (single-thread evaluations per second, measured on quads). Constants, never the
+# clock or the time limit, so that every machine does the same work and gives one layout.
 EVALS_PER_SECOND = 450_000
+NOMINAL_SECONDS = 120.0
 # Rounds a sheet takes on average, with some headroom (measured on the dome: 2.5).
 PLANNED_ROUNDS = 3
 # Rounds spent moving the parts of the last sheet onto the others.
@@ -26,18 +28,20 @@ ABSORB_BOOST = 2.0
 
 @dataclass
 class Budget:
-    """Deterministic per-solve evaluation budget plus a wall-clock cap for the whole job."""
+    """Deterministic per-solve evaluation budget plus a wall-clock safety cap for the job.
+
+    Each solve may run until ``deadline``; a solve cut by it (or a round skipped) makes the
+    layout depend on the machine's speed, and is reported.
+    """
 
     evals_per_part: int
-    planned_seconds: float
     deadline: float
 
     def config(self, n_items: int, options: NestingOptions, seed: int, boost: float = 1.0):
-        """The sparrow configuration of one solve of ``n_items`` items."""
+        """The sparrow configuration of one solve of ``n_items`` parts."""
         import spyrrow
 
-        left = max(self.deadline - time.perf_counter(), 0.05)
-        cap = min(max(3.0 * boost * self.planned_seconds, 0.5), left)
+        cap = max(self.deadline - time.perf_counter(), 0.05)
         config = spyrrow.StripPackingConfig(
             min_items_separation=options.spacing + SEPARATION_PAD,
             total_computation_time=None, exploration_time=1, compression_time=1,
@@ -45,6 +49,7 @@ class Budget:
             num_workers=1,  # one worker: the same seed and budget give the same layout
             seed=seed)
         # The constructor takes whole seconds; the properties take sub-second durations.
+        # The evaluations are split between the phases in the same proportion.
         config.exploration_time = timedelta(seconds=0.8 * cap)
         config.compression_time = timedelta(seconds=0.2 * cap)
         return config
@@ -52,16 +57,18 @@ class Budget:
 
 def plan_budget(order: list[Part], sheet: Sheet, options: NestingOptions,
                 start: float) -> Budget:
-    """Size the per-solve budget from the job alone (never from the clock) so runs repeat."""
+    """Size the per-solve budget from the job alone (never from the clock) so runs repeat:
+    ``options.evaluations``, or the nominal work shared by the rounds the job is expected
+    to take. ``options.time_limit`` only sets the deadline."""
     total = sum(p.area for p in order)
     est_sheets = max(1, math.ceil(total / (0.75 * sheet.usable_area)))
     per_sheet = max(1, math.ceil(len(order) / est_sheets))
     rounds = PLANNED_ROUNDS * est_sheets + ABSORB_BOOST * ABSORB_ROUNDS
-    # Four fifths of the limit shared by the planned rounds; the rest absorbs their spread.
-    seconds = 0.8 * options.time_limit / rounds
+    # Four fifths of the nominal time shared by the planned rounds; the rest absorbs their
+    # spread.
+    seconds = 0.8 * NOMINAL_SECONDS / rounds
     evals = options.evaluations or max(500, min(EVALS_PER_PART,
                                                 int(EVALS_PER_SECOND * seconds / per_sheet)))
     # The final shelf comparison costs about half a millisecond per part.
     reserve = max(0.15 * options.time_limit, 5e-4 * len(order))
-    return Budget(evals, seconds, start + max(options.time_limit - reserve,
-                                              0.5 * options.time_limit))
+    return Budget(evals, start + max(options.time_limit - reserve, 0.5 * options.time_limit))

@@ -10,7 +10,7 @@ from typing import Callable, Sequence
 from ..model import NestingOptions, Part
 from .budget import Budget
 from .frame import Frame
-from .strip import StripRun, solve_strip
+from .strip import Shapes, StripRun, solve_strip
 
 # Solves run side by side in each round; fixed, not taken from the machine, so that every
 # machine gives one layout.
@@ -19,17 +19,19 @@ PARALLEL = 2
 
 @dataclass
 class Tally:
-    """Solves run so far, and how many of them (or of the rounds) the clock cut short."""
+    """Solves run so far, and those the clock cut short or skipped (named, e.g. ``S03
+    round 2``): with any of them the layout depends on the machine's speed."""
 
     solves: int = 0
-    capped: int = 0
+    evaluations: int = 0  # the solver evaluations the solves were given
+    cut: list[str] = field(default_factory=list)
 
 
 @dataclass
 class Search:
     """The context of one nesting job. ``solve`` is the one-strip solver (replaceable, e.g.
     to make a solve fail on purpose); results come back in the order asked, whatever order
-    the workers finish in."""
+    the workers finish in, so running them side by side changes no result."""
 
     frame: Frame
     options: NestingOptions
@@ -37,21 +39,26 @@ class Search:
     executor: Executor
     tally: Tally = field(default_factory=Tally)
     solve: Callable[..., StripRun] = solve_strip
+    shapes: Shapes | None = None  # congruent parts, solved as one item with a demand
 
     def run(self, subsets: Sequence[list[Part]], seeds: Sequence[int],
-            quarter: Sequence[bool], boost: float = 1.0) -> list[StripRun]:
-        """Solve the subsets side by side (pairs of ``subsets``/``seeds``/``quarter``)."""
+            quarter: Sequence[bool], labels: Sequence[str], boost: float = 1.0
+            ) -> list[StripRun]:
+        """Solve the subsets side by side (pairs of ``subsets``/``seeds``/``quarter``;
+        ``labels`` name the solves in the report of those the clock cut)."""
         runs = list(self.executor.map(
             lambda sub, sd, q: self.solve(sub, self.frame, self.options, self.budget, sd, q,
-                                          boost),
+                                          boost, shapes=self.shapes),
             subsets, seeds, quarter))
         self.tally.solves += len(runs)
-        self.tally.capped += sum(r.hit for r in runs)
+        self.tally.evaluations += sum(r.evaluations for r in runs)
+        self.tally.cut += [label for label, r in zip(labels, runs) if r.hit]
         return runs
 
-    def out_of_time(self) -> bool:
-        """Whether the job's clock cap has passed (counted: another machine may go further)."""
+    def out_of_time(self, label: str) -> bool:
+        """Whether the job's clock cap has passed (then ``label``, what is skipped, is
+        reported: another machine may go further)."""
         if time.perf_counter() >= self.budget.deadline:
-            self.tally.capped += 1
+            self.tally.cut.append(label)
             return True
         return False

@@ -50,8 +50,9 @@ def fill_pool(pool: list[Part], search: Search, first: int) -> list[Group]:
     density = FIRST_DENSITY
     while pool:
         pool = anchored(pool)
-        fill = fill_sheet(pool, search, density,
-                          search.options.seed + 1000 * (first + len(groups)))
+        index = first + len(groups)
+        fill = fill_sheet(pool, search, density, search.options.seed + 1000 * index,
+                          f"S{index + 1:02d}")
         chosen = [i for i, *_ in fill.trial.items]
         groups.append(Group([pool[i] for i in chosen], reindex(fill.trial, chosen)))
         if len(chosen) < len(pool) and fill.reached > 0:

@@ -1,0 +1,10 @@
+"""Bounds of the nesting options (no imports: the command line reads them for its help)."""
+
+# Safety cap on the nesting time (s): a default job on a 2-core machine with both cores busy
+# ends well before it. Longer caps are refused: no job needs a week.
+DEFAULT_TIME_LIMIT = 900.0
+MAX_TIME_LIMIT = 604_800.0
+# Seeds and budgets the solver's 64-bit counters hold with room for the offsets the search
+# adds (per sheet, round and part).
+MAX_SEED = 2**32 - 1
+MAX_EVALUATIONS = 10**9
