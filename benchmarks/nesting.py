@@ -72,12 +72,12 @@ def nest_case(spec: list, out: str) -> dict:
 
     parts = gridshell_parts(*spec)
     sheet = Sheet(*SHEET)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     res = nest_panels(parts, sheet, NestingOptions())
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     write_nesting(res, out, preview=False)
     return {"panels": len(parts), "bound": res.lower_bound, "sheets": res.n_sheets,
-            "util": res.utilisation, "seconds": wall, "solves": res.solves,
+            "util": res.utilisation, "seconds": wall, "cpu": cpu, "solves": res.solves,
             "evaluations": getattr(res, "evaluations", None),
             "shelf": shelf_nest(parts, sheet).n_sheets,
             "kept": "shelf" if res.method.startswith("shelf") else "sparrow",
@@ -184,6 +184,7 @@ def main() -> None:
     ap.add_argument("--no-baseline", action="store_true", help="skip the baseline runs")
     ap.add_argument("--no-loaded", action="store_true", help="skip the loaded runs")
     ap.add_argument("--strip", action="store_true", help="also run the strip relaxation")
+    ap.add_argument("--only", metavar="TEXT", help="only the cases whose name contains TEXT")
     ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
@@ -193,7 +194,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         base_tree = None if args.no_baseline else baseline_tree(args.baseline, tmp)
-        for k, (name, spec) in enumerate(CASES + (BIG_CASES if args.all else [])):
+        cases = [c for c in CASES + (BIG_CASES if args.all else [])
+                 if args.only is None or args.only in c[0]]
+        for k, (name, spec) in enumerate(cases):
             row = {"case": name, "new": run_worker(ROOT, spec, tmp / f"new{k}")}
             if not args.no_loaded:
                 with Burners():

@@ -40,7 +40,8 @@ def main() -> int:
     ap.add_argument("csv", nargs="?", help="outline CSV (default: a generated sample)")
     ap.add_argument("--out", default="out/nest_csv", help="output folder")
     ap.add_argument("--sheet", default="6000x3210", help="sheet LENGTHxHEIGHT in mm")
-    ap.add_argument("--time-limit", type=float, default=30.0)
+    ap.add_argument("--time-limit", type=float, default=NestingOptions().time_limit,
+                    help="safety cap in seconds; the layout comes from the job alone")
     args = ap.parse_args()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -39,7 +39,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder", nargs="?", help="export folder or folder of P*.dxf")
     ap.add_argument("--out", default="out/nest_dxf", help="output folder")
-    ap.add_argument("--time-limit", type=float, default=30.0)
+    ap.add_argument("--time-limit", type=float, default=NestingOptions().time_limit,
+                    help="safety cap in seconds; the layout comes from the job alone")
     args = ap.parse_args()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -16,8 +16,9 @@ EVALS_PER_PART = 40_000
 # The work a job is planned for: what one core does in NOMINAL_SECONDS at the reference
 # rate (single-thread evaluations per second, measured on quads). Constants, never the
 # clock or the time limit, so that every machine does the same work and gives one layout.
+# On the dome 90 s gives 20 sheets with 48.6 M evaluations in all; 120 s also 20 with 55.2 M.
 EVALS_PER_SECOND = 450_000
-NOMINAL_SECONDS = 120.0
+NOMINAL_SECONDS = 90.0
 # Rounds a sheet takes on average, with some headroom (measured on the dome: 2.5).
 PLANNED_ROUNDS = 3
 # Rounds spent moving the parts of the last sheet onto the others.
