@@ -158,20 +158,23 @@ def strip_relaxation(parts: list, seconds: float = 120.0) -> float:
 
 def table(rows: list[dict]) -> str:
     head = (f"{'case':<17} {'panels':>6} {'bound':>5} {'strip':>5} {'shelf':>5} "
-            f"{'sheets':>6} {'util':>6} {'evals M':>7} {'time s':>7} {'loaded s':>8} "
-            f"{'same':>4} | {'base':>4} {'util':>6} {'base s':>6} {'ratio':>5} {'valid':>5}")
+            f"{'sheets':>6} {'util':>6} {'evals M':>7} {'time s':>7} {'CPU s':>6} "
+            f"{'loaded s':>8} {'same':>4} | {'base':>4} {'util':>6} {'base s':>6} "
+            f"{'CPU s':>6} {'ratio':>5} {'valid':>5}")
     lines = [head, "-" * len(head)]
     for r in rows:
         n, b, ld = r["new"], r.get("base"), r.get("loaded")
         evals = f"{n['evaluations'] / 1e6:7.1f}" if n["evaluations"] else f"{'-':>7}"
         loaded = (f"{ld['seconds']:8.1f} {'yes' if r['same'] else 'NO':>4}" if ld
                   else f"{'-':>8} {'-':>4}")
-        base = (f"{b['sheets']:>4} {b['util']:>6.1%} {b['seconds']:>6.1f} "
-                f"{n['seconds'] / b['seconds']:>5.2f}" if b else f"{'-':>4} {'-':>6} {'-':>6} {'-':>5}")
+        base = (f"{b['sheets']:>4} {b['util']:>6.1%} {b['seconds']:>6.1f} {b['cpu']:>6.1f} "
+                f"{n['seconds'] / b['seconds']:>5.2f}" if b else
+                f"{'-':>4} {'-':>6} {'-':>6} {'-':>6} {'-':>5}")
         strip = f"{r['strip']:5.2f}" if r.get("strip") else f"{'-':>5}"
         lines.append(f"{r['case']:<17} {n['panels']:>6} {n['bound']:>5} {strip} "
                      f"{n['shelf']:>5} {n['sheets']:>6} {n['util']:>6.1%} {evals} "
-                     f"{n['seconds']:>7.1f} {loaded} | {base} {str(n['valid']):>5}")
+                     f"{n['seconds']:>7.1f} {n['cpu']:>6.1f} {loaded} | {base} "
+                     f"{str(n['valid']):>5}")
     return "\n".join(lines)
 
 
