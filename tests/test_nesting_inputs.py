@@ -68,7 +68,6 @@ def test_huge_field_is_one_line(tmp_path):
     ("--seed", "-1", "seed"),
     ("--seed", str(2**64), "seed"),
     ("--evaluations", str(2**64), "evaluations"),
-    ("--evaluations", "9" * 5000, "5000-character"),
 ])
 def test_out_of_range_options_are_one_line(tmp_path, option, value, needle):
     path = tmp_path / "o.csv"

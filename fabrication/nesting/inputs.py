@@ -133,7 +133,7 @@ def _clip(name: str, length: int = 40) -> str:
 def parts_from_mesh(path: str | os.PathLike, joint: float | None = None) -> list[Part]:
     """Panel outlines of an scmc-mesh, exported on the fly (joint in the mesh's units;
     ``None``: 0.02 m in those units)."""
-    from scmc.io import read_scmc_mesh
+    from scmc.codec import read_scmc_mesh
 
     try:
         from fabrication.panels import panel_outlines
