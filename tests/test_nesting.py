@@ -108,7 +108,9 @@ def test_sparrow_layout_is_valid(parts, nested):
     originals = {p.name: p.outline for p in parts}
     assert_valid(outlines_of(nested), originals, SHEET, 10.0)
     assert layout_problems(nested) == []
-    assert nested.n_sheets >= nested.lower_bound
+    # 1.67 sheets of panels up to 1.2 m²: the area bound (2) would need 84 % on both sheets,
+    # the shelf layout takes 3; the fixed budget makes 3 the one outcome on any machine.
+    assert (nested.lower_bound, nested.n_sheets) == (2, 3), nested.summary()
 
 
 def test_baseline_layout_is_valid_and_not_better(parts, nested):
@@ -188,30 +190,26 @@ def test_same_seed_same_layout(parts):
 
 
 def test_default_dome_nests_within_two_of_the_area_bound():
-    """The default example (the trinoid dome of ``make demo``) at the default budget: 20
+    """The default example (the trinoid dome of ``make demo``) at the default options: 20
     sheets against an area bound of 18 and a shelf baseline of 24. 19 would need 90.6 %
     on every sheet, more than a single strip of all its panels reaches (89 %, see
-    benchmarks/nesting.py --strip). The evaluation budget is the one a 120 s limit plans;
-    the generous limit keeps the clock from cutting solves short on a slow machine."""
+    benchmarks/nesting.py --strip). The budget comes from the job alone, so this is the
+    layout on any machine, idle or loaded, as long as the time limit does not bind."""
     from fabrication.panels import panel_outlines
     from scmc.noid import generate_noid
 
     mesh, _ = generate_noid(half=True, scale=8.0)
     dome = [make_part(p.name, p.outline_mm) for p in panel_outlines(mesh, joint=0.02)]
-    from fabrication.nesting.solver import _plan_budget
-
-    planned = _plan_budget(dome, SHEET, NestingOptions(), 0.0).evals_per_part
-    res = nest_panels(dome, SHEET, NestingOptions(time_limit=600.0, evaluations=planned))
-    assert not res.diagnostics, res.diagnostics
+    res = nest_panels(dome, SHEET, NestingOptions())
+    assert res.reproducible and not res.diagnostics, res.diagnostics
     assert_valid(outlines_of(res), {p.name: p.outline for p in dome}, SHEET, 10.0)
     assert res.lower_bound == 18 and shelf_nest(dome, SHEET).n_sheets == 24
-    assert res.n_sheets <= 20, res.summary()
+    assert res.n_sheets == 20, res.summary()
     assert res.utilisation > 0.86
 
 
 def test_unduloid_gridshell_meets_bounds():
-    pytest.importorskip("scmc.pipeline")
-    panels_mod = pytest.importorskip("fabrication.panels")
+    import fabrication.panels as panels_mod
     from scmc.pipeline import generate_unduloid
 
     mesh, _ = generate_unduloid(0.3, (12, 8), 0.1, scale=10)
@@ -219,22 +217,25 @@ def test_unduloid_gridshell_meets_bounds():
     res = nest_panels(gparts, SHEET, NestingOptions(time_limit=30.0, evaluations=8000))
     base = shelf_nest(gparts, SHEET)
     assert_valid(outlines_of(res), {p.name: p.outline for p in gparts}, SHEET, 10.0)
-    assert res.n_sheets <= base.n_sheets
-    assert res.n_sheets <= res.lower_bound + 1
+    assert res.n_sheets == base.n_sheets == res.lower_bound == 3, res.summary()  # the area bound
 
 
 def test_thousand_panels_within_time_limit():
+    """The time limit is a safety cap that holds on a large job."""
     many = [make_part(f"P{i}", q) for i, q in enumerate(convex_quads(1000, seed=3, lo=300, hi=420))]
     limit = 15.0
     res = nest_panels(many, SHEET, NestingOptions(time_limit=limit))
-    # the limit bounds the search; finishing the last solve and checking may take a little more
-    assert res.elapsed <= limit + 2.0, res.elapsed
+    # The limit bounds the search; what follows it (the running solves stop, shelf layouts for
+    # the sheets left, the final shelf comparison) is a few seconds of plain Python, more on
+    # a machine shared with other work.
+    assert res.elapsed <= 2 * limit, res.elapsed
+    # its budget needs about a minute on one idle core: the cap binds and says so
+    assert not res.reproducible and "not reproducible" in res.diagnostics[-1]
     assert_valid(outlines_of(res), {p.name: p.outline for p in many}, SHEET, 10.0)
     assert res.n_sheets <= shelf_nest(many, SHEET).n_sheets
 
 
 def test_cli_on_mesh(tmp_path):
-    pytest.importorskip("fabrication.panels")
     from scmc.codec import write_scmc_mesh
     from scmc.pipeline import generate_unduloid
 
@@ -249,7 +250,6 @@ def test_cli_on_mesh(tmp_path):
 
 def test_mesh_in_millimetres_gets_the_metre_joint(tmp_path):
     """The default joint is 0.02 m whatever the mesh's units, not 0.02 mesh units."""
-    pytest.importorskip("fabrication.panels")
     from dataclasses import replace
 
     from fabrication.panels import panel_outlines
@@ -459,3 +459,22 @@ def test_failed_write_keeps_old_output(tmp_path, nested, monkeypatch):
         write_nesting(nested, out)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["nest"]
     assert (out / "nesting.csv").read_text() == before
+
+
+def test_time_limit_that_binds_is_reported(tmp_path, parts):
+    """A cap far below the budget's needs: the cut solves are named, the summary and every
+    row of nesting.csv say the layout is not reproducible; the layout is still valid."""
+    few = parts[:16]
+    res = nest_panels(few, SHEET, NestingOptions(time_limit=0.3, evaluations=10**6))
+    assert not res.reproducible and res.cut[0] == "S01 round 1", res.cut
+    assert "not reproducible" in res.diagnostics[-1] and "S01 round 1" in res.diagnostics[-1]
+    assert "NOT reproducible" in res.summary()
+    assert_valid(outlines_of(res), {p.name: p.outline for p in few}, SHEET, 10.0)
+    write_nesting(res, tmp_path / "n", preview=False)
+    with open(tmp_path / "n" / "nesting.csv", newline="") as fh:
+        assert {r["reproducible"] for r in csv.DictReader(fh)} == {"no"}
+    ok = nest_panels(few[:4], SHEET, NestingOptions(**FAST))
+    assert ok.reproducible and ok.cut == [] and "M evaluations" in ok.summary()
+    write_nesting(ok, tmp_path / "m", preview=False)
+    with open(tmp_path / "m" / "nesting.csv", newline="") as fh:
+        assert {r["reproducible"] for r in csv.DictReader(fh)} == {"yes"}

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from fabrication.nesting.limits import DEFAULT_TIME_LIMIT
+
 from .args import number, sheet_size, whole
 
 
@@ -30,12 +32,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="let panels be flipped (only for glass without a coated side)")
     mirror.add_argument("--no-mirror", dest="allow_mirror", action="store_false",
                         help="never flip panels (the default: coated glass has a side)")
-    nest.add_argument("--time-limit", type=number, default=120.0, metavar="S",
-                      help="wall-clock limit for the nesting in seconds (default 120)")
+    nest.add_argument("--time-limit", type=number, default=DEFAULT_TIME_LIMIT, metavar="S",
+                      help="safety cap on the nesting time in seconds (default "
+                           f"{DEFAULT_TIME_LIMIT:g}); a run that reaches it says which solves "
+                           "it cut and is marked non-reproducible in nesting.csv")
     nest.add_argument("--seed", type=whole, default=0, help="solver seed (default 0)")
     nest.add_argument("--evaluations", type=whole, default=None, metavar="N",
                       help="solver evaluations per panel and solve (default: sized from the "
-                           "job and the time limit)")
+                           "job alone, so that every machine gives the same layout)")
     nest.add_argument("--joint", type=number, default=None, metavar="W",
                       help="joint width in mesh units when the source is a mesh (default "
                            "0.02 m, converted to the mesh's units)")
