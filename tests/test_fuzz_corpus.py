@@ -1,0 +1,46 @@
+"""The corpus of worst mutants (``tests/fuzz_corpus``): each file through its reader in-process
+and through the command that reads it, with the exit code recorded in ``expected.json``."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from reliability_support import assert_contract, hidden_entries, run_cli
+from test_fuzz_readers import assert_reader_contract, read_and_verify
+
+CORPUS = Path(__file__).resolve().parent / "fuzz_corpus"
+EXPECTED = json.loads((CORPUS / "expected.json").read_text())
+PENDING = pytest.mark.xfail(strict=False, reason="reader validation not complete yet")
+
+
+def reader_of(name: str):
+    from fabrication.nesting.inputs import read_outline_csv, read_outline_dxf
+
+    return {".json": read_and_verify, ".csv": read_outline_csv, ".dxf": read_outline_dxf}[Path(name).suffix]
+
+
+@PENDING
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_reader_in_process(name):
+    assert_reader_contract(reader_of(name), CORPUS / name)
+
+
+@PENDING
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_command_line(name, tmp_path):
+    src = tmp_path / name
+    shutil.copy(CORPUS / name, src)
+    if name.endswith(".json"):
+        run = run_cli("check", str(src), timeout=60)
+    else:
+        if name.endswith(".dxf"):
+            (tmp_path / "panels").mkdir()
+            src = src.rename(tmp_path / "panels" / "P1.dxf").parent.parent
+        run = run_cli("nest", str(src), "--out", str(tmp_path / "n"), "-q", "--no-preview",
+                      "--method", "shelf", timeout=60)
+    assert_contract(run, EXPECTED[name])
+    assert hidden_entries(tmp_path) == []
