@@ -1,0 +1,82 @@
+"""Signals: SIGTERM ends a command like SIGINT, critical steps defer both, workers die with
+their parent.
+
+The command line calls :func:`handle_termination` once; SIGINT and SIGTERM then raise
+:class:`Interrupted` (a :class:`KeyboardInterrupt`, so every ``finally`` clean-up runs) and the
+command ends with one line and exit code 130 (SIGINT) or 143 (SIGTERM). Steps that must not
+be cut in the middle — renaming outputs into place, importing OCCT (whose initialisation turns
+an interrupt into ``ImportError``) — run inside :func:`deferred_signals`, and the signal is
+acted on right after them. Forked workers call :func:`worker_setup` first.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_PR_SET_PDEATHSIG = 1   # <linux/prctl.h>
+# Deferral is done in the handler, not with a signal mask: a mask holds only the calling
+# thread, and the kernel hands a process signal to any thread (numpy's BLAS threads) that
+# does not block it; Python handlers always run in the main thread.
+_state = {"depth": 0, "pending": None}
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived; ``exit_code`` is 128 + the signal number."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.exit_code = 128 + signum
+
+
+def _on_signal(signum: int, frame) -> None:
+    if _state["depth"]:
+        _state["pending"] = signum
+        return
+    raise Interrupted(signum)
+
+
+def handle_termination() -> None:
+    """Make SIGINT and SIGTERM raise :class:`Interrupted` in the main thread."""
+    for sig in _SIGNALS:
+        signal.signal(sig, _on_signal)
+
+
+@contextmanager
+def deferred_signals() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back during the block (once :func:`handle_termination` is in
+    force); one that arrived meanwhile raises :class:`Interrupted` as the block is left."""
+    _state["depth"] += 1
+    try:
+        yield
+    finally:
+        _state["depth"] -= 1
+        if not _state["depth"] and _state["pending"] is not None:
+            signum, _state["pending"] = _state["pending"], None
+            raise Interrupted(signum)
+
+
+def die_with_parent(parent: int) -> None:
+    """Ask the kernel to SIGKILL this process when its parent ends (Linux); if the parent has
+    already gone (it died before this call), end at once."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass   # not Linux: workers then end when their result pipe breaks
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def worker_setup(parent: int) -> None:
+    """First call in a forked worker: die with ``parent``; leave SIGINT to the parent (which
+    stops its workers itself) and let SIGTERM end the worker at once, without clean-up
+    lines."""
+    die_with_parent(parent)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _state.update(depth=0, pending=None)

@@ -1,0 +1,115 @@
+"""The shared validation and interrupt layer, in-process."""
+
+from __future__ import annotations
+
+import codecs
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from reliability_support import cli_env, wait_until
+from scmc.errors import SCMCError
+from scmc.interrupts import Interrupted, deferred_signals, handle_termination
+from scmc.validation import (MAX_MAGNITUDE, magnitude_problem, parse_json, read_text,
+                             regular_file)
+
+
+def test_fifo_refused_without_opening_it(tmp_path):
+    fifo = tmp_path / "p.json"
+    os.mkfifo(fifo)
+    start = time.monotonic()
+    with pytest.raises(SCMCError, match="FIFO, not a regular file"):
+        read_text(fifo)
+    assert time.monotonic() - start < 1
+
+
+@pytest.mark.parametrize("path, words", [("", "empty path"), ("/dev/null", "device"),
+                                         ("/usr", "folder"), ("nope/x.json", "no such file")])
+def test_non_files_refused(path, words):
+    with pytest.raises(SCMCError, match=words):
+        regular_file(path)
+
+
+def test_trailing_slash_refused(tmp_path):
+    (tmp_path / "m.json").write_text("{}")
+    with pytest.raises(SCMCError, match="cannot end with '/'"):
+        regular_file(f"{tmp_path}/m.json/")
+    assert regular_file(tmp_path / "m.json") == tmp_path / "m.json"
+
+
+def test_text_with_bom_and_not_utf8(tmp_path):
+    (tmp_path / "a").write_bytes(codecs.BOM_UTF8 + b'{"x": 1}')
+    assert parse_json(read_text(tmp_path / "a"), "a") == {"x": 1}
+    (tmp_path / "b").write_bytes(b'{"x": "M\xfcller"}')
+    with pytest.raises(SCMCError, match="not UTF-8 text"):
+        read_text(tmp_path / "b")
+
+
+@pytest.mark.parametrize("text, words", [("[1, " + "9" * 21 + "]", "integer of 21 digits"),
+                                         ("[" + "9" * 5000 + "]", "integer of 5000 digits"),
+                                         ("[NaN]", "NaN"), ("[-Infinity]", "-Infinity"),
+                                         ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
+                                         ("[1,", "not valid JSON")])
+def test_json_refusals(text, words):
+    with pytest.raises(SCMCError, match=words):
+        parse_json(text, "f.json")
+
+
+def test_json_keeps_64_bit_integers():
+    assert parse_json(f"[{2 ** 63}, -{2 ** 63}, 1.5e308]", "f") == [2 ** 63, -2 ** 63, 1.5e308]
+
+
+def test_magnitude_band():
+    assert magnitude_problem([0.0, 1e-20, -3e29]) is None
+    assert "exceeds" in magnitude_problem([1.0, 2 * MAX_MAGNITUDE])
+    assert "below" in magnitude_problem([1.0, 1e-320])
+    assert "below" in magnitude_problem([0.0, 1.0], allow_zero=False)
+
+
+def test_deferred_signal_arrives_after_the_block():
+    old = signal.getsignal(signal.SIGTERM)
+    handle_termination()
+    reached_end = False
+    try:
+        with pytest.raises(Interrupted) as info:
+            with deferred_signals():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)
+                reached_end = True
+        assert reached_end and info.value.exit_code == 143
+    finally:
+        signal.signal(signal.SIGTERM, old)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def test_worker_dies_with_its_parent(tmp_path):
+    """A parent forks a worker (which calls worker_setup) and is SIGKILLed: the worker ends."""
+    code = f"""
+import os, sys, time
+from scmc.interrupts import worker_setup
+parent = os.getpid()
+pid = os.fork()
+if pid == 0:
+    worker_setup(parent)
+    time.sleep(60)
+    os._exit(0)
+open({str(tmp_path / 'pid')!r}, 'w').write(str(pid))
+time.sleep(60)
+"""
+    proc = subprocess.Popen([sys.executable, "-c", code], env=cli_env())
+    assert wait_until(lambda: (tmp_path / "pid").exists() and (tmp_path / "pid").read_text(), 20)
+    worker = int((tmp_path / "pid").read_text())
+    proc.kill()
+    proc.wait()
+
+    def gone() -> bool:
+        try:
+            state = open(f"/proc/{worker}/stat").read().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            return True
+        return state == "Z"
+    assert wait_until(gone, 5)
