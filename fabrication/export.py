@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,10 +25,12 @@ from typing import Any
 
 import numpy as np
 
+from scmc.checks import check_mesh
 from scmc.errors import CheckFailed, SCMCError
+from scmc.interrupts import deferred_signals
 from scmc.model import METRES_PER_UNIT, SCMCMesh
 from scmc.progress import Progress
-from scmc.staging import staged_folder
+from scmc.staging import output_folder, staged_folder
 
 from .geometry import Sizes, oriented
 from .gridshell import Gridshell, build_gridshell, gridshell_parts
@@ -84,15 +86,34 @@ class ExportOptions:
 
 
 def check_size_scale(mesh: SCMCMesh, sizes_in: dict[str, float]) -> None:
-    """Refuse sizes so small against the mesh that the solids would degenerate."""
+    """Refuse a mesh with zero-length edges (no solid can be built on it, even with
+    ``--force``), sizes so small against the mesh that the solids would degenerate, and sizes
+    larger than the whole mesh (whose prisms would overflow the geometry)."""
     edges = mesh.vertices[mesh.edges]
-    mean_edge = float(np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1).mean())
-    least = MIN_SIZE_FRACTION * mean_edge
+    lengths = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)
+    if not lengths.min() > 0:
+        e = int(np.argmin(lengths))
+        raise SCMCError(f"edge {e} (nodes {mesh.edges[e, 0]}, {mesh.edges[e, 1]}) has zero length: "
+                        "the mesh is degenerate")
+    least = MIN_SIZE_FRACTION * float(lengths.mean())
+    span = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
     for name, value in sizes_in.items():
+        option = f"--{name.replace('_', '-')}"
         if value < least:
-            raise SCMCError(f"--{name.replace('_', '-')} {value:g} {mesh.units} is too small "
+            raise SCMCError(f"{option} {value:g} {mesh.units} is too small "
                             f"for this mesh (minimum {least:.3g} {mesh.units}, 1e-6 of the "
                             f"mean edge length)")
+        if value > span:
+            raise SCMCError(f"{option} {value:g} {mesh.units} is larger than the whole mesh "
+                            f"({span:.3g} {mesh.units} across)")
+
+
+def verify_mesh(mesh: SCMCMesh, tol: float, force: bool = False) -> None:
+    """The verification of ``scmc-fab check``: a mesh it rejects is not exported (unless
+    ``force``)."""
+    report = check_mesh(mesh, tol=tol)
+    if not report.ok and not force:
+        raise CheckFailed(f"check failed: {report.summary()}; use --force to export anyway")
 
 
 @dataclass
@@ -122,24 +143,29 @@ class _Stages:
 
 
 def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: ExportOptions = ExportOptions(),
-                     progress: Progress | None = None) -> ExportResult:
+                     progress: Progress | None = None,
+                     inputs: Sequence[str | os.PathLike] = ()) -> ExportResult:
     """Check, build and write the gridshell of ``mesh`` into ``out_dir`` (see module docstring).
 
-    Raises :class:`CheckFailed` when the offset check fails (unless ``options.force``) and
-    :class:`SCMCError` for bad sizes or an unwritable folder; nothing is left behind then.
+    Raises :class:`CheckFailed` when the mesh fails its invariants or the offset check (unless
+    ``options.force``) and :class:`SCMCError` for bad sizes or an output folder that may not
+    be replaced (:func:`scmc.staging.output_folder`: ``inputs`` are the files it must not
+    hold); nothing is left behind then.
     """
     stages = _Stages(progress or Progress(STAGES, enabled=False))
     out_dir = Path(out_dir)
+    output_folder(out_dir, options.force, inputs)   # refused before the work, not after
     sizes_in = options.resolved(mesh.units)
     check_size_scale(mesh, sizes_in)
     options.check()
-    with stages.stage("check_s", "offset check on every node"):
+    with stages.stage("check_s", "invariants and offset check on every node"):
+        verify_mesh(mesh, options.tol, options.force)
         report = check_offsets(mesh, sizes_in["beam_height"], tol=options.tol, side=-1)
         if not report.ok and not options.force:
             raise CheckFailed(report.summary() + "; use --force to export anyway")
     with stages.stage("geometry_s", "beam, node and panel geometry"):
         shell = build_gridshell(mesh, sizes_in, force=options.force)
-    with staged_folder(out_dir) as tmp:
+    with staged_folder(out_dir, "export", options.force, inputs) as tmp:
         _write_all(mesh, shell, sizes_in, report, tmp, options, stages)
     n = mesh.n_edges + mesh.n_vertices + mesh.n_faces
     counts = {"beams": mesh.n_edges, "nodes": mesh.n_vertices, "panels": mesh.n_faces,
@@ -164,8 +190,10 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
     side = fork_call(_side_outputs, mesh, shell, str(tmp), options.preview, options.glb)
     checkers: list[Forked] = []
     try:
-        # imported once here, after the side process left, so the checkers inherit build123d
-        from . import brep  # noqa: F401
+        # imported once here, after the side process left, so the checkers inherit build123d;
+        # an interrupt inside OCCT's initialisation would surface as ImportError: defer it
+        with deferred_signals():
+            from . import brep  # noqa: F401
 
         if options.step_writer == "direct":
             # two checkers: the B-rep check is the longest task and this leaves no core idle

@@ -8,6 +8,7 @@ exception in a child comes back as one line and is raised in the parent as :clas
 from __future__ import annotations
 
 import multiprocessing
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
@@ -15,6 +16,7 @@ from multiprocessing.process import BaseProcess
 from typing import Any
 
 from scmc.errors import SCMCError
+from scmc.interrupts import worker_setup
 
 
 @dataclass
@@ -47,8 +49,10 @@ def fork_call(target: Callable[..., Any], *args: Any) -> Forked:
     """Run ``target(*args)`` in a forked process."""
     ctx = multiprocessing.get_context("fork")
     recv, send = ctx.Pipe(duplex=False)
+    parent = os.getpid()
 
     def run() -> None:
+        worker_setup(parent)   # dies with the parent, even by SIGKILL; leaves SIGINT to it
         try:
             send.send(("ok", target(*args)))
         except Exception as exc:  # reported by the parent as one line

@@ -19,6 +19,9 @@ import numpy as np
 from .errors import CombinatoricsError, MeshFormatError
 from .model import UNITS, SCMCMesh
 from .staging import atomic_write_text
+from .validation import MAX_MAGNITUDE, magnitude_problem, parse_json, read_text
+
+_MAX_INT = 2 ** 53   # indices and families: exact in float64, far beyond any mesh
 
 FORMAT = "scmc-mesh"
 VERSION = 1
@@ -69,6 +72,10 @@ def _array(data: dict, name: str, cols: int | None, dtype: type, n: int | None =
     if bad >= 0:
         kind = "integers" if dtype is int else "numbers"
         raise MeshFormatError(f"field '{name}' row {bad} must hold only {kind}")
+    if dtype is int:   # before numpy casts them: 2**63 would wrap with a RuntimeWarning
+        bad = next((i for i, row in enumerate(rows) if any(abs(x) > _MAX_INT for x in row)), -1)
+        if bad >= 0:
+            raise MeshFormatError(f"field '{name}' row {bad} holds an integer beyond ±2^53")
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError, OverflowError):
@@ -82,11 +89,26 @@ def _array(data: dict, name: str, cols: int | None, dtype: type, n: int | None =
         raise MeshFormatError(f"field '{name}' row {bad} is not finite (NaN or infinity)")
     if n is not None and len(arr) != n:
         raise MeshFormatError(f"field '{name}' has {len(arr)} rows, expected {n} (one per vertex)")
+    _in_band(arr, name)
     if dtype is int:
         if not np.all(arr == np.round(arr)):
             raise MeshFormatError(f"field '{name}' must hold integers")
         return arr.astype(np.int64)
     return arr
+
+
+def _in_band(arr: np.ndarray, name: str) -> None:
+    """Numbers beyond the magnitude band (``scmc.validation``) make the checks overflow or
+    divide by denormals; the file is refused, naming the first such row."""
+    problem = magnitude_problem(arr)
+    if problem is None:
+        return
+    where = f"field '{name}'"
+    if arr.ndim:
+        flat = np.abs(arr.reshape(len(arr), -1))
+        out = (flat > MAX_MAGNITUDE) | ((flat > 0) & (flat < 1 / MAX_MAGNITUDE))
+        where += f" row {int(np.argwhere(out.any(axis=1))[0][0])}"
+    raise MeshFormatError(f"{where}: magnitude {problem}")
 
 
 def _number(data: dict, name: str) -> float:
@@ -96,9 +118,11 @@ def _number(data: dict, name: str) -> float:
     try:
         if type(v) not in (int, float) or not math.isfinite(v):
             raise OverflowError
-        return float(v)
+        value = float(v)
     except OverflowError:
         raise MeshFormatError(f"field '{name}' must be a finite number") from None
+    _in_band(np.array(value), name)
+    return value
 
 
 def mesh_from_json_dict(data: Any) -> SCMCMesh:
@@ -189,19 +213,8 @@ def _rows_in(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def read_scmc_mesh(path: str | os.PathLike) -> SCMCMesh:
     """Read and validate an scmc-mesh file; a broken file raises :class:`MeshFormatError`."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MeshFormatError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MeshFormatError(f"{path}: cannot read ({exc.__class__.__name__})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise MeshFormatError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno})") from None
-    except RecursionError:
-        raise MeshFormatError(f"{path}: JSON nested too deeply") from None
+    text = read_text(path, "mesh file", MeshFormatError)   # regular files only, never blocks
+    data = parse_json(text, os.fspath(path), MeshFormatError)
     try:
         return mesh_from_json_dict(data)
     except MeshFormatError as exc:

@@ -20,7 +20,7 @@ from .errors import SCMCError
 from .gauss_map import boundary_angles, initial_radii
 from .layout import SphereLayout
 from .model import SCMCMesh
-from .odcp import Packing
+from .odcp import Packing, check_t
 from .pipeline import check_scale, checked_output, write_mesh_outputs
 from .progress import Progress
 from .solution import Solution
@@ -84,8 +84,8 @@ def _check_options(cells: tuple[int, int], end_angle: float | None, end_tilt: fl
     if end_tilt == 0.0 and (end_angle is None) == (t is None):
         raise SCMCError("give exactly one of the end angle and t (the other is solved for)")
     check_scale(scale)
-    if t is not None and not (np.isfinite(t) and t >= 1.0):
-        raise SCMCError(f"t must be a finite number ≥ 1, got {t}")
+    if t is not None:
+        check_t(t)
 
 
 def _mirror_boundary_angles(piece: NoidPiece) -> np.ndarray:

@@ -27,6 +27,8 @@ import scipy.sparse.linalg as spla
 from .errors import ConvergenceError, SCMCError
 from .mesh import QuadMesh
 
+MAX_T = 1e3   # largest ODCP constant accepted
+
 TWO_PI = 2.0 * np.pi
 
 
@@ -198,6 +200,13 @@ def angle_targets(mesh: QuadMesh, boundary_angles: np.ndarray | None) -> np.ndar
     return target
 
 
+def check_t(t: float) -> None:
+    """Refuse t outside [1, MAX_T]: beyond it cos r = t cos R leaves float range long before
+    any packing could exist (family-2 beams t times as high as family-1 beams)."""
+    if not (1.0 <= t <= MAX_T):
+        raise SCMCError(f"t must be a number in [1, {MAX_T:g}], got {t}")
+
+
 def solve_odcp(mesh: QuadMesh, t: float, boundary_angles: np.ndarray | None,
                r_start: np.ndarray, options: ODCPOptions = ODCPOptions()) -> ODCPResult:
     """Solve the ODCP radii by damped Newton on γ = log tan(r/2) (Sec. 4.2).
@@ -208,8 +217,7 @@ def solve_odcp(mesh: QuadMesh, t: float, boundary_angles: np.ndarray | None,
     in ``message``; call :meth:`ODCPResult.require` to raise it. Bad input (t < 1, boundary
     angles) raises :class:`SCMCError` at once.
     """
-    if not (t >= 1.0 and np.isfinite(t)):
-        raise SCMCError(f"t must be a finite number ≥ 1, got {t}")
+    check_t(t)
     start = time.perf_counter()
     target = angle_targets(mesh, boundary_angles)
     gamma = gamma_from_radius(np.clip(r_start, 1e-6, np.pi / 2 - 1e-6))

@@ -7,7 +7,6 @@ what a run may leave behind: hidden staging entries and processes of its group.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import signal
@@ -18,8 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-# The command line lives in fabrication.cli; older trees had it in scmc.cli.
-CLI_MODULE = "fabrication.cli" if importlib.util.find_spec("fabrication.cli") else "scmc.cli"
+CLI_MODULE = "fabrication.cli"
 CLI = [sys.executable, "-m", CLI_MODULE]
 # Markers of output that must never reach a user's terminal.
 FORBIDDEN = ("Traceback", "Warning:", "warnings.warn", "Exception ignored")
@@ -182,10 +180,13 @@ _CACHE: dict[str, str] = {}
 
 def _small_mesh_text() -> str:
     if "mesh" not in _CACHE:
+        from scmc.codec import mesh_to_json_dict
         from scmc.pipeline import generate_unduloid
 
         mesh = generate_unduloid(0.3, (6, 6), 0.1, scale=10)[0]
-        _CACHE["mesh"] = json.dumps(mesh.to_json_dict(), separators=(",", ":"))
+        data = mesh_to_json_dict(mesh)
+        data["meta"] = {}   # no timings: files made from it are the same on every run
+        _CACHE["mesh"] = json.dumps(data, separators=(",", ":"))
     return _CACHE["mesh"]
 
 

@@ -66,7 +66,7 @@ def test_non_scmc_quad_mesh_refused(tmp_path):
     path = tmp_path / "mesh.json"
     write_scmc_mesh(grid_quad_mesh(), path)
     proc = run_cli("export", str(path), "--out", str(tmp_path / "fab"))
-    assert_one_line_error(proc, 1, "offset check failed", "node")
+    assert_one_line_error(proc, 1, "check failed", "incircle", "--force")   # what check refuses
     assert leftovers(tmp_path) == []
 
 
@@ -78,7 +78,7 @@ def test_constant_normals_refused_and_forced_without_traceback(tmp_path):
     path = tmp_path / "mesh.json"
     write_scmc_mesh(flat, path)
     proc = run_cli("export", str(path), "--out", str(tmp_path / "fab"))
-    assert_one_line_error(proc, 1, "offset check failed", "node", "edge 0")
+    assert_one_line_error(proc, 1, "check failed", "G faces planar", "--force")
     # --force exports anyway: the degenerate offsets are recorded as undefined, not a crash
     forced = run_cli("export", str(path), "--out", str(tmp_path / "fab"), "--force", "-q")
     assert forced.returncode == 0 and forced.stderr == "", forced.stderr
@@ -92,7 +92,7 @@ def test_perturbed_mesh_refused_then_forced(mesh, tmp_path):
     V = mesh.vertices.copy()
     V[10] += [1e-4, 0, 0]
     bad = dataclasses.replace(mesh, vertices=V)
-    with pytest.raises(CheckFailed, match="node"):
+    with pytest.raises(CheckFailed, match="check failed: M faces planar"):
         export_gridshell(bad, tmp_path / "fab", ExportOptions(preview=False))
     assert list(tmp_path.iterdir()) == []
     res = export_gridshell(bad, tmp_path / "fab", ExportOptions(preview=False, force=True))
@@ -162,7 +162,8 @@ def test_missing_mesh_file(tmp_path):
 
 def test_existing_output_replaced_only_on_success(mesh_file, tmp_path):
     out = tmp_path / "fab"
-    out.mkdir()
+    proc = run_cli("export", str(mesh_file), "--out", str(out), "-q", "--no-preview", "--no-glb")
+    assert proc.returncode == 0, proc.stderr       # an earlier output of this tool
     (out / "old.txt").write_text("keep until success")
     proc = run_cli("export", str(mesh_file), "--out", str(out), "--joint", "2")
     assert proc.returncode == 2

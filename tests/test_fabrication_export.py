@@ -48,8 +48,8 @@ def _volume(shape) -> float:
 def test_outputs_present(exported, mesh):
     out, result = exported
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["gridshell.glb", "gridshell.step", "offset-check.json", "panels", "preview.png",
-                     "schedule.csv"]
+    assert names == [".scmc-fab", "gridshell.glb", "gridshell.step", "offset-check.json", "panels",
+                     "preview.png", "schedule.csv"]   # .scmc-fab: the marker of an output folder
     assert len(list((out / "panels").glob("P*.dxf"))) == mesh.n_faces
     assert (out / "preview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no temp folders left
@@ -327,7 +327,7 @@ def test_cadquery_writer_repeatable(mesh, tmp_path):
                        "--step-writer", "cadquery", "--no-preview", "--no-glb", "-q")
         assert proc.returncode == 0, proc.stderr
         assert sorted(p.name for p in (tmp_path / f"fab{k}").iterdir()) == \
-            ["gridshell.step", "offset-check.json", "panels", "schedule.csv"]
+            [".scmc-fab", "gridshell.step", "offset-check.json", "panels", "schedule.csv"]
         texts.append((tmp_path / f"fab{k}" / "gridshell.step").read_text())
     a, b = texts
     assert "'2000-01-01T00:00:00'" in a.split("ENDSEC;")[0]

@@ -23,7 +23,6 @@ from fuzz_support import examples
 from reliability_support import (CLI_MODULE, assert_contract, hidden_entries, run_cli, snapshot,
                                  write_small_mesh)
 
-PENDING = pytest.mark.xfail(strict=False, reason="input and output rules not complete yet")
 COMMANDS = [("check",), ("export",), ("nest",), ("generate", "unduloid"), ("generate", "trinoid"),
             ("generate", "noid")]
 HOSTILE = ["0", "-1", "1", "2", "0.5", "1e-9", "1e-320", "1e308", "-1e308", "nan", "inf", "-inf",
@@ -123,7 +122,6 @@ def fuzz_run(earlier, tmp_path_factory, argv):
     assert {k: after.get(k) for k in kept} == kept, f"{argv}: an input or unrelated file changed"
 
 
-@PENDING
 @pytest.mark.parametrize("path", COMMANDS, ids=[" ".join(p) for p in COMMANDS])
 def test_every_option(earlier, tmp_path_factory, path):
     @examples(default=3, long=80)

@@ -14,7 +14,6 @@ from test_fuzz_readers import assert_reader_contract, read_and_verify
 
 CORPUS = Path(__file__).resolve().parent / "fuzz_corpus"
 EXPECTED = json.loads((CORPUS / "expected.json").read_text())
-PENDING = pytest.mark.xfail(strict=False, reason="reader validation not complete yet")
 
 
 def reader_of(name: str):
@@ -23,13 +22,11 @@ def reader_of(name: str):
     return {".json": read_and_verify, ".csv": read_outline_csv, ".dxf": read_outline_dxf}[Path(name).suffix]
 
 
-@PENDING
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_reader_in_process(name):
     assert_reader_contract(reader_of(name), CORPUS / name)
 
 
-@PENDING
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_command_line(name, tmp_path):
     src = tmp_path / name

@@ -23,7 +23,6 @@ from fuzz_support import Overran, examples, nasty_scalar, nasty_value, no_warnin
 from reliability_support import small_mesh_dict
 from scmc.errors import SCMCError
 
-PENDING = pytest.mark.xfail(strict=False, reason="reader validation not complete yet")
 ARRAYS = ("vertices", "faces", "edges", "gauss", "sphere_radius", "curvature_sign")
 FIELDS = ("format", "version", "units", "t", "scale", *ARRAYS, "meta")
 
@@ -110,7 +109,7 @@ def encode(data: dict, how) -> bytes:
 def read_and_verify(path, beam_height: float | None = None):
     """What ``check`` (and ``export`` before writing) does with a file."""
     from scmc.checks import check_mesh
-    from scmc.io import read_scmc_mesh
+    from scmc.codec import read_scmc_mesh
 
     mesh = read_scmc_mesh(path)
     report = check_mesh(mesh)
@@ -132,7 +131,6 @@ def assert_reader_contract(call, *args, bound: float = 20.0):
         raise AssertionError(f"{call.__name__} overran {bound} s")
 
 
-@PENDING
 @examples(default=150, long=3000)
 @given(edits=st.lists(mutations(), min_size=1, max_size=3), how=encodings(),
        beam=st.sampled_from([None, 0.12, 1e-300, 1e300]))
@@ -212,7 +210,6 @@ def outline_dxfs(draw):
     return text
 
 
-@PENDING
 @examples(default=60, long=1500)
 @given(text=outline_dxfs())
 def test_outline_dxf(tmp_path_factory, text):

@@ -58,10 +58,10 @@ def _corrupt(data: dict, what: str) -> dict:
     return d
 
 
-CASES = {"missing": "'gauss' is missing", "length": "'sphere_radius' has", "nan": "not finite",
+CASES = {"missing": "'gauss' is missing", "length": "'sphere_radius' has", "nan": "holds NaN",
          "triangle": "'faces' row 5", "family": "lacks face side", "badfamily": "family must be 1 or 2",
          "orientation": "oriented", "format": "'format'", "string": "'faces' row 2 must hold only integers",
-         "bool": "'curvature_sign' row 4", "version": "'version'", "huge": "'t' must be a finite",
+         "bool": "'curvature_sign' row 4", "version": "'version'", "huge": "integer of 401 digits",
          "unused": "belongs to no face", "twice": "occurs twice"}
 
 

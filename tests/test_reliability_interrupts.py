@@ -14,7 +14,6 @@ import pytest
 from reliability_support import (CLI, cli_env, error_lines, group_members, hidden_entries,
                                  kill_group, run_cli, snapshot, wait_until, write_small_mesh)
 
-TODO = pytest.mark.xfail(strict=True, reason="interrupt handling not implemented yet")
 EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
@@ -108,13 +107,13 @@ def next_run_cleans(root, out: str) -> None:
 
 
 EXPORT_POINTS = [
-    pytest.param(signal.SIGINT, 0.6, id="SIGINT-startup", marks=TODO),
+    pytest.param(signal.SIGINT, 0.6, id="SIGINT-startup"),
     pytest.param(signal.SIGINT, "[3/6]", id="SIGINT-step-and-workers"),
     pytest.param(signal.SIGINT, "[5/6]", id="SIGINT-validity"),
-    pytest.param(signal.SIGTERM, "[1/6]", id="SIGTERM-offset-check", marks=TODO),
-    pytest.param(signal.SIGTERM, "[3/6]", id="SIGTERM-step-and-workers", marks=TODO),
-    pytest.param(signal.SIGKILL, "[3/6]", id="SIGKILL-step-and-workers", marks=TODO),
-    pytest.param(signal.SIGKILL, "[5/6]", id="SIGKILL-validity", marks=TODO),
+    pytest.param(signal.SIGTERM, "[1/6]", id="SIGTERM-offset-check"),
+    pytest.param(signal.SIGTERM, "[3/6]", id="SIGTERM-step-and-workers"),
+    pytest.param(signal.SIGKILL, "[3/6]", id="SIGKILL-step-and-workers"),
+    pytest.param(signal.SIGKILL, "[5/6]", id="SIGKILL-validity"),
 ]
 
 
@@ -133,7 +132,7 @@ def test_interrupted_export(workspace, sig, point):
 
 NEST_POINTS = [
     pytest.param(signal.SIGINT, "[2/4]", id="SIGINT-nesting"),
-    pytest.param(signal.SIGTERM, "[2/4]", id="SIGTERM-nesting", marks=TODO),
+    pytest.param(signal.SIGTERM, "[2/4]", id="SIGTERM-nesting"),
     pytest.param(signal.SIGKILL, "[2/4]", id="SIGKILL-nesting"),
 ]
 

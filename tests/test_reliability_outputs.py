@@ -10,8 +10,6 @@ from reliability_support import (assert_contract, assert_one_line_error, hidden_
                                  snapshot, write_small_mesh)
 
 FAST = ("-q", "--no-preview", "--no-glb")
-# Rules of the shared output-staging layer still to be built (strict: each must fail today).
-TODO = pytest.mark.xfail(strict=True, reason="output rule not implemented yet")
 
 
 @pytest.fixture()
@@ -23,7 +21,6 @@ def export(mesh, out, *extra):
     return run_cli("export", str(mesh), "--out", str(out), *FAST, *extra)
 
 
-@TODO
 def test_unrelated_folder_is_refused_and_kept(mesh_file, tmp_path):
     out = tmp_path / "photos"
     out.mkdir()
@@ -52,7 +49,6 @@ def test_own_output_is_replaced(mesh_file, tmp_path):
     assert hidden_entries(tmp_path) == []
 
 
-@TODO
 @pytest.mark.parametrize("force", [(), ("--force",)])
 def test_folder_holding_the_input_is_never_replaced(mesh_file, tmp_path, force):
     before = snapshot(tmp_path)
@@ -60,7 +56,6 @@ def test_folder_holding_the_input_is_never_replaced(mesh_file, tmp_path, force):
     assert snapshot(tmp_path) == before
 
 
-@TODO
 def test_own_output_holding_the_input_is_never_replaced(mesh_file, tmp_path):
     out = tmp_path / "fab"
     assert_contract(export(mesh_file, out), 0)
@@ -70,7 +65,6 @@ def test_own_output_holding_the_input_is_never_replaced(mesh_file, tmp_path):
     assert snapshot(out) == before
 
 
-@TODO
 def test_symlinked_out_keeps_the_link(mesh_file, tmp_path):
     real = tmp_path / "real"
     assert_contract(export(mesh_file, real), 0)
@@ -83,7 +77,6 @@ def test_symlinked_out_keeps_the_link(mesh_file, tmp_path):
     assert hidden_entries(tmp_path) == []
 
 
-@TODO
 @pytest.mark.parametrize("out", [".", "", "./", "mesh.json/.."])
 def test_dot_and_empty_out_refused_before_the_work(mesh_file, tmp_path, out):
     before = snapshot(tmp_path)
@@ -100,7 +93,6 @@ def test_out_that_is_a_file_refused(mesh_file, tmp_path):
     assert target.read_text() == "keep"
 
 
-@TODO
 def test_nest_follows_the_same_rule(mesh_file, tmp_path):
     out = tmp_path / "photos"
     out.mkdir()

@@ -9,11 +9,13 @@ check). Heavy imports (OCCT, matplotlib, shapely) happen inside ``run`` so ``--h
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from typing import Sequence
 
 from scmc import __version__
 from scmc.errors import SCMCError
+from scmc.interrupts import Interrupted, handle_termination
 
 from . import check, export, generate, nest
 from .args import Parser
@@ -36,14 +38,28 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Parse ``argv`` (default: the process arguments), run the command, return its exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Parse ``argv`` (default: the process arguments), run the command, return its exit code.
+
+    SIGINT and SIGTERM end the command with one line ``scmc-fab: interrupted`` and exit code
+    130 or 143, after every clean-up ran."""
+    handle_termination()
+    quiet_libraries()
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
         return int(args.func(args) or 0)
     except SCMCError as exc:
         print(f"scmc-fab: error: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print("scmc-fab: interrupted", file=sys.stderr)
-        return 130
+        return exc.exit_code if isinstance(exc, Interrupted) else 130
+
+
+def quiet_libraries() -> None:
+    """Libraries' own log lines (ezdxf complains on stderr when it cannot create its font
+    cache under HOME) never reach the terminal: the command's own line is the only one."""
+    for name in ("ezdxf", "matplotlib", "trimesh"):
+        logger = logging.getLogger(name)
+        logger.addHandler(logging.NullHandler())
+        logger.propagate = False

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import re
+from pathlib import Path
 
 _SIZE = re.compile(r"^\s*(\d+(?:\.\d*)?)\s*[xX×]\s*(\d+(?:\.\d*)?)\s*$")
 
@@ -59,3 +60,12 @@ def sheet_size(text: str) -> tuple[float, float]:
         raise argparse.ArgumentTypeError(f"expected LENGTHxHEIGHT in mm (e.g. 6000x3210), "
                                          f"got {text!r}")
     return float(match.group(1)), float(match.group(2))
+
+
+def output_folder_name(text: str) -> str:
+    """An output folder of its own: not empty, not ``.`` or ``..`` (replacing the folder one
+    stands in, or its parent, is never what was meant). The folder's contents are checked
+    later, by :func:`scmc.staging.output_folder`."""
+    if text.strip() == "" or Path(text).name in ("", ".", ".."):
+        raise argparse.ArgumentTypeError(f"give the output folder a name of its own, got {text!r}")
+    return text

@@ -28,6 +28,10 @@ def run(args: argparse.Namespace) -> int:
     from scmc.codec import read_scmc_mesh
 
     mesh = read_scmc_mesh(args.mesh)
+    if args.beam_height is not None:
+        from fabrication.export import check_size_scale
+
+        check_size_scale(mesh, {"beam_height": args.beam_height})   # the rule of export
     report = check_mesh(mesh, tol=args.tol)
     print(report.table())
     ok = report.ok

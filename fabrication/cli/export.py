@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .args import positive_float
+from .args import output_folder_name, positive_float
 
 
 # The member sizes: positive numbers in the mesh's units, defaults given in metres.
@@ -31,15 +31,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "mesh's units; defaults are given in metres and converted for a mesh in "
                     "millimetres.")
     exp.add_argument("mesh", metavar="MESH.json", help="scmc-mesh file (from 'scmc-fab generate')")
-    exp.add_argument("--out", required=True, metavar="DIR",
+    exp.add_argument("--out", required=True, metavar="DIR", type=output_folder_name,
                      help="output folder; written next to DIR first and renamed into place, "
-                          "an existing DIR is replaced only after everything succeeded")
+                          "an existing DIR is replaced only after everything succeeded, and "
+                          "only if scmc-fab wrote it (or with --force); never a folder holding "
+                          "the mesh")
     for flag, metavar, text in SIZE_OPTIONS:
         exp.add_argument(flag, type=positive_float, default=None, metavar=metavar, help=text)
     exp.add_argument("--force", action="store_true",
-                     help="export even if the offset check fails; offset-check.json then "
-                          "records the failing residuals (without it, a failed check writes "
-                          "nothing and exits with status 1)")
+                     help="export even if the mesh's invariants or the offset check fail; "
+                          "offset-check.json then records the failing residuals (without it, a "
+                          "failed check writes nothing and exits with status 1); also replaces "
+                          "an existing --out folder that scmc-fab did not write")
     exp.add_argument("--step-writer", choices=("direct", "cadquery"), default="direct",
                      help="'direct' formats the STEP entities itself (fast, default); 'cadquery' "
                           "builds a cadquery Assembly and writes it through OpenCASCADE's "
@@ -64,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
                             force=args.force, preview=not args.no_preview,
                             glb=not args.no_glb, step_writer=args.step_writer)
     progress = Progress(STAGES, enabled=not args.quiet)
-    result = export_gridshell(mesh, args.out, options, progress=progress)
+    result = export_gridshell(mesh, args.out, options, progress=progress, inputs=(args.mesh,))
     if not args.quiet:
         c = result.counts
         total = sum(result.timings.values())

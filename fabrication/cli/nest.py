@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .args import number, sheet_size, whole
+from .args import number, output_folder_name, sheet_size, whole
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -41,8 +41,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                            "0.02 m, converted to the mesh's units)")
     nest.add_argument("--method", choices=("sparrow", "shelf"), default="sparrow",
                       help="sparrow nesting (default) or the bounding-rectangle shelf baseline")
-    nest.add_argument("--out", metavar="DIR", default=None,
-                      help="output folder (default: DIR/nesting, or MESH_nesting next to a file)")
+    nest.add_argument("--out", metavar="DIR", default=None, type=output_folder_name,
+                      help="output folder (default: DIR/nesting, or MESH_nesting next to a file); "
+                           "an existing one is replaced only if scmc-fab wrote it (or with "
+                           "--force), never if it holds the source")
+    nest.add_argument("--force", action="store_true",
+                      help="replace an existing --out folder that scmc-fab did not write")
     nest.add_argument("--no-preview", action="store_true", help="do not write nesting.png")
     nest.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     nest.set_defaults(func=run, allow_mirror=False)
@@ -58,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     """Read, nest, check, write; print the one-line summary."""
     from scmc.errors import CheckFailed
     from scmc.progress import Progress
+    from scmc.staging import output_folder
 
     from fabrication.nesting import (NestingOptions, Sheet, layout_problems, nest_panels, read_parts,
                                      shelf_nest, write_nesting)
@@ -69,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
                              seed=args.seed, evaluations=args.evaluations)
     sheet.check()
     options.check(sheet)
+    out = Path(args.out) if args.out else default_out(args.source)
+    output_folder(out, args.force, (args.source,))   # refused before the work, not after
     with progress.stage("reading panel outlines"):
         parts = read_parts(args.source, joint=args.joint)
     nest = nest_panels if args.method == "sparrow" else shelf_nest
@@ -78,9 +85,9 @@ def run(args: argparse.Namespace) -> int:
         problems = layout_problems(result)
     if problems:
         raise CheckFailed(f"layout check failed: {problems[0]} ({len(problems)} problem(s))")
-    out = Path(args.out) if args.out else default_out(args.source)
     with progress.stage(f"writing {out}"):
-        write_nesting(result, out, preview=not args.no_preview)
+        write_nesting(result, out, preview=not args.no_preview, force=args.force,
+                      inputs=(args.source,))
     for note in result.diagnostics:
         print(f"note: {note}")
     print(result.summary())

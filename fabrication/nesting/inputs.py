@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from scmc.errors import SCMCError
+from scmc.validation import regular_file
 
 from .geometry import make_part
 from .model import Part
@@ -52,11 +53,14 @@ def read_outline_dxf(path: str | os.PathLike, layer: str = "CUT") -> Part:
     import ezdxf
     from ezdxf import units
 
-    path = Path(path)
+    path = regular_file(path, "DXF file")   # a FIFO among the panels would block the reader
     try:
         doc = ezdxf.readfile(path)
-    except (OSError, ezdxf.DXFError, UnicodeDecodeError, ValueError) as exc:
-        raise SCMCError(f"{path}: not a readable DXF ({exc})") from None
+    except OSError as exc:
+        raise SCMCError(f"{path}: cannot read ({exc.strerror})") from None
+    except Exception as exc:  # ezdxf's parser fails on broken files with any exception type
+        reason = str(exc).splitlines()[0][:120] if str(exc) else exc.__class__.__name__
+        raise SCMCError(f"{path}: not a readable DXF ({reason})") from None
     polys = doc.modelspace().query(f'LWPOLYLINE[layer=="{layer}"]')
     if len(polys) != 1:
         raise SCMCError(f"{path}: expected one LWPOLYLINE on layer {layer}, found {len(polys)}")
@@ -84,7 +88,7 @@ def _polyline_points(poly) -> np.ndarray:
 
 def read_outline_csv(path: str | os.PathLike) -> list[Part]:
     """Outlines from a CSV with columns ``panel,x_mm,y_mm``: one row per vertex, in order."""
-    path = Path(path)
+    path = regular_file(path, "outline CSV")
     rows: dict[str, list[tuple[float, float]]] = {}
     first_row: dict[str, int] = {}
     try:

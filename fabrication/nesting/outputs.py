@@ -9,11 +9,11 @@ from __future__ import annotations
 import csv
 import io
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from scmc.errors import SCMCError
 from scmc.staging import staged_folder
 
 from ..geometry import ccw_2d
@@ -30,13 +30,12 @@ def sheet_name(index: int) -> str:
     return f"S{index + 1:02d}"
 
 
-def write_nesting(result: NestingResult, out_dir: str | os.PathLike,
-                  preview: bool = True) -> Path:
-    """Write all outputs of ``result`` into ``out_dir`` (replaced as a whole); returns it."""
+def write_nesting(result: NestingResult, out_dir: str | os.PathLike, preview: bool = True,
+                  force: bool = False, inputs: Sequence[str | os.PathLike] = ()) -> Path:
+    """Write all outputs of ``result`` into ``out_dir`` (replaced as a whole, under the rules
+    of :func:`scmc.staging.output_folder`); returns it."""
     out = Path(out_dir)
-    if out.is_dir() and any(out.iterdir()) and not (out / "nesting.csv").exists():
-        raise SCMCError(f"cannot write {out}: it is a non-empty folder without nesting.csv")
-    with staged_folder(out) as tmp:
+    with staged_folder(out, "nesting", force, inputs) as tmp:
         (tmp / "sheets").mkdir()
         for layout in result.sheets:
             write_sheet_dxf(result, layout.index, tmp / "sheets" / f"{sheet_name(layout.index)}.dxf")

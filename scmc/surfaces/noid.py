@@ -30,6 +30,7 @@ from ..mesh import QuadMesh
 
 # The boundary solve differentiates the layout once per end vertex: O(K · V) per iteration.
 MAX_PIECE_CELLS = 20_000
+MIN_END_ANGLE = np.radians(0.01)   # below it the end circles degenerate (sin of the angle underflows)
 
 
 @dataclass
@@ -61,8 +62,9 @@ def noid_piece(n_ends: int, cells: tuple[int, int], end_angle: float, end_tilt: 
         raise SCMCError(f"at most {MAX_PIECE_CELLS} cells in the fundamental piece "
                         f"(got {m} x {k} = {m * k})")
     lune = np.pi / n_ends
-    if not (0.0 < end_angle < lune):
-        raise SCMCError(f"end angle must lie in (0, {np.degrees(lune):.4g}) degrees for "
+    if not (MIN_END_ANGLE <= end_angle < lune):
+        raise SCMCError(f"end angle must lie in [{np.degrees(MIN_END_ANGLE):g}, "
+                        f"{np.degrees(lune):.4g}) degrees for "
                         f"{n_ends} ends, got {np.degrees(end_angle):.4g}")
     if not (abs(end_tilt) + end_angle < np.pi / 2):
         raise SCMCError(f"end tilt {np.degrees(end_tilt):.4g} + end angle "

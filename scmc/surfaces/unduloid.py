@@ -20,6 +20,7 @@ from .net import CurvatureNet
 
 MIN_STEP = 1e-5          # below it the circle radii approach the solver's collapse threshold
 MAX_CELLS = 250_000      # 500 x 500: about 0.5 M unknowns, a few GB for the sparse LU
+MIN_NECK = 1e-6          # below it the elliptic parameter rounds to 1: no unduloid left to sample
 
 
 @dataclass(frozen=True)
@@ -29,8 +30,8 @@ class Unduloid:
     neck: float
 
     def __post_init__(self) -> None:
-        if not (0.0 < self.neck < 0.5):
-            raise SCMCError(f"neck radius must lie in (0, 0.5) at H = 1, got {self.neck}")
+        if not (MIN_NECK <= self.neck < 0.5):
+            raise SCMCError(f"neck radius must lie in [{MIN_NECK:g}, 0.5) at H = 1, got {self.neck}")
 
     @property
     def B(self) -> float:
