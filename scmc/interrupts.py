@@ -22,7 +22,7 @@ _PR_SET_PDEATHSIG = 1   # <linux/prctl.h>
 # Deferral is done in the handler, not with a signal mask: a mask holds only the calling
 # thread, and the kernel hands a process signal to any thread (numpy's BLAS threads) that
 # does not block it; Python handlers always run in the main thread.
-_state = {"depth": 0, "pending": None}
+_state = {"depth": 0, "pending": None, "last": None}
 
 
 class Interrupted(KeyboardInterrupt):
@@ -34,16 +34,28 @@ class Interrupted(KeyboardInterrupt):
 
 
 def _on_signal(signum: int, frame) -> None:
+    _state["last"] = signum
     if _state["depth"]:
         _state["pending"] = signum
         return
     raise Interrupted(signum)
 
 
-def handle_termination() -> None:
-    """Make SIGINT and SIGTERM raise :class:`Interrupted` in the main thread."""
-    for sig in _SIGNALS:
-        signal.signal(sig, _on_signal)
+def last_signal() -> int | None:
+    """The last SIGINT/SIGTERM received since :func:`handle_termination` (None if none): a C
+    extension's initialisation cut by one reports ``ImportError`` instead."""
+    return _state["last"]
+
+
+def handle_termination() -> dict:
+    """Make SIGINT and SIGTERM raise :class:`Interrupted` in the main thread; returns the
+    handlers they had, for :func:`restore_handlers`."""
+    return {sig: signal.signal(sig, _on_signal) for sig in _SIGNALS}
+
+
+def restore_handlers(previous: dict) -> None:
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)
 
 
 @contextmanager
@@ -79,4 +91,4 @@ def worker_setup(parent: int) -> None:
     die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _state.update(depth=0, pending=None)
+    _state.update(depth=0, pending=None, last=None)

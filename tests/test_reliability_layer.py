@@ -113,3 +113,72 @@ time.sleep(60)
             return True
         return state == "Z"
     assert wait_until(gone, 5)
+
+
+def _dead_pid() -> int:
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_stale_staging_cleaned_only_when_ours_and_dead(tmp_path):
+    from scmc.staging import OUTPUT_MARKER, STAGE_MARKER, clean_stale, staged_folder
+
+    dead = _dead_pid()
+    stale = tmp_path / f".out.scmc-{dead}-123-abc.tmp"
+    stale.mkdir()
+    (stale / STAGE_MARKER).write_text(str(dead))
+    (stale / "big.step").write_text("half written")
+    no_marker = tmp_path / f".out.scmc-{dead}-123-def.tmp"   # not provably ours: kept
+    no_marker.mkdir()
+    (no_marker / "x").write_text("?")
+    live = tmp_path / f".out.scmc-{os.getpid()}-0-ghi.tmp"     # its owner still runs: kept
+    live.mkdir()
+    (live / STAGE_MARKER).write_text("")
+    stale_file = tmp_path / f".m.json.scmc-{dead}-123-jkl.tmp"
+    stale_file.write_text("{")
+    user = tmp_path / ".config"
+    user.mkdir()
+    with staged_folder(tmp_path / "out", "test") as tmp:
+        (tmp / "a.txt").write_text("new")
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == sorted([".config", no_marker.name, live.name, "out"])
+    assert (tmp_path / "out" / OUTPUT_MARKER).is_file() and (tmp_path / "out" / "a.txt").is_file()
+    assert clean_stale(tmp_path) == []
+
+
+def test_old_output_of_a_killed_swap_is_restored(tmp_path):
+    from scmc.staging import clean_stale
+
+    dead = _dead_pid()
+    old = tmp_path / f".fab.scmc-{dead}-123-xyz.old"      # killed between the two renames
+    old.mkdir()
+    (old / "gridshell.step").write_text("previous")
+    assert clean_stale(tmp_path) == [old.name]
+    assert (tmp_path / "fab" / "gridshell.step").read_text() == "previous"
+
+
+def test_output_folder_rules(tmp_path, monkeypatch):
+    from scmc.staging import OUTPUT_MARKER, output_folder
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / OUTPUT_MARKER).write_text("{}")
+    (tmp_path / "mine" / "x").write_text("")
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "x").write_text("")
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "mine")
+    assert output_folder("mine") == tmp_path / "mine"
+    assert output_folder("empty") == tmp_path / "empty"
+    assert output_folder("link") == tmp_path / "mine"          # the link stays, its target changes
+    assert output_folder("other", force=True) == tmp_path / "other"
+    for path, force, inputs, words in [("other", False, (), "did not write"),
+                                       ("mine", True, ("mine/x",), "holds the input"),
+                                       (".", True, (), "a name of its own"),
+                                       ("", True, (), "a name of its own"),
+                                       (str(tmp_path.parent), True, (), "current folder"),
+                                       ("mine/x", False, (), "not a folder"),
+                                       ("nope/out", False, (), "does not exist")]:
+        with pytest.raises(SCMCError, match=words):
+            output_folder(path, force, inputs)

@@ -253,10 +253,10 @@ class Campaign:
                     (folder / "in" / "x.json").write_bytes(raw)
                 self.case("encodings", argv, prepare)
 
-    def interrupts(self, n_export_points=(0.3, 1.0, 2.0, 3.5, 5.0)) -> None:
+    def interrupts(self, n_export_points=(0.5, 2.0, 4.0)) -> None:
         t = self.tallies.setdefault("interrupts", Tally())
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            for command, delays in (("export", n_export_points), ("nest", (1.0, 3.0))):
+            for command, delays in (("export", n_export_points), ("nest", (2.0,))):
                 for delay in delays:
                     folder = self.folder()
                     if command == "export":

@@ -15,7 +15,7 @@ from typing import Sequence
 
 from scmc import __version__
 from scmc.errors import SCMCError
-from scmc.interrupts import Interrupted, handle_termination
+from scmc.interrupts import Interrupted, handle_termination, last_signal, restore_handlers
 
 from . import check, export, generate, nest
 from .args import Parser
@@ -42,7 +42,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     SIGINT and SIGTERM end the command with one line ``scmc-fab: interrupted`` and exit code
     130 or 143, after every clean-up ran."""
-    handle_termination()
+    previous = handle_termination()
     quiet_libraries()
     try:
         parser = build_parser()
@@ -54,6 +54,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as exc:
         print("scmc-fab: interrupted", file=sys.stderr)
         return exc.exit_code if isinstance(exc, Interrupted) else 130
+    except ImportError:
+        if last_signal() is None:
+            raise
+        print("scmc-fab: interrupted", file=sys.stderr)   # cut inside a C extension's import
+        return 128 + last_signal()
+    finally:
+        restore_handlers(previous)   # main() called in-process leaves the caller's handlers
 
 
 def quiet_libraries() -> None:
