@@ -69,11 +69,16 @@ def curvature_signs(mesh: QuadMesh, points: np.ndarray,
     return sigma_v, sigma_f, np.concatenate([sigma_v, sigma_f]) * r
 
 
-def signed_boundary_angles(mesh: QuadMesh, normals: np.ndarray) -> np.ndarray:
-    """Φ_v as :func:`scmc.gauss_map.boundary_angles`, except where the boundary's Gauss image
-    folds back on a great circle through the centre (a mirror crossing a parabolic line):
-    both neighbours then lie on the same side and the measured angle is ~0 or ~2π, while the
-    mirror gives Φ = π exactly (METHOD.md, "Boundaries")."""
+def signed_boundary_angles(mesh: QuadMesh, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Φ_v as :func:`scmc.gauss_map.boundary_angles`, except on a mirror boundary (its Gauss
+    image on a great circle through the centre), where Φ = π exactly (METHOD.md,
+    "Boundaries"). Next to a parabolic line the image of a mirror boundary slows down and
+    folds back on itself: the measured angle is then ill-conditioned (the neighbours' normals
+    nearly coincide) or, at the cusp, ~0 or ~2π.
+
+    Mirror: the neighbours' normals lie in the plane spanned by n_v and the boundary's chord
+    x_b − x_a (the normal plane of a planar curvature line), to 1e-12.
+    """
     phi = boundary_angles(mesh, normals)
     first = np.nonzero(mesh.twin == -1)[0]                     # boundary side leaving v
     v, a = mesh.he_origin[first], mesh.he_target[first]
@@ -81,9 +86,10 @@ def signed_boundary_angles(mesh: QuadMesh, normals: np.ndarray) -> np.ndarray:
     b_of = np.empty(mesh.n_vertices, np.int64)
     b_of[mesh.he_origin[last]] = mesh.he_origin[mesh.corner_prev[last]]
     b = b_of[v]
-    coplanar = np.abs(np.einsum("ij,ij->i", normals[a], np.cross(normals[v], normals[b]))) < 1e-12
-    cusp = coplanar & (np.abs(phi[v] - np.pi) > np.pi / 2)
-    phi[v[cusp]] = np.pi
+    m = np.cross(normals[v], points[b] - points[a])
+    m /= np.linalg.norm(m, axis=1)[:, None]
+    off = np.maximum(np.abs(np.sum(normals[a] * m, axis=1)), np.abs(np.sum(normals[b] * m, axis=1)))
+    phi[v[off <= 1e-12]] = np.pi
     return phi
 
 
