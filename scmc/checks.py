@@ -4,6 +4,12 @@ All residuals are relative: lengths to the mean edge length of M (or of G for G'
 properties), directions as unit-vector differences, the mean curvature to 1/s. The discrete
 mean curvature uses the oriented mixed area of each face (``docs/method.md``, "Mean
 curvature"): H_f = −A(M_f, G_f)/A(M_f), which equals ±1/s on every face of M+ and M−.
+
+Each vertex's ``curvature_sign`` σ is verified on its own: |G_v| = 1/cos R_v gives R_v,
+cos r_v = t cos R_v gives r_v, and the sphere radius must be s (tan R_v + σ_v t tan r_v)/2.
+Through folds (mixed signs, Sec. 6) a family-2 edge joining opposite signs has G edge
+(s_a + s_b) û with s = σ t tan r: its length may vanish, so its parallelism is measured as a
+length against the mean G edge, and ``info`` reports the face types (A, B, C, D).
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .folds import face_type_counts, face_types
 from .model import SCMCMesh
 from .mesh import QuadMesh
 
@@ -121,6 +128,27 @@ def mixed_area(p: np.ndarray, q: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return 0.25 * np.sum(s * normals, axis=1)
 
 
+def sign_radii(G: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """tan R, t tan r from |G| = 1/cos R and cos r = t cos R, and the float64 uncertainty of
+    tan R + t tan r that rounding |G|² alone causes (it grows where r → 0 at a fold)."""
+    g2 = np.sum(G * G, axis=1)
+    delta = 4.0 * np.finfo(float).eps * g2
+    tanR = np.sqrt(np.maximum(g2 - 1.0, 0.0))
+    y2 = np.maximum((g2 - 1.0) - (t - 1.0) * (t + 1.0), 0.0)   # |G|² − t² = t² tan² r
+    y = np.sqrt(y2)
+    u = delta / (2.0 * np.maximum(tanR, np.sqrt(delta))) + np.minimum(
+        delta / (2.0 * np.maximum(y, 1e-300)), np.sqrt(delta))
+    return tanR, y, u
+
+
+def sphere_radius_residual(G: np.ndarray, rho: np.ndarray, sign: np.ndarray, s: float,
+                           t: float) -> np.ndarray:
+    """|ρ_v − s (tan R_v + σ_v t tan r_v)/2| beyond what float64 G resolves (in lengths)."""
+    tanR, y, u = sign_radii(G, t)
+    x = 2.0 * rho / s - tanR
+    return 0.5 * s * np.maximum(np.abs(x - np.sign(sign) * y) - u, 0.0)
+
+
 def check_mesh(mesh: SCMCMesh, tol: float = 1e-9) -> CheckReport:
     """Recompute every scmc-mesh invariant and the discrete mean curvature (see module doc).
 
@@ -152,9 +180,16 @@ def _check(mesh: SCMCMesh, qm: QuadMesh, tol: float) -> CheckReport:
     sa, sb = mesh.curvature_sign[a], mesh.curvature_sign[b]
     uM, uG = _unit(dM), _unit(dG)
     sigma = np.where(fam1, 1.0, np.where(sa == sb, sa, 0.0))
-    par = np.where(sigma != 0, np.linalg.norm(uM - sigma[:, None] * uG, axis=1),
-                   np.linalg.norm(np.cross(uM, uG), axis=1))
+    par = np.linalg.norm(uM - sigma[:, None] * uG, axis=1)
+    fold = sigma == 0
+    if fold.any():  # G edge (s_a + s_b) û, s = σ t tan r: direction and sign, as a length
+        _, y, _ = sign_radii(G, t)
+        lead = np.sign(sa * y[a] + sb * y[b])[fold]
+        lenG = np.linalg.norm(dG[fold], axis=1)
+        par[fold] = np.linalg.norm(dG[fold] - (lead * lenG)[:, None] * uM[fold], axis=1) / LG
     add("M, G edgewise parallel", par, "edge")
+    add("sphere radius = s(tan R + sign t tan r)/2",
+        sphere_radius_residual(G, rho, mesh.curvature_sign, s, t) / L, "vertex")
     add("|M_a - M_b| = |rho_a + rho_b|",
         np.abs(np.linalg.norm(dM, axis=1) - np.abs(rho[a] + rho[b])) / L, "edge")
     dist = line_distance_to_origin(G[a], G[b])
@@ -178,4 +213,6 @@ def _check(mesh: SCMCMesh, qm: QuadMesh, tol: float) -> CheckReport:
     info = {"vertices": mesh.n_vertices, "faces": mesh.n_faces, "edges": mesh.n_edges,
             "boundary loops": len(qm.boundary_loops), "t": f"{t:.10g}", "scale": f"{s:g} {mesh.units}",
             "mean edge": f"{L:.4g} {mesh.units}"}
+    if np.unique(np.sign(mesh.curvature_sign)).size > 1:
+        info["face types"] = face_type_counts(face_types(qm, mesh.curvature_sign))
     return CheckReport(rows=rows, info=info)

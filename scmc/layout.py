@@ -8,6 +8,10 @@ length d (cos d = cos R_v cos r_f) and its frame is the *parallel transport* of 
 — never re-derived from placed points, which amplifies round-off (``docs/method.md``,
 "Layout on the sphere").
 The remaining incidences, not used by the breadth-first tree, give the closure mismatch.
+
+Through folds (Sec. 6) the triangle angles are signed by the curvature sign of the pair whose
+small circle is a leg (:mod:`scmc.odcp`), so the fans around reversed centres turn clockwise
+and the same running sums place the folded pattern.
 """
 
 from __future__ import annotations
@@ -31,11 +35,23 @@ class SphereLayout:
     closure: float          # max position mismatch over incidences not in the tree
     frame_closure: float    # max frame mismatch over the same incidences
     alignment_rms: float    # rms |P_v − n_v| after the rotation to the smooth normals
+    # Folded packings only: per edge, the unit tangent e of G at the touching point of the
+    # small vertex circles (family 2; NaN on family 1), oriented so that G_b − G_a =
+    # (s_a + s_b) e with s = σ t tan r. Across a type-A edge s_a + s_b → 0 and the
+    # difference of the two apexes loses its direction; this one does not.
+    edge_tangents: np.ndarray | None = None
 
 
 def corner_angles(mesh: QuadMesh, packing: Packing) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per corner: local angle of the face at its vertex, of the vertex at its face, and the
     centre distance d(v, f)."""
+    alpha, beta, dist, _ = _corner_angles(mesh, packing)
+    return alpha, beta, dist
+
+
+def _corner_angles(mesh: QuadMesh, packing: Packing) -> tuple[np.ndarray, ...]:
+    """:func:`corner_angles` and the signed angle at each vertex from the ray to the touching
+    point on its leaving side to the face centre."""
     cv = mesh.he_origin
     cf = np.arange(mesh.n_corners) // 4
     rv, Rv = packing.r_vertex[cv], packing.R_vertex[cv]
@@ -44,6 +60,10 @@ def corner_angles(mesh: QuadMesh, packing: Packing) -> tuple[np.ndarray, np.ndar
     # The four right-triangle angles of each incidence, once (long-double trig is the cost).
     A, B = theta(Rv, rf), theta(rv, Rf)      # at the vertex, beside its family-1 / 2 side
     C, D = theta(rf, Rv), theta(Rf, rv)      # at the face, beside the family-1 / 2 side
+    if packing.folded:  # family-1 triangles oriented by σ_f, family-2 ones by σ_v (Sec. 6)
+        sv, sf = packing.signs()
+        sv, sf = sv[cv].astype(rv.dtype), sf[cf].astype(rv.dtype)
+        A, C, B, D = sf * A, sf * C, sv * B, sv * D
     # Vertex side: from the ray to the touching point on the leaving side, to P_f, to the
     # touching point on the entering side.
     th_v_next = np.where(fam1_next, A, B)
@@ -63,7 +83,7 @@ def corner_angles(mesh: QuadMesh, packing: Packing) -> tuple[np.ndarray, np.ndar
     # cos d = cos R_v cos r_f, in the half-angle form that stays accurate for small arcs:
     # sin²(d/2) = sin²(R_v/2) + cos R_v sin²(r_f/2).
     dist = 2.0 * np.arcsin(np.sqrt(np.sin(Rv / 2) ** 2 + np.cos(Rv) * np.sin(rf / 2) ** 2))
-    return alpha, beta, dist
+    return alpha, beta, dist, th_v_next
 
 
 def _transfer(P: np.ndarray, e: np.ndarray, a_out: np.ndarray, d: np.ndarray,
@@ -91,7 +111,7 @@ def layout_on_sphere(mesh: QuadMesh, packing: Packing, normals: np.ndarray | Non
     if root is None and normals is None:
         raise ValueError("layout_on_sphere needs normals or a root vertex")
     V, F = mesh.n_vertices, mesh.n_faces
-    alpha, beta, dist = corner_angles(mesh, packing)
+    alpha, beta, dist, th_next = _corner_angles(mesh, packing)
     cv = mesh.he_origin
     cf = np.arange(mesh.n_corners) // 4 + V
     n = V + F
@@ -114,9 +134,32 @@ def layout_on_sphere(mesh: QuadMesh, packing: Packing, normals: np.ndarray | Non
     if normals is not None:
         rot = _proper_rotation(P[:V], normals)
         P = P @ rot.T
+        E = E @ rot.T
         rms = float(np.sqrt(np.mean(np.sum((P[:V] - normals) ** 2, axis=1))))
+    tangents = _edge_tangents(mesh, packing, P[:V], E[:V], alpha - th_next) if packing.folded else None
     return SphereLayout(vertex_centres=P[:V], face_centres=P[V:], closure=closure,
-                  frame_closure=frame_closure, alignment_rms=rms)
+                  frame_closure=frame_closure, alignment_rms=rms, edge_tangents=tangents)
+
+
+def _edge_tangents(mesh: QuadMesh, packing: Packing, P: np.ndarray, E: np.ndarray,
+                   leaving: np.ndarray) -> np.ndarray:
+    """G's family-2 edge directions from the touching points (see :class:`SphereLayout`).
+
+    From P_v the touching point T lies at arc r_v along the unit tangent d (local angle
+    ``leaving`` of a corner whose leaving side is that edge); the G edge is tangent to tS²
+    at tT, along the transported d: e = σ_v (cos r_v d − sin r_v P_v), for the edge run from v.
+    """
+    c = np.nonzero(mesh.corner_family_next == 2)[0]
+    v = mesh.he_origin[c]
+    a = leaving[c]
+    d = np.cos(a)[:, None] * E[v] + np.sin(a)[:, None] * np.cross(P[v], E[v])
+    r = packing.r_vertex[v]
+    sv, _ = packing.signs()
+    e = sv[v].astype(r.dtype)[:, None] * (np.cos(r)[:, None] * d - np.sin(r)[:, None] * P[v])
+    edge = mesh.corner_edge[c]
+    out = np.full((mesh.n_edges, 3), np.nan, dtype=e.dtype)
+    out[edge] = np.where((mesh.edges[edge, 0] == v)[:, None], e, -e)
+    return out
 
 
 def _proper_rotation(src: np.ndarray, dst: np.ndarray) -> np.ndarray:

@@ -13,6 +13,21 @@ at the centre whose leg is a (the paper's Napier form arctan e^{γb−γa} + arc
 Unknowns are γ = log tan(r/2), one per pair (V + F unknowns, V + F equations); R follows from
 R = arccos(cos r / t). The Jacobian is analytic and sparse: each equation touches its own
 pair and the pairs incident to it.
+
+Folds (Sec. 6). Where the curvature changes sign the Gauss image is reversed, and each right
+triangle is oriented by the sign σ of the pair whose *small* circle is one of its legs: σ_f
+for the family-1 triangle (legs R_v, r_f), σ_v for the family-2 one (legs r_v, R_f); the
+angle sums around a vertex or a face are 2π σ (winding number σ). In signed small radii
+ϱ = σ r these sums are smooth through ϱ = 0: with σ θ(r, R) = σ π/2 − arctan(sin ϱ / tan R)
+and σ_f θ(R_v, r_f) = θ(R_v, ϱ_f), an interior vertex of valence k and every face read
+
+    vertex v:  Σ_{f ∋ v} θ(R_v, ϱ_f) − arctan(sin ϱ_v / tan R_f) = σ_v (2π − k π/2)   (0 for k = 4)
+    face f:    Σ_{v ∈ f} θ(R_f, ϱ_v) − arctan(sin ϱ_f / tan R_v) = 0
+
+(boundary: σ_v (Φ_v − k π/2), Φ_v measured in the orientation of the Gauss image there). So
+the signs are an *output* of Newton on ϱ: a row of the net passing the parabolic line only
+moves through ϱ = 0, and the smooth Gauss image is needed for the start alone. For one sign
+everywhere this is the system above (multiplied by σ).
 """
 
 from __future__ import annotations
@@ -60,6 +75,21 @@ class Packing:
     r_face: np.ndarray
     R_face: np.ndarray
     t: float
+    # Curvature sign σ of every vertex and face pair (Sec. 6): None for a packing of one
+    # orientation (all +1), the unsigned solve; ±1 arrays for a solve through folds.
+    sigma_vertex: np.ndarray | None = None
+    sigma_face: np.ndarray | None = None
+
+    @property
+    def folded(self) -> bool:
+        """Whether the packing carries per-pair curvature signs (a signed solve)."""
+        return self.sigma_vertex is not None
+
+    def signs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(σ_vertex, σ_face) as float arrays, all +1 for an unsigned packing."""
+        if self.sigma_vertex is None or self.sigma_face is None:
+            return np.ones(len(self.r_vertex)), np.ones(len(self.r_face))
+        return self.sigma_vertex.astype(float), self.sigma_face.astype(float)
 
     @property
     def r_all(self) -> np.ndarray:
@@ -68,8 +98,11 @@ class Packing:
 
     def tiled(self, copies: int) -> Packing:
         """The packing of ``copies`` copies of the net, copy after copy (float64)."""
+        sv, sf = (None, None) if not self.folded else (np.tile(self.sigma_vertex, copies),
+                                                        np.tile(self.sigma_face, copies))
         return Packing(*(np.tile(np.asarray(a, float), copies)
-                         for a in (self.r_vertex, self.R_vertex, self.r_face, self.R_face)), t=self.t)
+                         for a in (self.r_vertex, self.R_vertex, self.r_face, self.R_face)), t=self.t,
+                       sigma_vertex=sv, sigma_face=sf)
 
 
 @dataclass(frozen=True)
@@ -198,8 +231,74 @@ def angle_targets(mesh: QuadMesh, boundary_angles: np.ndarray | None) -> np.ndar
     return target
 
 
+def radii_from_signed(rho: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """R and dR/dϱ for signed small radii ϱ = σ r (R is even in ϱ, smooth for t > 1)."""
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        R = 2.0 * np.arcsin(np.sqrt(((t - 1.0) + 2.0 * np.sin(rho / 2.0) ** 2) / (2.0 * t)))
+        return R, np.sin(rho) / (t * np.sin(R))
+
+
+def _arctan_ratio_partials(y: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(∂/∂y, ∂/∂R) of arctan(sin y / tan R)."""
+    sy, cy, sR, cR = np.sin(y), np.cos(y), np.sin(R), np.cos(R)
+    den = sR ** 2 + sy ** 2 * cR ** 2
+    return cy * sR * cR / den, -sy / den
+
+
+def signed_residual_and_jacobian(rho: np.ndarray, mesh: QuadMesh, rhs: np.ndarray, t: float,
+                                 jacobian: bool = True) -> tuple[np.ndarray, sp.csr_matrix | None]:
+    """F(ϱ) of the signed angle sums through folds (module doc) and its exact Jacobian.
+
+    ``rho`` stacks the signed small radii of the V vertices then the F faces; ``rhs`` (V,)
+    is :func:`signed_targets` (0 at interior vertices of valence 4).
+    """
+    V = mesh.n_vertices
+    cv = mesh.he_origin
+    cf = np.arange(mesh.n_corners) // 4 + V
+    R, dR = radii_from_signed(rho, t)
+    qv, Rv, qf, Rf = rho[cv], R[cv], rho[cf], R[cf]
+    A = theta(Rv, qf)                       # σ_f θ(R_v, r_f): family-1 triangle at the vertex
+    B = np.arctan(np.sin(qv) / np.tan(Rf))  # σ_v (π/2 − θ(r_v, R_f)): family-2 triangle
+    D = theta(Rf, qv)                       # σ_v θ(R_f, r_v): family-2 triangle at the face
+    C = np.arctan(np.sin(qf) / np.tan(Rv))  # σ_f (π/2 − θ(r_f, R_v)): family-1 triangle
+    indptr, star = mesh.vertex_star
+    F = np.concatenate([np.add.reduceat((A - B)[star], indptr[:-1]) - rhs,
+                        (D - C).reshape(-1, 4).sum(axis=1)])
+    if not jacobian:
+        return F, None
+    AR, Aq = theta_partials(Rv, qf)
+    DR, Dq = theta_partials(Rf, qv)
+    Bq, BR = _arctan_ratio_partials(qv, Rf)
+    Cq, CR = _arctan_ratio_partials(qf, Rv)
+    dRv, dRf = dR[cv], dR[cf]
+    rows = np.concatenate([cv, cv, cf, cf])
+    cols = np.concatenate([cv, cf, cf, cv])
+    vals = np.concatenate([
+        AR * dRv - Bq,          # ∂F_v/∂ϱ_v
+        Aq - BR * dRf,          # ∂F_v/∂ϱ_f
+        DR * dRf - Cq,          # ∂F_f/∂ϱ_f
+        Dq - CR * dRv,          # ∂F_f/∂ϱ_v
+    ])
+    n = V + mesh.n_faces
+    return F, sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+
+
+def signed_targets(mesh: QuadMesh, boundary_angles: np.ndarray | None,
+                   sigma_vertex: np.ndarray) -> np.ndarray:
+    """Right-hand sides σ_v (Φ'_v − k π/2) of the signed vertex sums (k faces at v, Φ' = 2π
+    inside; on the boundary Φ'_v = Φ_v where σ_v = +1 and 2π − Φ_v, the interior angle in the
+    reversed orientation, where σ_v = −1)."""
+    target = angle_targets(mesh, boundary_angles)
+    sigma = np.asarray(sigma_vertex, float)
+    inner = np.where(sigma > 0, target, TWO_PI - target)
+    inner[~mesh.is_boundary_vertex] = TWO_PI
+    k = np.diff(mesh.vertex_star[0])
+    return sigma * (inner - k * np.pi / 2)
+
+
 def solve_odcp(mesh: QuadMesh, t: float, boundary_angles: np.ndarray | None,
-               r_start: np.ndarray, options: ODCPOptions = ODCPOptions()) -> ODCPResult:
+               r_start: np.ndarray, options: ODCPOptions = ODCPOptions(),
+               signed: bool = False) -> ODCPResult:
     """Solve the ODCP radii by damped Newton on γ = log tan(r/2) (Sec. 4.2).
 
     ``r_start`` (V + F,) gives the small radii to start from (vertices, then faces), e.g.
@@ -207,16 +306,29 @@ def solve_odcp(mesh: QuadMesh, t: float, boundary_angles: np.ndarray | None,
     feasible range, stalled line search) is returned with ``success`` False and the reason
     in ``message``; call :meth:`ODCPResult.require` to raise it. Bad input (t < 1, boundary
     angles) raises :class:`SCMCError` at once.
+
+    ``signed``: solve through folds (Sec. 6) on signed small radii ϱ = σ r, with ``r_start``
+    holding ϱ (signs from the smooth Gauss image, :func:`scmc.folds.curvature_signs`); the
+    packing then carries the curvature signs reached, which may differ from the start's on a
+    row next to the parabolic line.
     """
     if not (t >= 1.0 and np.isfinite(t)):
         raise SCMCError(f"t must be a finite number ≥ 1, got {t}")
+    if signed:
+        return _solve_signed(mesh, t, boundary_angles, np.asarray(r_start, float), options)
     start = time.perf_counter()
     target = angle_targets(mesh, boundary_angles)
     gamma = gamma_from_radius(np.clip(r_start, 1e-6, np.pi / 2 - 1e-6))
-    newton = _newton(gamma, mesh, target, t, options)
-    gamma, failure = newton.gamma, newton.failure
+    newton = _newton(gamma, lambda g, jac: residual_and_jacobian(g, mesh, target, t, jacobian=jac),
+                     lambda g, res, it: _failure_reason(g, t, res, it, options), options)
+    gamma, failure = newton.x, newton.failure
     if failure is None and options.polish:
-        gamma = _polish(gamma, newton.jacobian, mesh, target, t, newton.history)
+        ld = np.longdouble
+        tl, tgt = ld(t), target.astype(ld)
+        tgt[~mesh.is_boundary_vertex] = two_pi(ld)
+        gamma = _polish(gamma, newton.jacobian,
+                        lambda g: residual_and_jacobian(g, mesh, tgt, tl, jacobian=False)[0],
+                        newton.history)
     r, R, _, _ = radii_from_gamma(gamma, np.longdouble(t) if options.polish else t)
     if failure is None and r.min() < options.min_radius:
         failure = _failure_reason(gamma, t, newton.history[-1], newton.iterations, options)
@@ -229,11 +341,55 @@ def solve_odcp(mesh: QuadMesh, t: float, boundary_angles: np.ndarray | None,
                       time_s=time.perf_counter() - start, message=message)
 
 
+def _solve_signed(mesh: QuadMesh, t: float, boundary_angles: np.ndarray | None,
+                  rho_start: np.ndarray, options: ODCPOptions) -> ODCPResult:
+    """Newton on ϱ (module doc). The right-hand side depends on σ only at boundary vertices
+    with Φ ≠ k π/2 and at interior vertices of valence ≠ 4; if the solve ends with another
+    sign there than it started from, it is repeated with the signs reached."""
+    start = time.perf_counter()
+    V = mesh.n_vertices
+    if t <= 1.0:
+        raise SCMCError("a packing through folds needs t > 1 (at t = 1 no small radius can vanish)")
+    sigma_v = np.where(rho_start[:V] < 0, -1, 1)
+    depends = np.abs(signed_targets(mesh, boundary_angles, np.ones(V))) > 1e-12
+    magnitude = np.clip(np.abs(rho_start), 1e-6, np.pi / 2 - 1e-6)
+    for _ in range(3):
+        rhs = signed_targets(mesh, boundary_angles, sigma_v)
+        x0 = np.concatenate([sigma_v, np.where(rho_start[V:] < 0, -1, 1)]) * magnitude
+        newton = _newton(x0, lambda x, jac: _bounded(signed_residual_and_jacobian, x, mesh, rhs, t, jac),
+                         lambda x, res, it: _signed_failure_reason(t, res, it, options), options)
+        x, failure = newton.x, newton.failure
+        if failure is None and options.polish:
+            ld = np.longdouble
+            x = _polish(x, newton.jacobian, lambda y: signed_residual_and_jacobian(
+                y, mesh, rhs.astype(ld), ld(t), jacobian=False)[0], newton.history)
+        reached = np.where(x[:V] < 0, -1, 1)
+        if failure is not None or np.array_equal(reached[depends], sigma_v[depends]):
+            break
+        sigma_v = reached
+    R, _ = radii_from_signed(x, np.longdouble(t) if options.polish else t)
+    r = np.abs(x)
+    packing = Packing(r_vertex=r[:V], R_vertex=R[:V], r_face=r[V:], R_face=R[V:], t=float(t),
+                      sigma_vertex=reached, sigma_face=np.where(x[V:] < 0, -1, 1))
+    message = failure or (f"converged in {newton.iterations} iterations through the folds, "
+                          f"‖F‖∞ = {newton.history[-1]:.2e}")
+    return ODCPResult(packing=packing, success=failure is None, iterations=newton.iterations,
+                      residual_history=newton.history, step_history=newton.steps,
+                      time_s=time.perf_counter() - start, message=message)
+
+
+def _bounded(system, x: np.ndarray, *args) -> tuple[np.ndarray, sp.csr_matrix | None]:
+    """The signed system, undefined (NaN, so the line search backs off) once |ϱ| ≥ π/2."""
+    if np.all(np.abs(x) < np.pi / 2):
+        return system(x, *args)
+    return np.full(len(x), np.nan), None
+
+
 @dataclass
 class _Newton:
     """Where the float64 Newton iteration stopped, and why if it failed."""
 
-    gamma: np.ndarray
+    x: np.ndarray
     jacobian: sp.csr_matrix
     history: list[float]
     steps: list[float]
@@ -241,10 +397,12 @@ class _Newton:
     failure: str | None
 
 
-def _newton(gamma: np.ndarray, mesh: QuadMesh, target: np.ndarray, t: float,
-            options: ODCPOptions) -> _Newton:
-    """Damped Newton with an Armijo line search until ‖F‖∞ ≤ tol or a failure."""
-    F, J = residual_and_jacobian(gamma, mesh, target, t)
+def _newton(x: np.ndarray, system, why, options: ODCPOptions) -> _Newton:
+    """Damped Newton with an Armijo line search until ‖F‖∞ ≤ tol or a failure.
+
+    ``system(x, jacobian)`` gives (F, J); ``why(x, ‖F‖∞, iterations)`` the failure message.
+    """
+    F, J = system(x, True)
     history = [float(np.max(np.abs(F)))]
     steps: list[float] = []
     it = 0
@@ -253,46 +411,46 @@ def _newton(gamma: np.ndarray, mesh: QuadMesh, target: np.ndarray, t: float,
         try:
             dx = spla.splu(J.tocsc(), permc_spec="COLAMD").solve(-F)
         except RuntimeError:
-            reason = "singular Jacobian: " + _failure_reason(gamma, t, history[-1], it, options)
-            return _Newton(gamma, J, history, steps, it, reason)
+            return _Newton(x, J, history, steps, it, "singular Jacobian: " + why(x, history[-1], it))
         f0 = 0.5 * float(F @ F)
         lam = 1.0
         while True:
-            g_new = gamma + lam * dx
-            F_new, _ = residual_and_jacobian(g_new, mesh, target, t, jacobian=False)
+            x_new = x + lam * dx
+            F_new, _ = system(x_new, False)
             if np.all(np.isfinite(F_new)) and 0.5 * float(F_new @ F_new) <= (1 - 2 * options.armijo * lam) * f0:
                 break
             lam *= 0.5
             if lam < options.min_step:
-                return _Newton(gamma, J, history, steps, it,
-                               _failure_reason(gamma, t, history[-1], it, options))
-        gamma = g_new
-        F, J = residual_and_jacobian(gamma, mesh, target, t)
+                return _Newton(x, J, history, steps, it, why(x, history[-1], it))
+        x = x_new
+        F, J = system(x, True)
         history.append(float(np.max(np.abs(F))))
         steps.append(lam)
-    failure = None if history[-1] <= options.tol else _failure_reason(gamma, t, history[-1], it, options)
-    return _Newton(gamma, J, history, steps, it, failure)
+    failure = None if history[-1] <= options.tol else why(x, history[-1], it)
+    return _Newton(x, J, history, steps, it, failure)
 
 
-def _polish(gamma: np.ndarray, J: sp.csr_matrix, mesh: QuadMesh, target: np.ndarray, t: float,
-            history: list[float]) -> np.ndarray:
+def _polish(x: np.ndarray, J: sp.csr_matrix, residual_ld, history: list[float]) -> np.ndarray:
     """Newton refinement with residuals in extended precision (float64 Jacobian).
 
     A float64 residual has a round-off floor of a few 1e-15 rad; summed over the loops of a
     large net that floor becomes the layout's closure error. Two refinement steps in long
     double bring the angle defects to ~1e-18, so a 200 × 200 net still closes to ~1e-14.
+    ``residual_ld(x)`` evaluates F in long double.
     """
-    ld = np.longdouble
-    g = gamma.astype(ld)
-    tl, tgt = ld(t), target.astype(ld)
-    tgt[~mesh.is_boundary_vertex] = two_pi(ld)
+    g = x.astype(np.longdouble)
     lu = spla.splu(J.tocsc(), permc_spec="COLAMD")
     for _ in range(2):
-        F, _ = residual_and_jacobian(g, mesh, tgt, tl, jacobian=False)
-        g = g - lu.solve(F.astype(np.float64)).astype(ld)
-    F, _ = residual_and_jacobian(g, mesh, tgt, tl, jacobian=False)
-    history.append(float(np.max(np.abs(F))))
+        g = g - lu.solve(residual_ld(g).astype(np.float64)).astype(np.longdouble)
+    history.append(float(np.max(np.abs(residual_ld(g)))))
     return g
+
+
+def _signed_failure_reason(t: float, res: float, it: int, options: ODCPOptions) -> str:
+    return (f"ODCP Newton through the folds did not converge after {it} iterations "
+            f"(‖F‖∞ = {res:.2e} > {options.tol:g}): t = {t:.8g} is beyond the feasible range for "
+            "this net or the patch is too far from the smooth pattern near a parabolic line; "
+            "use a smaller step or t closer to 1")
 
 
 def _failure_reason(gamma: np.ndarray, t: float, res: float, it: int, options: ODCPOptions) -> str:

@@ -16,10 +16,11 @@ import numpy as np
 from .codec import mesh_json_text
 from .discrete import Branch, discrete_gauss_map, scmc_mesh
 from .errors import SCMCError
+from .folds import curvature_signs, face_type_counts, face_types, signed_boundary_angles
 from .gauss_map import boundary_angles, initial_radii
 from .layout import layout_on_sphere
 from .model import SCMCMesh
-from .odcp import ODCPOptions, solve_odcp
+from .odcp import ODCPOptions, Packing, solve_odcp
 from .progress import Progress
 from .solution import Solution
 from .staging import output_path, staged_outputs
@@ -46,15 +47,26 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
         timings[key] = time.perf_counter() - start
         return out
 
-    phi = boundary_angles(net.mesh, net.normals)
+    # Curvature signs from the smooth Gauss image: one sign everywhere keeps the unsigned
+    # solve; a patch reaching K < 0 is solved on signed radii through its folds (Sec. 6).
+    sigma_v, sigma_f, rho_start = curvature_signs(net.mesh, net.points, net.normals)
+    folded = bool((sigma_v < 0).any() or (sigma_f < 0).any())
+    if folded:
+        phi, r_start = signed_boundary_angles(net.mesh, net.points, net.normals), rho_start
+    else:
+        phi, r_start = boundary_angles(net.mesh, net.normals), initial_radii(net.mesh, net.normals)
     odcp = timed("odcp_s", f"ODCP Newton ({net.mesh.n_vertices + net.mesh.n_faces} unknowns, "
-                 f"t = {t:.8g})", lambda: solve_odcp(net.mesh, t, phi, initial_radii(net.mesh, net.normals),
-                                                     options).require())
+                 f"t = {t:.8g}{', through folds' if folded else ''})",
+                 lambda: solve_odcp(net.mesh, t, phi, r_start, options, signed=folded).require())
     packing = odcp.packing
+    if folded:
+        _refuse_spurious_folds(net, packing, sigma_v, sigma_f, t)
     layout = timed("layout_s", "layout on the sphere", layout_on_sphere, net.mesh, packing, net.normals)
     gauss = discrete_gauss_map(layout.vertex_centres, packing.R_vertex)
+    if folded:
+        _refuse_coincident_rows(net, gauss)
     X, rho, mismatch = timed("mesh_s", f"discrete Gauss map and M{'+' if branch == 'plus' else '-'}",
-                             scmc_mesh, net.mesh, gauss, packing, branch)
+                             scmc_mesh, net.mesh, gauss, packing, branch, layout.edge_tangents)
     X = np.asarray(X, float) * scale
     # Place M on its smooth counterpart: the surface itself for M+, and for M− the point
     # reflection of the parallel surface f − n (M− is a translate of −(M+ − G), Prop. 3),
@@ -72,10 +84,12 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
               "residual_history": odcp.residual_history, "line_search_steps": odcp.step_history,
               "layout_closure": layout.closure, "layout_frame_closure": layout.frame_closure,
               "alignment_rms": layout.alignment_rms, "edge_closure": mismatch}
+    if folded:
+        solver["folds"] = _fold_summary(net, packing, sigma_v, sigma_f, _vertex_signs(packing, branch))
     mesh = SCMCMesh(vertices=X, faces=net.mesh.faces.copy(), edges=net.mesh.edges.copy(),
                     family=net.mesh.family.copy(), gauss=np.asarray(gauss, float),
                     sphere_radius=np.asarray(rho, float) * scale,
-                    curvature_sign=np.full(net.mesh.n_vertices, 1 if branch == "plus" else -1),
+                    curvature_sign=_vertex_signs(packing, branch),
                     t=t, scale=float(scale), units=units)
     sol = Solution(mesh=mesh, odcp=odcp, layout=layout, source=net.params, branch=branch, t=t,
                    diagnostics={"hopf_q": net.hopf, "solver": solver}, timings=timings, net=net,
@@ -84,6 +98,68 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
                    {k: v for k, v in deviation.items() if k not in ("per_vertex", "shift")})
     sol.record_meta()
     return sol
+
+
+def _vertex_signs(packing: Packing, branch: Branch) -> np.ndarray:
+    """curvature_sign of the file: the packing's σ (or −σ for the minus branch)."""
+    sv = packing.sigma_vertex if packing.folded else np.ones(len(packing.r_vertex), np.int64)
+    return np.asarray(sv if branch == "plus" else -sv, dtype=np.int64)
+
+
+def _fold_summary(net: CurvatureNet, packing: Packing, sigma_v: np.ndarray, sigma_f: np.ndarray,
+                  signs: np.ndarray) -> dict[str, Any]:
+    """Where the solve put the folds: face types, signs that moved from the smooth image's
+    (rows beside the parabolic line), and the smallest small radii reached."""
+    return {"face_types": face_type_counts(face_types(net.mesh, signs)),
+            "vertex_signs_moved": int(np.sum(packing.sigma_vertex != sigma_v)),
+            "face_signs_moved": int(np.sum(packing.sigma_face != sigma_f)),
+            "min_r_vertex": float(np.min(packing.r_vertex)),
+            "min_r_face": float(np.min(packing.r_face))}
+
+
+def _fold_count(mesh, sigma_v: np.ndarray, sigma_f: np.ndarray) -> tuple[int, int]:
+    """Edges whose two vertices, and edges whose two faces, have opposite signs."""
+    a, b = mesh.edges[:, 0], mesh.edges[:, 1]
+    twin = mesh.twin
+    inner = np.nonzero(twin >= 0)[0]
+    fa, fb = inner // 4, twin[inner] // 4
+    return int(np.sum(sigma_v[a] != sigma_v[b])), int(np.sum(sigma_f[fa] != sigma_f[fb]) // 2)
+
+
+def _refuse_spurious_folds(net: CurvatureNet, packing: Packing, sigma_v: np.ndarray,
+                           sigma_f: np.ndarray, t: float) -> None:
+    """The signed solve lets a small radius pass through zero, so a t too large for the net
+    no longer collapses: the packing folds where the surface does not. A fold may move by a
+    row next to a parabolic line, never appear: refuse a packing with more sign changes."""
+    smooth = _fold_count(net.mesh, sigma_v, sigma_f)
+    solved = _fold_count(net.mesh, packing.sigma_vertex, packing.sigma_face)
+    if solved != smooth:
+        raise SCMCError(
+            f"t = {t:.8g} makes the packing fold where the surface does not ({solved[0]} edges "
+            f"with a curvature sign change instead of {smooth[0]}): t is outside the range of "
+            f"this net; use t closer to sqrt(1 + q step²) = {net.t:.8g}")
+
+
+# Family-2 G edges shorter than this fraction of the mean G edge make a degenerate fold:
+# their direction is known to ~1e-16 / length only, and the invariants hold to 1e-9.
+COINCIDENT_ROWS = 1e-8
+
+
+def _refuse_coincident_rows(net: CurvatureNet, gauss: np.ndarray) -> None:
+    """A face row exactly on the parabolic line is the one degenerate fold: the vertex rows
+    beside it meet on the sphere (ϱ_f = 0), G's family-2 edges there have no length and the
+    file could not be verified. Refuse it, saying where, before M is built."""
+    a, b = net.mesh.edges[:, 0], net.mesh.edges[:, 1]
+    lens = np.linalg.norm(np.asarray(gauss[b] - gauss[a], float), axis=1)
+    fam2 = np.nonzero(net.mesh.family == 2)[0]
+    rel = lens[fam2] / lens.mean()
+    if rel.min() < COINCIDENT_ROWS:
+        e = int(fam2[np.argmin(rel)])
+        mid = 0.5 * (net.points[a[e]] + net.points[b[e]])
+        raise SCMCError(
+            f"a row of faces lies on the parabolic line (K = 0) at ({mid[0]:.4g}, {mid[1]:.4g}, "
+            f"{mid[2]:.4g}): the vertex rows beside it coincide on the sphere (G edge "
+            f"{rel.min():.1e} of the mean); move the patch by a fraction of a step or change the step")
 
 
 def _deviation(net: CurvatureNet, X: np.ndarray, scale: float) -> dict[str, Any] | None:
@@ -111,14 +187,15 @@ def _deviation(net: CurvatureNet, X: np.ndarray, scale: float) -> dict[str, Any]
 
 def generate_unduloid(neck: float, cells: tuple[int, int], step: float, scale: float = 1.0,
                       units: str = "m", branch: Branch = "plus", t: float | None = None,
-                      progress: Progress | None = None) -> tuple[SCMCMesh, Solution]:
+                      progress: Progress | None = None,
+                      centre: float | str = "bulge") -> tuple[SCMCMesh, Solution]:
     """S-CMC mesh of an unduloid patch (see :func:`scmc.surfaces.unduloid_patch`).
 
     ``t`` defaults to sqrt(1 + q ε²), the value matching the smooth unduloid; any other
     t ≥ 1 below the feasibility limit gives another member of the one-parameter family.
     """
     start = time.perf_counter()
-    net = unduloid_patch(neck, cells, step)
+    net = unduloid_patch(neck, cells, step, centre)
     sol = solve_net(net, scale=scale, units=units, branch=branch, t=t, progress=progress)
     sol.timings["total_s"] = time.perf_counter() - start
     return sol.record_meta(), sol
@@ -127,11 +204,12 @@ def generate_unduloid(neck: float, cells: tuple[int, int], step: float, scale: f
 def generate_unduloid_file(neck: float, cells: tuple[int, int], step: float, output: str | os.PathLike,
                            scale: float = 1.0, units: str = "m", branch: Branch = "plus",
                            t: float | None = None, preview: bool = True,
-                           progress: bool = True) -> Solution:
+                           progress: bool = True, centre: float | str = "bulge") -> Solution:
     """:func:`generate_unduloid`, then write the scmc-mesh file and its PNG preview."""
     out = checked_output(output)
     prog = Progress(6 if preview else 5, enabled=progress)
-    mesh, sol = generate_unduloid(neck, cells, step, scale, units, branch, t=t, progress=prog)
+    mesh, sol = generate_unduloid(neck, cells, step, scale, units, branch, t=t, progress=prog,
+                                  centre=centre)
     from .preview import write_preview
 
     write_mesh_outputs(mesh, out, prog, (lambda path: write_preview(sol, path)) if preview else None)

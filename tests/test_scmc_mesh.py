@@ -16,7 +16,7 @@ def test_every_invariant_holds(neck, cells, step, scale, branch):
     mesh, sol = generate_unduloid(neck, cells, step, scale=scale, branch=branch)
     report = check_mesh(mesh, tol=1e-9)
     assert report.ok, report.table()
-    assert len(report.rows) == 10
+    assert len(report.rows) == 11
     assert sol.layout.closure < 1e-13 and sol.layout.frame_closure < 1e-13
     rho = mesh.sphere_radius / scale
     if branch == "plus":

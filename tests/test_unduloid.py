@@ -47,9 +47,20 @@ def test_rejects_bad_neck(neck):
         Unduloid(neck)
 
 
-def test_rejects_patch_leaving_synclastic_region():
-    with pytest.raises(SCMCError, match="synclastic"):
-        unduloid_patch(0.3, (40, 8), 0.1)
+def test_patch_may_cross_the_parabolic_line_and_be_centred_on_the_neck():
+    surf = Unduloid(0.3)
+    u_star = surf.inflection_u()
+    kp, km = surf.principal_curvatures(np.array([u_star]))
+    assert abs(km[0]) < 1e-13 and 0 < u_star < surf.u_neck        # K = 0 between bulge and neck
+    net = unduloid_patch(0.3, (40, 8), 0.1)                          # |u| up to 2 > u*
+    assert net.params["u"] == [-2.0, 2.0] and "centre_u" not in net.params
+    neck = unduloid_patch(0.3, (4, 4), 0.1, centre="neck")
+    assert neck.params["centre_u"] == surf.u_neck
+    _, y, *_ = surf.profile(np.array([surf.u_neck]))
+    assert np.hypot(*neck.points[2 * 5 + 2, :2]) == pytest.approx(0.3, rel=1e-12)   # on the neck
+    assert y[0] == pytest.approx(0.3, rel=1e-12)
+    with pytest.raises(SCMCError, match="patch centre"):
+        unduloid_patch(0.3, (4, 4), 0.1, centre=float("nan"))
 
 
 def test_family_one_is_the_larger_curvature():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .args import Parser, positive_float, positive_int
+from .args import Parser, number, positive_float, positive_int
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -14,10 +14,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                      "Gauss map and write the S-CMC mesh (scmc-mesh JSON + PNG).")
     kinds = gen.add_subparsers(dest="surface", metavar="SURFACE", parser_class=Parser)
     kinds.required = True
-    und = kinds.add_parser("unduloid", help="patch of a Delaunay unduloid centred on a bulge",
+    und = kinds.add_parser("unduloid", help="patch of a Delaunay unduloid (bulge, neck or between)",
                            description="Patch of M x N cells of step E (conformal curvature-line "
                                        "coordinates) on the Delaunay unduloid of mean curvature 1, "
-                                       "axis z, centred on a bulge; scaled by S.")
+                                       "axis z, centred on a bulge (or --centre); scaled by S. A "
+                                       "patch may cross the parabolic lines into the saddle-shaped "
+                                       "neck: the mesh then folds there (per-vertex curvature signs).")
     und.add_argument("--neck", type=float, required=True, metavar="A",
                      help="neck radius a of the unduloid at H = 1, in (0, 0.5)")
     und.add_argument("--cells", type=positive_int, nargs=2, required=True, metavar=("M", "N"),
@@ -30,8 +32,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     und.add_argument("--t", type=float, default=None, metavar="T", dest="t",
                      help="ODCP constant t >= 1 (default sqrt(1 + q step^2), q = a - a^2, which "
                           "matches the smooth unduloid)")
+    und.add_argument("--centre", type=_centre, default="bulge", metavar="WHERE",
+                     help="centre of the patch: 'bulge' (u = 0, default), 'neck' (the neck next "
+                          "to it) or a number u (conformal coordinate along the axis)")
     und.add_argument("--sheet", choices=("plus", "minus"), default="plus",
-                     help="which S-CMC mesh to write: M+ (synclastic, default) or M-")
+                     help="which S-CMC mesh to write: the one following the surface (plus, "
+                          "default: M+ on a bulge) or the other sheet of the same Gauss map "
+                          "(minus: M-, every curvature sign reversed)")
     und.add_argument("-o", "--output", required=True, metavar="MESH.json",
                      help="output scmc-mesh file; a PNG preview is written next to it")
     und.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
@@ -75,6 +82,11 @@ def _noid_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
 
 
+def _centre(text: str) -> str | float:
+    """'bulge', 'neck' or a number u."""
+    return text if text in ("bulge", "neck") else number(text)
+
+
 def run_noid(args: argparse.Namespace) -> int:
     """Solve and write an n-noid (trinoid for 3 ends)."""
     from scmc.noid import generate_noid_file
@@ -93,5 +105,5 @@ def run_unduloid(args: argparse.Namespace) -> int:
     generate_unduloid_file(neck=args.neck, cells=tuple(args.cells), step=args.step,
                            scale=args.scale, units=args.units, branch=args.sheet, t=args.t,
                            output=args.output, preview=not args.no_preview,
-                           progress=not args.quiet)
+                           progress=not args.quiet, centre=args.centre)
     return 0

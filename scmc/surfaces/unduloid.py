@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import brentq
 from scipy.special import ellipeinc, ellipj, ellipk
 
 from ..errors import SCMCError
@@ -64,10 +65,19 @@ class Unduloid:
         return x, y, xu, yu, xuu, yuu
 
     @property
+    def u_neck(self) -> float:
+        """u of the neck next to the bulge at u = 0 (half a period)."""
+        return float(2.0 * ellipk(self.m) / (1.0 + self.B))
+
+    @property
     def neck_axial(self) -> float:
         """Axial position of the neck next to the bulge at u = 0 (half a period along z)."""
-        u_neck = 2.0 * ellipk(self.m) / (1.0 + self.B)
-        return float(self.profile(np.array([u_neck]))[0][0])
+        return float(self.profile(np.array([self.u_neck]))[0][0])
+
+    def inflection_u(self) -> float:
+        """u of the parabolic line (K = 0) between the bulge at u = 0 and its neck."""
+        return float(brentq(lambda u: float(self.principal_curvatures(np.array([u]))[1][0]),
+                            0.0, self.u_neck, xtol=1e-15))
 
     def point(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         x, y, *_ = self.profile(u)
@@ -112,12 +122,16 @@ class Unduloid:
         return self.closest(p)[0]
 
 
-def unduloid_patch(neck: float, cells: tuple[int, int], step: float) -> CurvatureNet:
+def unduloid_patch(neck: float, cells: tuple[int, int], step: float,
+                   centre: float | str = "bulge") -> CurvatureNet:
     """Patch of M × N square cells of step ε centred on a bulge (u along the axis, v around it).
 
-    Vertex (i, j) sits at u = (i − M/2)ε, v = (j − N/2)ε, index i(N + 1) + j. Faces are oriented
-    CCW around the outward normal; edges along v (parallels) have the larger principal
-    curvature on the synclastic bulge and form family 1.
+    Vertex (i, j) sits at u = u_c + (i − M/2)ε, v = (j − N/2)ε, index i(N + 1) + j, with u_c
+    the patch centre: ``"bulge"`` (u = 0), ``"neck"`` (the neck at u = half a period) or a
+    number. Faces are oriented CCW around the outward normal; edges along v (parallels) have
+    the larger |principal curvature| everywhere and form family 1. A patch may cross the
+    parabolic lines (K = 0) into the anticlastic neck region: the solve goes through the
+    folds (Sec. 6).
     """
     M, N = (int(c) for c in cells)
     if M <= 0 or N <= 0:
@@ -130,32 +144,34 @@ def unduloid_patch(neck: float, cells: tuple[int, int], step: float) -> Curvatur
     if N * step >= 2 * np.pi:
         raise SCMCError(f"the patch wraps around the axis (N·step = {N * step:.4g} ≥ 2π); "
                         "closed rings are not supported yet")
-    u = (np.arange(M + 1) - M / 2.0) * step
+    u_c = patch_centre(surf, centre)
+    u = (np.arange(M + 1) - M / 2.0) * step + u_c
     v = (np.arange(N + 1) - N / 2.0) * step
-    k_par, k_mer = surf.principal_curvatures(u)
-    if np.any(k_mer <= 0):
-        i = int(np.argmax(k_mer <= 0))
-        raise SCMCError(
-            f"the patch leaves the synclastic region (K ≤ 0 at u = {u[i]:.4g}; "
-            f"|u| must stay below {_synclastic_limit(surf):.4g}); folds are not supported yet")
     uu, vv = np.meshgrid(u, v, indexing="ij")
     points = surf.point(uu, vv).reshape(-1, 3)
     normals = surf.normal(uu, vv).reshape(-1, 3)
     mesh = _grid_mesh(M, N)
+    params = {"surface": "unduloid", "neck": float(neck), "cells": [M, N], "step": float(step),
+              "u": [float(u[0]), float(u[-1])], "v": [float(v[0]), float(v[-1])]}
+    if u_c != 0.0:
+        params["centre_u"] = u_c
     return CurvatureNet(mesh=mesh, points=points, normals=normals, step=float(step),
-                        hopf=surf.hopf,
-                        params={"surface": "unduloid", "neck": float(neck), "cells": [M, N],
-                                "step": float(step), "u": [float(u[0]), float(u[-1])],
-                                "v": [float(v[0]), float(v[-1])]},
-                        closest=surf.closest,
+                        hopf=surf.hopf, params=params, closest=surf.closest,
                         minus_points=-(points - normals) + np.array([0.0, 0.0, surf.neck_axial]))
 
 
-def _synclastic_limit(surf: Unduloid) -> float:
-    """Smallest u > 0 where the meridian curvature vanishes (K = 0)."""
-    ug = np.linspace(0.0, 2 * np.pi, 20001)
-    _, k_mer = surf.principal_curvatures(ug)
-    return float(ug[np.argmax(k_mer <= 0)])
+def patch_centre(surf: Unduloid, centre: float | str) -> float:
+    """u of a patch centre given as ``"bulge"``, ``"neck"`` or a finite number."""
+    if centre == "bulge":
+        return 0.0
+    if centre == "neck":
+        return surf.u_neck
+    if isinstance(centre, str) or not np.isfinite(centre):
+        raise SCMCError(f"the patch centre must be 'bulge', 'neck' or a number u, got {centre!r}")
+    if abs(centre) > 1e3:
+        raise SCMCError(f"the patch centre u = {centre:g} is beyond |u| ≤ 1000 (the unduloid is "
+                        f"periodic: a period is {2 * surf.u_neck:.6g})")
+    return float(centre)
 
 
 def _grid_mesh(M: int, N: int) -> QuadMesh:
