@@ -187,12 +187,8 @@ def residual_and_jacobian(gamma: np.ndarray, mesh: QuadMesh, target: np.ndarray,
     rv, Rv, rf, Rf = r[cv], R[cv], r[cf], R[cf]
     A, B = theta(Rv, rf), theta(rv, Rf)     # at the vertex: family-1 / family-2 triangle
     C, D = theta(rf, Rv), theta(Rf, rv)     # at the face
-    n = V + mesh.n_faces
-    # Sums by reduceat over the CCW stars (and the 4 corners of each face) rather than
-    # bincount, which would round extended-precision terms to float64.
-    indptr, star = mesh.vertex_star
-    F = np.concatenate([np.add.reduceat((A + B)[star], indptr[:-1]) - target,
-                        (C + D).reshape(-1, 4).sum(axis=1) - two_pi(gamma.dtype)])
+    at_vertex, at_face = _angle_sums(mesh, A + B, C + D)
+    F = np.concatenate([at_vertex - target, at_face - two_pi(gamma.dtype)])
     if not jacobian:
         return F, None
     Aa, Ab = theta_partials(Rv, rf)
@@ -200,16 +196,33 @@ def residual_and_jacobian(gamma: np.ndarray, mesh: QuadMesh, target: np.ndarray,
     Ca, Cb = theta_partials(rf, Rv)
     Da, Db = theta_partials(Rf, rv)
     drv, dRv, drf, dRf = dr[cv], dR[cv], dr[cf], dR[cf]
+    return F, _corner_jacobian(mesh, Aa * dRv + Ba * drv,    # ∂F_v/∂γ_v
+                               Ab * drf + Bb * dRf,          # ∂F_v/∂γ_f
+                               Ca * drf + Da * dRf,          # ∂F_f/∂γ_f
+                               Cb * dRv + Db * drv)          # ∂F_f/∂γ_v
+
+
+def _angle_sums(mesh: QuadMesh, at_vertex: np.ndarray, at_face: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-corner angles summed around every vertex and every face.
+
+    Sums by reduceat over the CCW stars (and the 4 corners of each face) rather than
+    bincount, which would round extended-precision terms to float64.
+    """
+    indptr, star = mesh.vertex_star
+    return np.add.reduceat(at_vertex[star], indptr[:-1]), at_face.reshape(-1, 4).sum(axis=1)
+
+
+def _corner_jacobian(mesh: QuadMesh, vv: np.ndarray, vf: np.ndarray, ff: np.ndarray,
+                     fv: np.ndarray) -> sp.csr_matrix:
+    """The sparse Jacobian from per-corner partials ∂F_v/∂x_v, ∂F_v/∂x_f, ∂F_f/∂x_f, ∂F_f/∂x_v
+    (vertex unknowns first, then faces; duplicates summed)."""
+    V = mesh.n_vertices
+    cv = mesh.he_origin
+    cf = np.arange(mesh.n_corners) // 4 + V
+    n = V + mesh.n_faces
     rows = np.concatenate([cv, cv, cf, cf])
     cols = np.concatenate([cv, cf, cf, cv])
-    vals = np.concatenate([
-        Aa * dRv + Ba * drv,    # ∂F_v/∂γ_v
-        Ab * drf + Bb * dRf,    # ∂F_v/∂γ_f
-        Ca * drf + Da * dRf,    # ∂F_f/∂γ_f
-        Cb * dRv + Db * drv,    # ∂F_f/∂γ_v
-    ])
-    J = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
-    return F, J
+    return sp.csr_matrix((np.concatenate([vv, vf, ff, fv]), (rows, cols)), shape=(n, n))
 
 
 def angle_targets(mesh: QuadMesh, boundary_angles: np.ndarray | None) -> np.ndarray:
@@ -261,9 +274,8 @@ def signed_residual_and_jacobian(rho: np.ndarray, mesh: QuadMesh, rhs: np.ndarra
     B = np.arctan(np.sin(qv) / np.tan(Rf))  # σ_v (π/2 − θ(r_v, R_f)): family-2 triangle
     D = theta(Rf, qv)                       # σ_v θ(R_f, r_v): family-2 triangle at the face
     C = np.arctan(np.sin(qf) / np.tan(Rv))  # σ_f (π/2 − θ(r_f, R_v)): family-1 triangle
-    indptr, star = mesh.vertex_star
-    F = np.concatenate([np.add.reduceat((A - B)[star], indptr[:-1]) - rhs,
-                        (D - C).reshape(-1, 4).sum(axis=1)])
+    at_vertex, at_face = _angle_sums(mesh, A - B, D - C)
+    F = np.concatenate([at_vertex - rhs, at_face])
     if not jacobian:
         return F, None
     AR, Aq = theta_partials(Rv, qf)
@@ -271,16 +283,10 @@ def signed_residual_and_jacobian(rho: np.ndarray, mesh: QuadMesh, rhs: np.ndarra
     Bq, BR = _arctan_ratio_partials(qv, Rf)
     Cq, CR = _arctan_ratio_partials(qf, Rv)
     dRv, dRf = dR[cv], dR[cf]
-    rows = np.concatenate([cv, cv, cf, cf])
-    cols = np.concatenate([cv, cf, cf, cv])
-    vals = np.concatenate([
-        AR * dRv - Bq,          # ∂F_v/∂ϱ_v
-        Aq - BR * dRf,          # ∂F_v/∂ϱ_f
-        DR * dRf - Cq,          # ∂F_f/∂ϱ_f
-        Dq - CR * dRv,          # ∂F_f/∂ϱ_v
-    ])
-    n = V + mesh.n_faces
-    return F, sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+    return F, _corner_jacobian(mesh, AR * dRv - Bq,          # ∂F_v/∂ϱ_v
+                               Aq - BR * dRf,                # ∂F_v/∂ϱ_f
+                               DR * dRf - Cq,                # ∂F_f/∂ϱ_f
+                               Dq - CR * dRv)                # ∂F_f/∂ϱ_v
 
 
 def signed_targets(mesh: QuadMesh, boundary_angles: np.ndarray | None,

@@ -3,6 +3,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -13,6 +14,16 @@ def run_cli(*args: str, cwd: str | os.PathLike | None = None) -> subprocess.Comp
     the tests start the command line."""
     return subprocess.run([sys.executable, "-m", "fabrication.cli", *args], capture_output=True,
                           text=True, cwd=cwd, timeout=600)
+
+
+def central_differences(residual, x, h: float):
+    """Dense Jacobian of ``residual(x)`` by central differences of step h, column by column."""
+    fd = np.empty((len(residual(x)), len(x)))
+    for k in range(len(x)):
+        e = np.zeros_like(x)
+        e[k] = h
+        fd[:, k] = (residual(x + e) - residual(x - e)) / (2 * h)
+    return fd
 
 
 @pytest.fixture(scope="session")

@@ -22,7 +22,7 @@ from scmc.odcp import signed_residual_and_jacobian, signed_targets, solve_odcp
 from scmc.gauss_map import boundary_angles, initial_radii
 from scmc.pipeline import _refuse_coincident_rows, generate_unduloid
 from scmc.surfaces.unduloid import Unduloid, _grid_mesh, unduloid_patch
-from conftest import run_cli
+from conftest import central_differences, run_cli
 
 SIGN_ROW = "sphere radius = s(tan R + sign t tan r)/2"
 
@@ -203,14 +203,8 @@ def test_signed_jacobian_matches_finite_differences():
     rhs = signed_targets(net.mesh, signed_boundary_angles(net.mesh, net.points, net.normals), sv)
     _, J = signed_residual_and_jacobian(x, net.mesh, rhs, net.t)
     J = J.toarray()
-    h = 1e-7
-    fd = np.empty_like(J)
-    for k in range(len(x)):
-        e = np.zeros_like(x)
-        e[k] = h
-        fp, _ = signed_residual_and_jacobian(x + e, net.mesh, rhs, net.t, jacobian=False)
-        fm, _ = signed_residual_and_jacobian(x - e, net.mesh, rhs, net.t, jacobian=False)
-        fd[:, k] = (fp - fm) / (2 * h)
+    fd = central_differences(
+        lambda y: signed_residual_and_jacobian(y, net.mesh, rhs, net.t, jacobian=False)[0], x, 1e-7)
     assert np.max(np.abs(fd - J)) < 1e-6 * np.max(np.abs(J))
     assert np.count_nonzero(J) <= 4 * 4 * net.mesh.n_faces
 

@@ -7,6 +7,7 @@ from scmc.errors import ConvergenceError, SCMCError
 from scmc.gauss_map import boundary_angles, initial_radii
 from scmc.odcp import angle_targets, gamma_from_radius, residual_and_jacobian, solve_odcp, theta
 from scmc.surfaces.unduloid import unduloid_patch
+from conftest import central_differences
 
 
 def test_theta_is_napier_form():
@@ -25,14 +26,8 @@ def test_jacobian_matches_finite_differences():
     tgt = angle_targets(net.mesh, phi)
     _, J = residual_and_jacobian(g, net.mesh, tgt, net.t)
     J = J.toarray()
-    h = 1e-6
-    fd = np.empty_like(J)
-    for k in range(len(g)):
-        e = np.zeros_like(g)
-        e[k] = h
-        fp, _ = residual_and_jacobian(g + e, net.mesh, tgt, net.t, jacobian=False)
-        fm, _ = residual_and_jacobian(g - e, net.mesh, tgt, net.t, jacobian=False)
-        fd[:, k] = (fp - fm) / (2 * h)
+    fd = central_differences(lambda x: residual_and_jacobian(x, net.mesh, tgt, net.t, jacobian=False)[0],
+                             g, 1e-6)
     assert np.max(np.abs(fd - J)) < 1e-8 * np.max(np.abs(J))
     assert np.count_nonzero(J) <= 4 * 4 * net.mesh.n_faces       # sparse: local couplings only
 
