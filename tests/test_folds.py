@@ -323,3 +323,15 @@ def test_fabrication_through_the_fold(through_fold):
     turn = np.einsum("fkj,fj->fk", np.cross(e, np.roll(e, -1, axis=1)), n)
     fold = face_types(mesh.combinatorics, mesh.curvature_sign) == FACE_TYPES.index("A")
     assert fold.sum() == 16 and np.all(turn[fold] > 0)
+
+
+def test_other_branch_of_a_folded_patch(through_fold):
+    """--sheet minus on a folded patch: every sign reversed, still an S-CMC (the point
+    reflection of M − G), with ρ ρ' = (t² − 1)/4 at every vertex against the plus branch."""
+    plus, _ = through_fold
+    minus, sol = generate_unduloid(0.3, (48, 8), 0.08, branch="minus")
+    assert check_mesh(minus).ok
+    assert np.array_equal(minus.curvature_sign, -plus.curvature_sign)
+    prod = plus.sphere_radius * minus.sphere_radius
+    assert np.allclose(prod, (plus.t - 1) * (plus.t + 1) / 4, rtol=1e-12, atol=0)
+    assert sol.deviation_summary["max_over_span"] < 1e-3
