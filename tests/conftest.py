@@ -19,3 +19,13 @@ def unduloid_16():
     from scmc.pipeline import generate_unduloid
 
     return generate_unduloid(0.3, (16, 16), 0.08)
+
+
+@pytest.fixture(scope="session")
+def dome():
+    """The half trinoid dome (scale 8 m, 384 panels) and its gridshell at the default sizes."""
+    from fabrication.export import ExportOptions, build_gridshell
+    from scmc.noid import generate_noid
+
+    mesh, _ = generate_noid(half=True, scale=8.0)
+    return mesh, build_gridshell(mesh, ExportOptions().resolved(mesh.units))

@@ -1,0 +1,243 @@
+"""Part families: congruent beams, nodes and panels grouped into part types.
+
+Two parts are of one type when a rigid motion maps one onto the other within a tolerance:
+every part is a prism over a planar polygon (``geometry.py``), given by its 2n corners (base
+polygon, then the top), and the motion must map corners to corners along one of the 4n
+symmetries of the prism's combinatorics (n cyclic shifts × reversal of the loop × exchange of
+the two caps). For each such correspondence the best proper rotation is Kabsch's (SVD of the
+cross-covariance, determinant forced to +1); the deviation of a pair is the largest corner
+distance after the best of these alignments, an upper bound of the true Hausdorff distance
+between the two prisms. Mirror images need a reflection and so stay apart unless
+``mirror=True``. A right prism is its own mirror image turned over (reflected in its mid-plane),
+so mirror images differ only for a *sided* part, whose caps must not be exchanged: the glass,
+whose coating faces out.
+
+Candidates are found first by an invariant that a rigid motion or a reflection does not change,
+the sorted pairwise corner distances: parts within ``tol`` of each other have invariants within
+2·tol (max norm), so a k-d tree query with that radius misses no congruent pair. Types are
+formed greedily in part order: the lowest unassigned part founds a type and takes every
+unassigned candidate within ``tol`` of it; each member is thus within ``tol`` of its type's
+representative (its first member), the deviation reported per type.
+
+The S-CMC meshes of the generators are symmetric (the half trinoid has the 6 symmetries of its
+three ends, the unduloid its rotations and translations), so their parts come in few types.
+Types never mix kinds: beams of the two families (heights h and t·h) are always apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+DEFAULT_TOL_MM = 0.1
+
+
+@dataclass(frozen=True)
+class PartTypes:
+    """Types of one kind of part (scipy ``OptimizeResult`` style diagnostics included)."""
+
+    kind: str                 # "beam-1", "beam-2", "node", "panel"
+    prefix: str               # label prefix: "BT1-", "BT2-", "NT", "PT"
+    index: np.ndarray         # (K,) part ids (edge, vertex or face numbers) of this kind
+    type_of: np.ndarray       # (K,) type of every part, 0-based, numbered by first member
+    representative: np.ndarray  # (T,) position in ``index`` of each type's first member
+    deviation: np.ndarray     # (K,) corner deviation of each part from its representative
+    mirror_class: np.ndarray  # (T,) class of each type when mirror images count together
+    tol: float                # in the parts' units
+    mirror: bool              # True: reflections allowed inside one type
+    sided: bool               # True: top and base never exchanged (coated glass)
+
+    @property
+    def n_parts(self) -> int:
+        return len(self.type_of)
+
+    @property
+    def n_types(self) -> int:
+        return len(self.representative)
+
+    @property
+    def n_mirror_classes(self) -> int:
+        return len(np.unique(self.mirror_class))
+
+    @property
+    def counts(self) -> np.ndarray:
+        return np.bincount(self.type_of, minlength=self.n_types)
+
+    def label(self, t: int) -> str:
+        """Type label, 1-based: ``PT1``, ``NT12``, ``BT2-3`` …"""
+        return f"{self.prefix}{t + 1}"
+
+    def labels(self) -> dict[int, str]:
+        """Part id -> type label."""
+        return {int(i): self.label(int(t)) for i, t in zip(self.index, self.type_of)}
+
+    def members(self, t: int) -> np.ndarray:
+        """Part ids of type ``t``."""
+        return self.index[self.type_of == t]
+
+    def mirror_partners(self, t: int) -> list[int]:
+        """Other types that are mirror images of type ``t`` (empty when mirrors count together)."""
+        return [int(u) for u in np.flatnonzero(self.mirror_class == self.mirror_class[t]) if u != t]
+
+
+@lru_cache(maxsize=None)
+def prism_correspondences(n: int, sided: bool = False) -> np.ndarray:
+    """(4n, 2n) corner permutations of a prism over an n-gon: corners 0..n−1 the base loop,
+    n..2n−1 the top; every combinatorial symmetry (shift, reversal, cap exchange), or (2n, 2n)
+    without the cap exchange for a ``sided`` part."""
+    i = np.arange(n)
+    perms = []
+    for swap in ((False,) if sided else (False, True)):
+        for rev in (False, True):
+            for k in range(n):
+                loop = (k - i) % n if rev else (i + k) % n
+                base, top = (loop + n, loop) if swap else (loop, loop + n)
+                perms.append(np.concatenate([base, top]))
+    return np.array(perms)
+
+
+def alignment_deviation(ref: np.ndarray, parts: np.ndarray, mirror: bool = False,
+                        sided: bool = False) -> np.ndarray:
+    """Largest corner distance (K,) of each of ``parts`` (K, m, 3) from ``ref`` (m, 3) after the
+    best rigid motion over all prism correspondences (reflections too when ``mirror``; base to
+    base and top to top only when ``sided``)."""
+    m = ref.shape[0]
+    perms = prism_correspondences(m // 2, sided)
+    a = ref - ref.mean(axis=0)
+    cand = parts[:, perms]                                   # (K, P, m, 3)
+    cand = cand - cand.mean(axis=2, keepdims=True)
+    best = np.full(len(parts), np.inf)
+    for sign in ((1.0, -1.0) if mirror else (1.0,)):
+        rot = kabsch(cand, a, sign)                          # (K, P, 3, 3): cand @ rot ≈ a
+        dev = np.linalg.norm(cand @ rot - a, axis=-1).max(axis=-1)
+        best = np.minimum(best, dev.min(axis=1))
+    return best
+
+
+def kabsch(p: np.ndarray, q: np.ndarray, det_sign: float = 1.0) -> np.ndarray:
+    """Orthogonal matrices R (..., 3, 3) of determinant ``det_sign`` minimising |p R − q|
+    for centred point sets p (..., m, 3) and q (m, 3) (Kabsch 1976)."""
+    h = np.swapaxes(p, -1, -2) @ q                           # (..., 3, 3)
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(u @ vt)) * det_sign
+    fix = np.ones(h.shape[:-2] + (3,))
+    fix[..., 2] = d
+    return (u * fix[..., None, :]) @ vt
+
+
+def distance_invariant(parts: np.ndarray) -> np.ndarray:
+    """Sorted pairwise corner distances (K, m(m−1)/2): unchanged by rigid motions and reflections."""
+    m = parts.shape[1]
+    i, j = np.triu_indices(m, 1)
+    return np.sort(np.linalg.norm(parts[:, i] - parts[:, j], axis=-1), axis=1)
+
+
+def group_congruent(parts: np.ndarray, tol: float, mirror: bool = False, sided: bool = False
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Greedy congruence classes of prisms ``parts`` (K, 2n, 3) (see module docstring).
+
+    Returns (type of every part, representative of every type, deviation of every part)."""
+    k = len(parts)
+    type_of = np.full(k, -1)
+    deviation = np.zeros(k)
+    reps: list[int] = []
+    if k == 0:
+        return type_of, np.zeros(0, dtype=int), deviation
+    tree = cKDTree(distance_invariant(parts))
+    inv = tree.data
+    for i in range(k):
+        if type_of[i] >= 0:
+            continue
+        cand = np.array(sorted(tree.query_ball_point(inv[i], r=2 * tol * (1 + 1e-9), p=np.inf)))
+        cand = cand[type_of[cand] < 0]
+        dev = alignment_deviation(parts[i], parts[cand], mirror, sided)
+        take = cand[dev <= tol]
+        type_of[take] = len(reps)
+        deviation[take] = dev[dev <= tol]
+        type_of[i], deviation[i] = len(reps), 0.0   # the founder, even if rounding disagrees
+        reps.append(i)
+    return type_of, np.array(reps), deviation
+
+
+def part_types(kind: str, parts: list[np.ndarray], tol: float, mirror: bool = False,
+               index: np.ndarray | None = None, sided: bool = False) -> PartTypes:
+    """:class:`PartTypes` of prisms ``parts`` (each (2n, 3); different n never share a type),
+    part ids ``index`` (default 0..K−1); types numbered by their first member."""
+    k = len(parts)
+    index = np.arange(k) if index is None else np.asarray(index)
+    sizes = np.array([len(p) for p in parts], dtype=int)
+    type_of, dev = np.full(k, -1), np.zeros(k)
+    reps: list[int] = []
+    mclass: list[int] = []
+    for m in np.unique(sizes):
+        sel = np.flatnonzero(sizes == m)
+        stack = np.stack([parts[s] for s in sel])
+        sub_type, sub_reps, sub_dev = group_congruent(stack, tol, mirror, sided)
+        if mirror:
+            sub_class = np.arange(len(sub_reps))
+        else:
+            sub_class = group_congruent(stack[sub_reps], tol, True, sided)[0]
+        type_of[sel] = sub_type + len(reps)
+        dev[sel] = sub_dev
+        mclass += (sub_class + len(mclass)).tolist()
+        reps += sel[sub_reps].tolist()
+    # number types by their first member, mirror classes by their first type
+    order = np.argsort(reps, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    _, first, mrank = np.unique(np.array(mclass, dtype=int)[order], return_index=True,
+                                return_inverse=True)
+    class_rank = np.argsort(np.argsort(first))
+    prefix = {"beam-1": "BT1-", "beam-2": "BT2-", "node": "NT", "panel": "PT"}[kind]
+    return PartTypes(kind=kind, prefix=prefix, index=index,
+                     type_of=rank[type_of] if k else type_of,
+                     representative=np.array(reps, dtype=int)[order], deviation=dev,
+                     mirror_class=class_rank[mrank].astype(int), tol=tol, mirror=mirror,
+                     sided=sided)
+
+
+def prism_corners(base: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """Corners (..., 2n, 3) of prisms: the base polygon(s), then the top."""
+    return np.concatenate([base, base + offset[..., None, :]], axis=-2)
+
+
+@dataclass(frozen=True)
+class Families:
+    """Part types of a whole gridshell: beams per family, nodes, panels."""
+
+    kinds: dict[str, PartTypes]
+
+    @property
+    def n_types(self) -> int:
+        return sum(p.n_types for p in self.kinds.values())
+
+    def beam_labels(self) -> dict[int, str]:
+        return {**self.kinds["beam-1"].labels(), **self.kinds["beam-2"].labels()}
+
+    def summary(self) -> str:
+        """``128 panel, 190 beam and 80 node types`` style count of distinct parts."""
+        beams = self.kinds["beam-1"].n_types + self.kinds["beam-2"].n_types
+        return (f"{self.n_types} distinct parts ({self.kinds['panel'].n_types} panel, {beams} beam, "
+                f"{self.kinds['node'].n_types} node types)")
+
+
+def gridshell_families(mesh, shell, tol_mm: float = DEFAULT_TOL_MM, mirror: bool = False) -> Families:
+    """Types of every beam family, the nodes and the glass panels of ``shell`` (tolerance in mm)."""
+    from scmc.io import METRES_PER_UNIT
+
+    tol = tol_mm * METRES_PER_UNIT["mm"] / METRES_PER_UNIT[mesh.units]
+    kinds: dict[str, PartTypes] = {}
+    corners = prism_corners(shell.beams.base, shell.beams.offset)
+    for fam in (1, 2):
+        sel = np.flatnonzero(mesh.family == fam)
+        kinds[f"beam-{fam}"] = part_types(f"beam-{fam}", list(corners[sel]), tol, mirror, index=sel)
+    kinds["node"] = part_types("node", [prism_corners(b, o) for b, o in
+                                        zip(shell.nodes.base, shell.nodes.offset)], tol, mirror)
+    # the glass has a side (its coating faces out): its caps are never exchanged; beams and
+    # connectors are right prisms without a marked face, each its own mirror image turned over
+    kinds["panel"] = part_types("panel", list(prism_corners(shell.glass_base, shell.glass_offset)),
+                                tol, mirror, sided=True)
+    return Families(kinds)
