@@ -1,0 +1,1 @@
+"""One writer module per output format, each over the gridshell model."""
