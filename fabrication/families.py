@@ -214,8 +214,13 @@ class Families:
     def n_types(self) -> int:
         return sum(p.n_types for p in self.kinds.values())
 
-    def beam_labels(self) -> dict[int, str]:
-        return {**self.kinds["beam-1"].labels(), **self.kinds["beam-2"].labels()}
+    def labels_by_name(self) -> dict[str, str]:
+        """Part name (``B<edge>-F<family>``, ``N<vertex>``, ``P<face>``, as in the STEP) -> type."""
+        out = {}
+        for kind, types in self.kinds.items():
+            pattern = {"beam-1": "B{}-F1", "beam-2": "B{}-F2", "node": "N{}", "panel": "P{}"}[kind]
+            out.update({pattern.format(i): label for i, label in types.labels().items()})
+        return out
 
     def summary(self) -> str:
         """``128 panel, 190 beam and 80 node types`` style count of distinct parts."""

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..export import _parts
 from ..geometry import oriented
 from ..step_direct import COLOURS
 
@@ -98,13 +99,12 @@ def gridshell_model(mesh: SCMCMesh, shell: Gridshell, rows: list[dict],
     model = rhino3dm.File3dm()
     model.Settings.ModelUnitSystem = getattr(rhino3dm.UnitSystem, UNIT_SYSTEMS[mesh.units])
     layer = _layers(model)
-    labels = _type_labels(families)
-    parts = _prisms(mesh, shell)
-    for row, (kind, base, offset) in zip(rows, parts):
+    labels = families.labels_by_name() if families is not None else {}
+    for row, (name, kind, base, offset) in zip(rows, _parts(mesh, shell)):
         text = {k: v for k, v in row.items() if k not in USER_TEXT_SKIP}
         text["kind"] = row["kind"]
-        if labels:
-            text["type"] = labels[kind.split("-")[0]][_number(row["id"])]
+        if name in labels:
+            text["type"] = labels[name]
         model.Objects.AddExtrusion(_extrusion(base, offset),
                                    _attributes(row["id"], layer[KIND_LAYER[kind]], text))
     V = mesh.vertices
@@ -116,29 +116,6 @@ def gridshell_model(mesh: SCMCMesh, shell: Gridshell, rows: list[dict],
         model.Objects.AddCurve(_line(V[v], tip[v]), _attributes(
             f"A{v}", layer["axes"], {"node": f"N{v}", "axis_length": float(shell.nodes.axis_length[v])}))
     return model
-
-
-def _number(part_id: str) -> int:
-    """5 from ``B5-F2``, ``N5`` or ``P5``."""
-    return int(part_id[1:].split("-")[0])
-
-
-def _type_labels(families: Families | None) -> dict[str, dict[int, str]]:
-    if families is None:
-        return {}
-    return {"beam": families.beam_labels(), "node": families.kinds["node"].labels(),
-            "panel": families.kinds["panel"].labels()}
-
-
-def _prisms(mesh: SCMCMesh, shell: Gridshell):
-    """(kind, base, offset) of every part in schedule order."""
-    b = shell.beams
-    for e in range(mesh.n_edges):
-        yield f"beam-{int(mesh.family[e])}", b.base[e], b.offset[e]
-    for v in range(mesh.n_vertices):
-        yield "node", shell.nodes.base[v], shell.nodes.offset[v]
-    for f in range(mesh.n_faces):
-        yield "panel", shell.glass_base[f], shell.glass_offset[f]
 
 
 def write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os.PathLike,
