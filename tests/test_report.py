@@ -1,0 +1,122 @@
+"""report.html: self-contained, the reviewer's figures, and it renders in headless Chromium."""
+
+from __future__ import annotations
+
+import base64
+import os
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from fabrication.export import ExportOptions, schedule_rows
+from fabrication.families import gridshell_families
+from fabrication.offsets import check_offsets
+from fabrication.writers.report import report_html
+from scmc.checks import check_mesh
+
+
+def _png(colour: tuple[int, int, int]) -> bytes:
+    """A small plain PNG made with matplotlib's writer (a stand-in picture)."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    plt.imsave(buf, np.broadcast_to(np.array(colour, dtype=np.uint8), (40, 60, 3)), format="png")
+    return buf.getvalue()
+
+
+@pytest.fixture(scope="module")
+def page(dome):
+    mesh, shell = dome
+    rows = schedule_rows(mesh, shell, ExportOptions().resolved(mesh.units))
+    text = report_html(mesh, rows, check_offsets(mesh, 0.12), check_mesh(mesh),
+                       gridshell_families(mesh, shell),
+                       pictures=[(_png((30, 90, 160)), "render"), (_png((200, 120, 40)), "node")])
+    return text, rows
+
+
+def test_self_contained(page):
+    text, _ = page
+    refs = re.findall(r'(?:src|href)\s*=\s*"([^"]*)"', text) + re.findall(r"url\(([^)]*)\)", text)
+    assert refs and all(r.startswith("data:image/png;base64,") for r in refs)
+    for ref in refs:
+        assert base64.b64decode(ref.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "<script" not in text and "Content-Security-Policy" in text
+
+
+def test_figures(page, dome):
+    text, rows = page
+    mesh, _ = dome
+    steel = sum(r["mass_kg"] for r in rows if r["kind"] != "panel")
+    assert f"Steel {steel:.6g} kg" in text
+    for name in ("M faces planar", "incircle touching", "mean curvature", "edge-line distance h / t·h",
+                 "beam plane ∋ node axis"):
+        assert any(name in line for line in text.splitlines()), name
+    assert "FAIL" not in text and text.count("PASS") >= 5
+    assert "128 panel" in text and "PT1" in text
+
+
+def _chromium() -> str | None:
+    """Debian's chromium, installed here when missing and allowed (root, apt reachable)."""
+    found = shutil.which("chromium")
+    if found or os.geteuid() != 0 or not shutil.which("apt-get"):
+        return found
+    try:
+        subprocess.run(["apt-get", "update", "-qq"], capture_output=True, timeout=600)
+        subprocess.run(["apt-get", "install", "-y", "-qq", "chromium"], capture_output=True,
+                       timeout=900, env={**os.environ, "DEBIAN_FRONTEND": "noninteractive"})
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return shutil.which("chromium")
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    path = _chromium()
+    if path is None:
+        pytest.skip("no chromium: not installed and apt-get could not install it (needs root and "
+                    "the Debian archive)")
+    return path
+
+
+def _open(chromium: str, page: str, tmp_path, width: int = 1200, height: int = 2400):
+    """Screenshot and console messages of ``page`` loaded headless (no network needed)."""
+    shot = tmp_path / "shot.png"
+    proc = subprocess.run(
+        [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+         "--enable-logging=stderr", "--v=0", f"--window-size={width},{height}",
+         f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={shot}", page.as_uri()],
+        capture_output=True, text=True, timeout=180)
+    console = [line for line in proc.stderr.splitlines() if "CONSOLE" in line]
+    return shot, console, proc
+
+
+def test_console_detection_works(chromium, tmp_path):
+    """The check below can fail: a page with an error and a blocked load shows both."""
+    bad = tmp_path / "bad.html"
+    bad.write_text('<html><body><script>console.error("boom")</script></body></html>')
+    _, console, _ = _open(chromium, bad, tmp_path, 400, 300)
+    assert any("boom" in line for line in console)
+
+
+def test_opens_in_headless_chromium(chromium, page, tmp_path):
+    from PIL import Image
+
+    path = tmp_path / "report.html"
+    path.write_text(page[0], encoding="utf-8")
+    shot, console, proc = _open(chromium, path, tmp_path)
+    assert shot.exists(), proc.stderr[-2000:]
+    assert console == []
+    img = np.asarray(Image.open(shot).convert("RGB")).astype(float)
+    assert img.std() > 10  # not blank
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50
+    # the stand-in pictures are on the page
+    blue = np.all(np.abs(img - [30, 90, 160]) < 3, axis=-1).sum()
+    assert blue > 1000
