@@ -7,8 +7,10 @@ checks every solid's B-rep (``brep.py``, build123d solids) with ``BRepCheck_Anal
 a glTF preview with trimesh (``glb.py``) and writes everything into a fresh folder next to the
 target, renamed into place only once all of it has succeeded.
 
-Outputs in ``out_dir``: ``gridshell.step``, ``gridshell.glb``, ``panels/P<face>.dxf``,
-``schedule.csv``, ``offset-check.json``, ``preview.png``.
+Outputs in ``out_dir`` per chosen format (``formats.py``; default every installed one):
+``gridshell.step``, ``panels/P<face>.dxf``, ``gridshell.glb``, ``gridshell.3dm``, ``gridshell.ifc``,
+``report.html`` with ``render.png`` and ``node.png``; always ``schedule.csv``, ``types.csv`` (part
+types, ``families.py``), ``offset-check.json`` and ``preview.png``.
 
 Side convention (METHOD.md, last paragraph): G points to the convex side of M+, so the glass
 goes on the +G side and the beams inside, between M and M − hG; the edge-line distances are the
@@ -35,6 +37,7 @@ from scmc.progress import Progress
 
 from .geometry import (BeamSet, NodeSet, Sizes, beam_prisms, connector_sizes, node_prisms, oriented,
                        rowdot, vertex_solid_points)
+from .families import DEFAULT_TOL_MM, Families, gridshell_families, types_csv
 from .offsets import OffsetReport, check_offsets
 from .panels import DEFAULT_JOINT_M, FacePlanes, PanelOutline, face_planes, outlines_from, setback_polygons
 
@@ -44,7 +47,7 @@ DEFAULTS_M = {"beam_height": 0.12, "beam_width": 0.06, "joint": DEFAULT_JOINT_M,
               "glass_gap": 0.005}
 # Sizes below this fraction of the mean edge length make degenerate solids that OCCT refuses.
 MIN_SIZE_FRACTION = 1e-6
-STAGES = 6  # progress lines of one export
+STAGES = 7  # progress lines of one export
 CHECKERS = 2  # processes running BRepCheck_Analyzer
 STEP_WRITERS = ("direct", "cadquery")
 
@@ -63,6 +66,9 @@ class ExportOptions:
     preview: bool = True                 # preview.png
     glb: bool = True                     # gridshell.glb
     step_writer: str = "direct"          # "direct" (fast text writer) or "cadquery" (Assembly)
+    formats: str | None = None           # comma-separated (formats.py); None: all installed
+    type_tol_mm: float = DEFAULT_TOL_MM  # congruence tolerance of the part types
+    nesting: str | None = None           # nesting folder summarised in report.html
 
     def resolved(self, units: str) -> dict[str, float]:
         """All sizes in ``units``, validated (positive and finite)."""
@@ -187,8 +193,18 @@ def _parts(mesh: SCMCMesh, shell: Gridshell):
         yield f"P{f}", "panel", shell.glass_base[f], shell.glass_offset[f]
 
 
-def schedule_rows(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float]) -> list[dict]:
-    """One row per beam, node and panel, lengths in metres and masses in kilograms."""
+def schedule_rows(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float],
+                  families: Families | None = None) -> list[dict]:
+    """One row per beam, node and panel, lengths in metres and masses in kilograms (and the
+    part type when ``families`` are given)."""
+    rows = _schedule_rows(mesh, shell, sizes_in)
+    if families is not None:
+        labels = families.labels_by_name()
+        rows = [{"kind": r["kind"], "id": r["id"], "type": labels[r["id"]], **r} for r in rows]
+    return rows
+
+
+def _schedule_rows(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float]) -> list[dict]:
     m = METRES_PER_UNIT[mesh.units]
     b = shell.beams
     rows: list[dict] = []
@@ -215,27 +231,30 @@ def schedule_rows(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float]) 
     return rows
 
 
-SCHEDULE_COLUMNS = ("kind", "id", "family", "valence", "length_m", "height_m", "width_m",
+SCHEDULE_COLUMNS = ("kind", "id", "type", "family", "valence", "length_m", "height_m", "width_m",
                     "axis_length_m", "area_m2", "perimeter_m", "incircle_radius_m", "bbox_x_m",
                     "bbox_y_m", "thickness_m", "volume_m3", "mass_kg")
 
 
 def schedule_csv(rows: list[dict]) -> str:
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=SCHEDULE_COLUMNS, lineterminator="\n")
+    columns = [c for c in SCHEDULE_COLUMNS if c != "type" or (rows and "type" in rows[0])]
+    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
     writer.writeheader()
     for row in rows:
         writer.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in row.items()})
     return buf.getvalue()
 
 
-def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, preview: bool, glb: bool) -> None:
+def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, formats: tuple[str, ...],
+                  preview: bool, types: dict[str, str] | None) -> None:
     """DXF sheets, PNG and glTF previews: numpy/ezdxf/matplotlib/trimesh only, no OCCT, so
     it can run in a forked process."""
-    from .dxf import write_panel_dxfs
+    if "dxf" in formats:
+        from .dxf import write_panel_dxfs
 
-    write_panel_dxfs(shell.outlines, os.path.join(folder, "panels"))
-    if glb:
+        write_panel_dxfs(shell.outlines, os.path.join(folder, "panels"), types)
+    if "glb" in formats:
         from .glb import write_glb
 
         write_glb(mesh, shell, os.path.join(folder, "gridshell.glb"))
@@ -243,6 +262,54 @@ def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, preview: bool, 
         from .preview import write_preview
 
         write_preview(mesh, shell.panel_polys, os.path.join(folder, "preview.png"))
+
+
+def _write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: str) -> None:
+    from .writers.rhino import write_3dm
+
+    write_3dm(mesh, shell, rows, os.path.join(folder, "gridshell.3dm"), families)
+
+
+def _write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: str) -> None:
+    from .writers.ifc import write_ifc
+
+    write_ifc(mesh, shell, rows, os.path.join(folder, "gridshell.ifc"), families)
+
+
+def _write_report(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families,
+                  report: OffsetReport, folder: str, options: ExportOptions,
+                  nesting: Path | None) -> None:
+    """``render.png``, ``node.png`` and ``report.html`` (which embeds them)."""
+    from scmc.checks import check_mesh
+
+    from .writers.render import render_gridshell, render_node
+    from .writers.report import write_report
+
+    out = Path(folder)
+    render_gridshell(mesh, shell, out / "render.png")
+    v = render_node(mesh, shell, out / "node.png")
+    pictures = [((out / "render.png").read_bytes(), "the gridshell: beams per family, node connectors, "
+                 "glass (translucent)"),
+                ((out / "node.png").read_bytes(), f"node N{v} from inside: the torsion-free connector, "
+                 "its fins in the beam planes, the beams and the glass above")]
+    write_report(out / "report.html", mesh, rows, report, check_mesh(mesh), families,
+                 tol_mm=options.type_tol_mm, pictures=pictures, nesting=nesting)
+
+
+def nesting_folder(out_dir: Path, given: str | None, n_faces: int) -> Path | None:
+    """The nesting folder for the report: ``given``, or a ``nesting`` folder beside ``out_dir``
+    that holds a ``nesting.csv`` of as many panels as the mesh has faces."""
+    if given is not None:
+        folder = Path(given)
+        if not (folder / "nesting.csv").is_file():
+            raise SCMCError(f"--nesting {given}: no nesting.csv in that folder")
+        return folder
+    folder = out_dir.parent / "nesting"
+    try:
+        with open(folder / "nesting.csv", encoding="utf-8") as fh:
+            return folder if sum(1 for _ in fh) - 1 == n_faces else None
+    except OSError:
+        return None
 
 
 def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: ExportOptions = ExportOptions(),
@@ -263,6 +330,12 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
         raise SCMCError(f"tolerance must be a positive number, got {options.tol}")
     if options.step_writer not in STEP_WRITERS:
         raise SCMCError(f"step writer must be 'direct' or 'cadquery', got {options.step_writer!r}")
+    from .formats import resolve_formats
+
+    formats = tuple(f for f in resolve_formats(options.formats) if f != "glb" or options.glb)
+    if not (isinstance(options.type_tol_mm, (int, float)) and options.type_tol_mm > 0):
+        raise SCMCError(f"type tolerance must be a positive number of mm, got {options.type_tol_mm}")
+    nesting = nesting_folder(out_dir, options.nesting, mesh.n_faces) if "report" in formats else None
     with progress.stage("offset check on every node"):
         report = check_offsets(mesh, sizes_in["beam_height"], tol=options.tol, side=-1)
         if not report.ok and not options.force:
@@ -275,47 +348,71 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
     timings["geometry_s"] = time.perf_counter() - clock
 
     with staged_folder(out_dir) as tmp:
-        result = _write_all(mesh, shell, sizes_in, report, tmp, options, progress, timings)
+        result = _write_all(mesh, shell, sizes_in, report, tmp, options, formats, nesting, progress,
+                            timings)
     result.out_dir = out_dir
     return result
 
 
 def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], report: OffsetReport,
-               tmp: Path, options: ExportOptions, progress: Progress,
-               timings: dict[str, float]) -> ExportResult:
+               tmp: Path, options: ExportOptions, formats: tuple[str, ...], nesting: Path | None,
+               progress: Progress, timings: dict[str, float]) -> ExportResult:
     """Write every output into the fresh folder ``tmp``.
 
-    Forked processes share the work: this one writes the STEP text, ``CHECKERS`` others rebuild
-    every solid as a B-rep and run BRepCheck_Analyzer on it, one more writes the DXF sheets and
-    the previews (none of them needs the others' results until the end)."""
+    Forked processes share the work: ``CHECKERS`` of them rebuild every solid as a B-rep and
+    run BRepCheck_Analyzer on it (they start first, needing nothing else); then this process
+    finds the part types, which the DXF labels, the schedule and the trade formats carry, and
+    forks one process each for the DXF sheets with the previews, the 3dm, the IFC and the
+    report, while it writes the STEP text and the tables itself (none of them needs the
+    others' results until the end)."""
     items = [(name, kind, oriented(base, off), off) for name, kind, base, off in _parts(mesh, shell)]
     n = len(items)
-    side = _fork(_side_outputs, mesh, shell, str(tmp), options.preview, options.glb)
+    forked: list = []
     check = None
     try:
-        # imported once here, after the side process left, so the checkers inherit build123d
-        from . import brep  # noqa: F401
+        if "step" in formats:
+            # imported before forking, so the checkers inherit build123d
+            from . import brep  # noqa: F401
 
-        if options.step_writer == "direct":
-            # two checkers: the B-rep check is the longest task and this leaves no core idle
-            check = [_fork(_check_solids, items[k::CHECKERS]) for k in range(CHECKERS)]
-            clock = time.perf_counter()
+            if options.step_writer == "direct":
+                # two checkers: the B-rep check is the longest task and this leaves no core idle
+                check = [_fork(_check_solids, items[k::CHECKERS]) for k in range(CHECKERS)]
+                forked += check
+        clock = time.perf_counter()
+        with progress.stage(f"part types of {n} parts (tolerance {options.type_tol_mm:g} mm)"):
+            families = gridshell_families(mesh, shell, options.type_tol_mm)
+            rows = schedule_rows(mesh, shell, sizes_in, families)
+        timings["types_s"] = time.perf_counter() - clock
+        writers = {"dxf/previews": _fork(_side_outputs, mesh, shell, str(tmp), formats, options.preview,
+                                         families.labels_by_name())}
+        if "3dm" in formats:
+            writers["3dm"] = _fork(_write_3dm, mesh, shell, rows, families, str(tmp))
+        if "ifc" in formats:
+            writers["IFC"] = _fork(_write_ifc, mesh, shell, rows, families, str(tmp))
+        if "report" in formats:
+            writers["report"] = _fork(_write_report, mesh, shell, rows, families, report, str(tmp),
+                                      options, nesting)
+        forked += list(writers.values())
+        clock = time.perf_counter()
+        if "step" in formats and options.step_writer == "direct":
             with progress.stage(f"STEP assembly of {n} solids"):
                 from .step_direct import iter_records, write_step_direct
 
                 write_step_direct(iter_records(items), tmp / "gridshell.step", mesh.units)
-            timings["step_s"] = time.perf_counter() - clock
-        else:
-            clock = time.perf_counter()
+        elif "step" in formats:
             with progress.stage(f"STEP assembly of {n} solids (cadquery)"):
                 from .step import write_step
 
                 write_step(_checked_parts(items), tmp / "gridshell.step", mesh.units)
-            timings["step_s"] = time.perf_counter() - clock
+        else:
+            with progress.stage("STEP not chosen"):
+                pass
+        timings["step_s"] = time.perf_counter() - clock
         clock = time.perf_counter()
-        with progress.stage("schedule and offset report"):
-            (tmp / "schedule.csv").write_text(schedule_csv(schedule_rows(mesh, shell, sizes_in)),
-                                              encoding="utf-8")
+        with progress.stage("schedule, part types and offset report"):
+            (tmp / "schedule.csv").write_text(schedule_csv(rows), encoding="utf-8")
+            mm = METRES_PER_UNIT[mesh.units] / METRES_PER_UNIT["mm"]
+            (tmp / "types.csv").write_text(types_csv(families, rows, mm), encoding="utf-8")
             (tmp / "offset-check.json").write_text(
                 json.dumps(report.to_json_dict(), indent=1, allow_nan=False) + "\n", encoding="utf-8")
         timings["files_s"] = time.perf_counter() - clock
@@ -327,18 +424,20 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
                     raise SCMCError(f"{len(bad)} invalid solid(s), first {', '.join(bad[:5])}")
         timings["validity_s"] = time.perf_counter() - clock
         clock = time.perf_counter()
-        with progress.stage(f"{mesh.n_faces} DXF cut sheets and previews"):
-            _join(side, "writing the DXF sheets or the previews")
-        timings["dxf_s"] = time.perf_counter() - clock
+        with progress.stage(", ".join(writers)):
+            for what, proc in writers.items():
+                _join(proc, f"writing the {what}")
+        timings["writers_s"] = time.perf_counter() - clock
     finally:
-        for proc in [side] + (check or []):
+        for proc in forked:
             if proc[0].is_alive():
                 proc[0].terminate()
                 proc[0].join()
     counts = {"beams": mesh.n_edges, "nodes": mesh.n_vertices, "panels": mesh.n_faces,
-              "solids": n, "dxf": mesh.n_faces}
+              "solids": n, "dxf": mesh.n_faces if "dxf" in formats else 0, "types": families.n_types}
     return ExportResult(out_dir=tmp, counts=counts, timings=timings, sizes=shell.sizes,
-                        glass_setback=shell.glass_setback, offsets=report)
+                        glass_setback=shell.glass_setback, offsets=report,
+                        extra={"formats": formats, "families": families.summary()})
 
 
 def _fork(target, *args):

@@ -16,7 +16,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "connector per node (hub along the node axis, one fin per beam in its plane) "
                     "and one flat glass panel per face (set back by half the joint from every "
                     "edge), and write gridshell.step, gridshell.glb, panels/P<face>.dxf, "
-                    "schedule.csv, offset-check.json and preview.png into DIR. Sizes are in the "
+                    "gridshell.3dm, gridshell.ifc, report.html, schedule.csv, types.csv, "
+                    "offset-check.json and preview.png into DIR (see --formats). Sizes are in the "
                     "mesh's units; defaults are given in metres and converted for a mesh in "
                     "millimetres.")
     exp.add_argument("mesh", metavar="MESH.json", help="scmc-mesh file (from 'scmc-fab generate')")
@@ -42,6 +43,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="'direct' formats the STEP entities itself (fast, default); 'cadquery' "
                           "builds a cadquery Assembly and writes it through OpenCASCADE's "
                           "translator (several times slower, same parts, names and colours)")
+    exp.add_argument("--formats", default=None, metavar="LIST",
+                     help="comma-separated outputs among step, dxf, glb, 3dm, ifc, report "
+                          "(default: every one whose Python package is installed); schedule.csv, "
+                          "types.csv, offset-check.json and preview.png are always written")
+    exp.add_argument("--type-tol", type=positive_float, default=0.1, metavar="MM",
+                     help="parts congruent by a rigid motion within MM millimetres share a part "
+                          "type (types.csv, DXF and schedule labels; default 0.1)")
+    exp.add_argument("--nesting", default=None, metavar="DIR",
+                     help="nesting folder ('scmc-fab nest' output) summarised in report.html "
+                          "(default: a 'nesting' folder beside --out, if it fits the mesh)")
     exp.add_argument("--no-glb", action="store_true",
                      help="do not write gridshell.glb (the binary glTF preview)")
     exp.add_argument("--no-preview", action="store_true", help="do not render preview.png")
@@ -59,12 +70,13 @@ def run_export(args: argparse.Namespace) -> int:
     options = ExportOptions(beam_height=args.beam_height, beam_width=args.beam_width,
                             joint=args.joint, glass_thickness=args.glass_thickness,
                             force=args.force, preview=not args.no_preview,
-                            glb=not args.no_glb, step_writer=args.step_writer)
+                            glb=not args.no_glb, step_writer=args.step_writer,
+                            formats=args.formats, type_tol_mm=args.type_tol, nesting=args.nesting)
     progress = Progress(STAGES, enabled=not args.quiet)
     result = export_gridshell(mesh, args.out, options, progress=progress)
     if not args.quiet:
         c = result.counts
         total = sum(result.timings.values())
         print(f"wrote {result.out_dir}: {c['beams']} beams, {c['nodes']} nodes, {c['panels']} panels "
-              f"({c['solids']} solids) in {total:.1f} s")
+              f"({c['solids']} solids, {c['types']} distinct parts) in {total:.1f} s")
     return 0

@@ -48,8 +48,9 @@ def _volume(shape) -> float:
 def test_outputs_present(exported, mesh):
     out, result = exported
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["gridshell.glb", "gridshell.step", "offset-check.json", "panels", "preview.png",
-                     "schedule.csv"]
+    assert names == ["gridshell.3dm", "gridshell.glb", "gridshell.ifc", "gridshell.step", "node.png",
+                     "offset-check.json", "panels", "preview.png", "render.png", "report.html",
+                     "schedule.csv", "types.csv"]
     assert len(list((out / "panels").glob("P*.dxf"))) == mesh.n_faces
     assert (out / "preview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no temp folders left
@@ -324,10 +325,11 @@ def test_cadquery_writer_repeatable(mesh, tmp_path):
     texts = []
     for k in range(2):
         proc = run_cli("export", str(tmp_path / "mesh.json"), "--out", str(tmp_path / f"fab{k}"),
-                       "--step-writer", "cadquery", "--no-preview", "--no-glb", "-q")
+                       "--step-writer", "cadquery", "--no-preview", "--no-glb", "--formats",
+                       "step,dxf", "-q")
         assert proc.returncode == 0, proc.stderr
         assert sorted(p.name for p in (tmp_path / f"fab{k}").iterdir()) == \
-            ["gridshell.step", "offset-check.json", "panels", "schedule.csv"]
+            ["gridshell.step", "offset-check.json", "panels", "schedule.csv", "types.csv"]
         texts.append((tmp_path / f"fab{k}" / "gridshell.step").read_text())
     a, b = texts
     assert "'2000-01-01T00:00:00'" in a.split("ENDSEC;")[0]
@@ -344,7 +346,8 @@ def test_cadquery_writer_repeatable(mesh, tmp_path):
 def test_deterministic(mesh, exported, tmp_path):
     out = tmp_path / "again"
     export_gridshell(mesh, out, ExportOptions(beam_height=H, beam_width=W, joint=J, glass_thickness=T))
-    for name in ("gridshell.step", "gridshell.glb", "schedule.csv", "offset-check.json", "panels/P5.dxf"):
+    for name in ("gridshell.step", "gridshell.glb", "schedule.csv", "offset-check.json", "panels/P5.dxf",
+                 "types.csv", "gridshell.ifc", "report.html"):
         assert (out / name).read_bytes() == (exported[0] / name).read_bytes(), name
 
 
@@ -372,9 +375,12 @@ def test_dxf_sheets_identical_to_ezdxf_documents(exported, mesh, tmp_path):
     """The sheets filled into the ezdxf-written template equal ezdxf's own output byte for byte."""
     from fabrication.dxf import write_panel_dxf
 
+    types = {r["id"]: r["type"] for r in csv.DictReader((exported[0] / "schedule.csv").open())}
     for p in panel_outlines(mesh, joint=J)[::9]:
-        write_panel_dxf(p, tmp_path / "ref.dxf")
+        write_panel_dxf(p, tmp_path / "ref.dxf", types[p.name])
         assert (tmp_path / "ref.dxf").read_bytes() == (exported[0] / "panels" / f"{p.name}.dxf").read_bytes()
+        write_panel_dxf(p, tmp_path / "plain.dxf")
+        assert "\nTYPE\n" not in (tmp_path / "plain.dxf").read_text()
 
 
 def _xcaf_tree(path) -> tuple[str, list[str], dict[str, tuple[float, ...]]]:

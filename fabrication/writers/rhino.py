@@ -17,6 +17,7 @@ units are the mesh's.
 from __future__ import annotations
 
 import os
+import uuid
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -31,6 +32,7 @@ if TYPE_CHECKING:
     from ..export import Gridshell
     from ..families import Families
 
+NAMESPACE = uuid.UUID("9b7f3e0a-51c4-4d8e-a2f1-6c0d3b8e7a14")
 UNIT_SYSTEMS = {"m": "Meters", "mm": "Millimeters"}
 LAYERS = (  # (full path, colour 0-1 RGB)
     ("beams", COLOURS["beam-1"]),
@@ -54,6 +56,7 @@ def _layers(model) -> dict[str, int]:
     for path, rgb in LAYERS:
         parent, _, name = path.rpartition("::")
         layer = rhino3dm.Layer()
+        layer.Id = object_id("layer " + path)
         layer.Name = name
         layer.Color = tuple(int(round(255 * c)) for c in rgb) + (255,)
         if parent:
@@ -62,10 +65,16 @@ def _layers(model) -> dict[str, int]:
     return index
 
 
+def object_id(name: str) -> uuid.UUID:
+    """Deterministic object (or layer) id: UUID 5 of the name (openNURBS would draw random ones)."""
+    return uuid.uuid5(NAMESPACE, name)
+
+
 def _attributes(name: str, layer: int, text: dict[str, object]):
     import rhino3dm
 
     attr = rhino3dm.ObjectAttributes()
+    attr.Id = object_id(name)
     attr.Name = name
     attr.LayerIndex = layer
     for key, value in text.items():

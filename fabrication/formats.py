@@ -1,0 +1,54 @@
+"""The output formats of ``scmc-fab export --formats`` and the Python packages each one needs.
+
+Every format is written by its own module over the gridshell model: ``step`` (``step_direct.py``
+and the B-rep check of every solid, ``brep.py``), ``dxf`` (``dxf.py``, one cut sheet per panel),
+``glb`` (``glb.py``), ``3dm`` (``writers/rhino.py``), ``ifc`` (``writers/ifc.py``) and
+``report`` (``writers/render.py`` pictures and ``writers/report.py``). The schedule, the part
+types and the offset check are written whatever the choice.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from scmc.errors import SCMCError
+
+# format -> (Python packages it needs, files it writes)
+FORMATS: dict[str, tuple[tuple[str, ...], str]] = {
+    "step": (("OCP",), "gridshell.step"),
+    "dxf": (("ezdxf",), "panels/P<face>.dxf"),
+    "glb": (("trimesh",), "gridshell.glb"),
+    "3dm": (("rhino3dm",), "gridshell.3dm"),
+    "ifc": ((), "gridshell.ifc"),
+    "report": (("vtk",), "report.html, render.png, node.png"),
+}
+
+PIP_NAMES = {"OCP": "cadquery-ocp"}
+
+
+def missing_package(name: str) -> str | None:
+    """The first package format ``name`` needs that cannot be imported, else ``None``."""
+    for package in FORMATS[name][0]:
+        try:
+            importlib.import_module(package)
+        except ImportError:
+            return package
+    return None
+
+
+def resolve_formats(text: str | None) -> tuple[str, ...]:
+    """Formats from a comma-separated list (``None``: every format whose packages are
+    installed), in the canonical order; an unknown name or a missing package is an error."""
+    if text is None:
+        return tuple(name for name in FORMATS if missing_package(name) is None)
+    names = [part.strip().lower() for part in text.split(",") if part.strip()]
+    if not names:
+        raise SCMCError("--formats needs at least one of " + ", ".join(FORMATS))
+    for name in names:
+        if name not in FORMATS:
+            raise SCMCError(f"unknown format {name!r} in --formats (choose from {', '.join(FORMATS)})")
+        package = missing_package(name)
+        if package is not None:
+            raise SCMCError(f"format {name} needs the Python package {package}, which is not "
+                            f"installed (pip install {PIP_NAMES.get(package, package)})")
+    return tuple(name for name in FORMATS if name in names)
