@@ -181,16 +181,24 @@ def check_glass_joints(mesh: SCMCMesh, planes: FacePlanes, top: float, half_join
                         f"(fold {math.degrees(phi[i]):.1f}°); use a wider --joint")
 
 
-def _parts(mesh: SCMCMesh, shell: Gridshell):
-    """(name, kind, base, offset) of every part, beams first, then nodes, then panels."""
+def part_prisms(mesh: SCMCMesh, shell: Gridshell) -> list[tuple[str, str, np.ndarray, np.ndarray]]:
+    """(name, kind, base, offset) of every part, beams first, then nodes, then panels, each base
+    counter-clockwise about its offset (oriented in batches: per part it costs more than the
+    writers that use it)."""
     b = shell.beams
-    for e in range(mesh.n_edges):
-        fam = int(mesh.family[e])
-        yield f"B{e}-F{fam}", f"beam-{fam}", b.base[e], b.offset[e]
-    for v in range(mesh.n_vertices):
-        yield f"N{v}", "node", shell.nodes.base[v], shell.nodes.offset[v]
-    for f in range(mesh.n_faces):
-        yield f"P{f}", "panel", shell.glass_base[f], shell.glass_offset[f]
+    beams = oriented(b.base, b.offset)
+    panels = oriented(shell.glass_base, shell.glass_offset)
+    nodes: list[np.ndarray] = list(shell.nodes.base)
+    sizes = np.array([len(x) for x in nodes])
+    for n in np.unique(sizes):
+        sel = np.flatnonzero(sizes == n)
+        for v, base in zip(sel, oriented(np.stack([nodes[v] for v in sel]), shell.nodes.offset[sel])):
+            nodes[v] = base
+    out = [(f"B{e}-F{int(mesh.family[e])}", f"beam-{int(mesh.family[e])}", beams[e], b.offset[e])
+           for e in range(mesh.n_edges)]
+    out += [(f"N{v}", "node", nodes[v], shell.nodes.offset[v]) for v in range(mesh.n_vertices)]
+    out += [(f"P{f}", "panel", panels[f], shell.glass_offset[f]) for f in range(mesh.n_faces)]
+    return out
 
 
 def schedule_rows(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float],
@@ -264,16 +272,18 @@ def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, formats: tuple[
         write_preview(mesh, shell.panel_polys, os.path.join(folder, "preview.png"))
 
 
-def _write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: str) -> None:
+def _write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: str,
+               prisms: list) -> None:
     from .writers.rhino import write_3dm
 
-    write_3dm(mesh, shell, rows, os.path.join(folder, "gridshell.3dm"), families)
+    write_3dm(mesh, shell, rows, os.path.join(folder, "gridshell.3dm"), families, prisms)
 
 
-def _write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: str) -> None:
+def _write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: str,
+               prisms: list) -> None:
     from .writers.ifc import write_ifc
 
-    write_ifc(mesh, shell, rows, os.path.join(folder, "gridshell.ifc"), families)
+    write_ifc(mesh, shell, rows, os.path.join(folder, "gridshell.ifc"), families, prisms)
 
 
 def _write_report(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families,
@@ -365,7 +375,7 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
     forks one process each for the DXF sheets with the previews, the 3dm, the IFC and the
     report, while it writes the STEP text and the tables itself (none of them needs the
     others' results until the end)."""
-    items = [(name, kind, oriented(base, off), off) for name, kind, base, off in _parts(mesh, shell)]
+    items = part_prisms(mesh, shell)
     n = len(items)
     forked: list = []
     check = None
@@ -386,9 +396,9 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
         writers = {"dxf/previews": _fork(_side_outputs, mesh, shell, str(tmp), formats, options.preview,
                                          families.labels_by_name())}
         if "3dm" in formats:
-            writers["3dm"] = _fork(_write_3dm, mesh, shell, rows, families, str(tmp))
+            writers["3dm"] = _fork(_write_3dm, mesh, shell, rows, families, str(tmp), items)
         if "ifc" in formats:
-            writers["IFC"] = _fork(_write_ifc, mesh, shell, rows, families, str(tmp))
+            writers["IFC"] = _fork(_write_ifc, mesh, shell, rows, families, str(tmp), items)
         if "report" in formats:
             writers["report"] = _fork(_write_report, mesh, shell, rows, families, report, str(tmp),
                                       options, nesting)

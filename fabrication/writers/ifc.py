@@ -38,8 +38,8 @@ import numpy as np
 
 from scmc.io import METRES_PER_UNIT
 
-from ..export import GLASS_DENSITY, STEEL_DENSITY, _parts
-from ..geometry import oriented, prism_loops
+from ..export import GLASS_DENSITY, STEEL_DENSITY, part_prisms
+from ..geometry import prism_loops
 from ..step_direct import COLOURS, _r, _reals, _s
 
 if TYPE_CHECKING:
@@ -148,8 +148,8 @@ def _context(w: _Writer, name: str) -> dict[str, int]:
 
 
 def _brep(w: _Writer, base: np.ndarray, offset: np.ndarray, scale: float) -> int:
-    """``IfcFacetedBrep`` of the prism over ``base`` (n, 3) by ``offset`` (3,), in metres."""
-    base = oriented(base, offset)
+    """``IfcFacetedBrep`` of the prism over ``base`` (n, 3, counter-clockwise about ``offset``
+    (3,)), in metres."""
     xyz = _reals((np.concatenate([base, base + offset]) * scale).ravel())
     pts = [w.add(f"IFCCARTESIANPOINT(({xyz[3 * i]},{xyz[3 * i + 1]},{xyz[3 * i + 2]}))")
            for i in range(2 * len(base))]
@@ -193,9 +193,10 @@ def _element(w: _Writer, ctx: dict[str, int], name: str, kind: str, row: dict, b
 
 
 def write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os.PathLike,
-              families: Families | None = None) -> int:
+              families: Families | None = None, prisms: list | None = None) -> int:
     """Write ``gridshell.ifc``; ``rows`` are the schedule rows (beams, nodes, panels, as
-    :func:`export.schedule_rows` gives them). Returns the number of building elements."""
+    :func:`export.schedule_rows` gives them), ``prisms`` those of :func:`export.part_prisms`
+    when already at hand. Returns the number of building elements."""
     w = _Writer()
     ctx = _context(w, "gridshell")
     scale = METRES_PER_UNIT[mesh.units]
@@ -205,7 +206,7 @@ def write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os
     by_material: dict[str, list[int]] = {STEEL[0]: [], GLASS[0]: []}
     by_type: dict[tuple[str, str], list[int]] = {}
     elements = []
-    for row, (name, kind, base, offset) in zip(rows, _parts(mesh, shell)):
+    for row, (name, kind, base, offset) in zip(rows, prisms or part_prisms(mesh, shell)):
         label = labels.get(name)
         element = _element(w, ctx, name, kind, row, _brep(w, base, offset, scale), label, common)
         elements.append(element)

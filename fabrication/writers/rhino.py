@@ -22,8 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..export import _parts
-from ..geometry import oriented
+from ..export import part_prisms
 from ..step_direct import COLOURS
 
 if TYPE_CHECKING:
@@ -83,12 +82,12 @@ def _attributes(name: str, layer: int, text: dict[str, object]):
 
 
 def _extrusion(base: np.ndarray, offset: np.ndarray):
-    """Capped extrusion of the planar polygon ``base`` (n, 3) by ``offset`` (3,), a normal of
-    its plane: openNURBS extrudes along the profile's plane normal, which follows the loop's
-    orientation, so the loop is made counter-clockwise about ``offset`` first."""
+    """Capped extrusion of the planar polygon ``base`` (n, 3), counter-clockwise about ``offset``
+    (3,), a normal of its plane: openNURBS extrudes along the profile's plane normal, which
+    follows the loop's orientation."""
     import rhino3dm
 
-    loop = oriented(base, offset).tolist()
+    loop = base.tolist()
     curve = rhino3dm.PolylineCurve([rhino3dm.Point3d(*p) for p in loop + loop[:1]])
     return rhino3dm.Extrusion.Create(curve, float(np.linalg.norm(offset)), True)
 
@@ -100,16 +99,17 @@ def _line(a: np.ndarray, b: np.ndarray):
 
 
 def gridshell_model(mesh: SCMCMesh, shell: Gridshell, rows: list[dict],
-                    families: Families | None = None):
+                    families: Families | None = None, prisms: list | None = None):
     """The ``rhino3dm.File3dm`` of the gridshell; ``rows`` are the schedule rows (one per part,
-    beams, then nodes, then panels, as :func:`export.schedule_rows` gives them)."""
+    beams, then nodes, then panels, as :func:`export.schedule_rows` gives them), ``prisms``
+    those of :func:`export.part_prisms` when already at hand."""
     import rhino3dm
 
     model = rhino3dm.File3dm()
     model.Settings.ModelUnitSystem = getattr(rhino3dm.UnitSystem, UNIT_SYSTEMS[mesh.units])
     layer = _layers(model)
     labels = families.labels_by_name() if families is not None else {}
-    for row, (name, kind, base, offset) in zip(rows, _parts(mesh, shell)):
+    for row, (name, kind, base, offset) in zip(rows, prisms or part_prisms(mesh, shell)):
         text = {k: v for k, v in row.items() if k not in USER_TEXT_SKIP}
         text["kind"] = row["kind"]
         if name in labels:
@@ -128,9 +128,9 @@ def gridshell_model(mesh: SCMCMesh, shell: Gridshell, rows: list[dict],
 
 
 def write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os.PathLike,
-              families: Families | None = None) -> int:
+              families: Families | None = None, prisms: list | None = None) -> int:
     """Write ``gridshell.3dm`` (openNURBS version 8 archive); returns the number of objects."""
-    model = gridshell_model(mesh, shell, rows, families)
+    model = gridshell_model(mesh, shell, rows, families, prisms)
     if not model.Write(str(path), 8):
         raise OSError(f"rhino3dm could not write {path}")
     return len(model.Objects)
