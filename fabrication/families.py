@@ -28,9 +28,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial import cKDTree
+
+from scmc.model import METRES_PER_UNIT, SCMCMesh
+
+from .style import beam_name, node_name, panel_name
+
+if TYPE_CHECKING:
+    from .gridshell import Gridshell
 
 DEFAULT_TOL_MM = 0.1
 
@@ -204,6 +212,13 @@ def prism_corners(base: np.ndarray, offset: np.ndarray) -> np.ndarray:
     return np.concatenate([base, base + offset[..., None, :]], axis=-2)
 
 
+def part_name(kind: str, i: int) -> str:
+    """The STEP name of part ``i`` (edge, vertex or face number) of ``kind``."""
+    if kind.startswith("beam-"):
+        return beam_name(i, int(kind[5:]))
+    return node_name(i) if kind == "node" else panel_name(i)
+
+
 @dataclass(frozen=True)
 class Families:
     """Part types of a whole gridshell: beams per family, nodes, panels."""
@@ -218,8 +233,7 @@ class Families:
         """Part name (``B<edge>-F<family>``, ``N<vertex>``, ``P<face>``, as in the STEP) -> type."""
         out = {}
         for kind, types in self.kinds.items():
-            pattern = {"beam-1": "B{}-F1", "beam-2": "B{}-F2", "node": "N{}", "panel": "P{}"}[kind]
-            out.update({pattern.format(i): label for i, label in types.labels().items()})
+            out.update({part_name(kind, i): label for i, label in types.labels().items()})
         return out
 
     def summary(self) -> str:
@@ -229,10 +243,8 @@ class Families:
                 f"{self.kinds['node'].n_types} node types)")
 
 
-def gridshell_families(mesh, shell, tol_mm: float = DEFAULT_TOL_MM, mirror: bool = False) -> Families:
+def gridshell_families(mesh: SCMCMesh, shell: Gridshell, tol_mm: float = DEFAULT_TOL_MM, mirror: bool = False) -> Families:
     """Types of every beam family, the nodes and the glass panels of ``shell`` (tolerance in mm)."""
-    from scmc.io import METRES_PER_UNIT
-
     tol = tol_mm * METRES_PER_UNIT["mm"] / METRES_PER_UNIT[mesh.units]
     kinds: dict[str, PartTypes] = {}
     corners = prism_corners(shell.beams.base, shell.beams.offset)
@@ -246,36 +258,3 @@ def gridshell_families(mesh, shell, tol_mm: float = DEFAULT_TOL_MM, mirror: bool
     kinds["panel"] = part_types("panel", list(prism_corners(shell.glass_base, shell.glass_offset)),
                                 tol, mirror, sided=True)
     return Families(kinds)
-
-
-TYPES_COLUMNS = ("kind", "type", "count", "mirror_types", "max_deviation_mm", "length_m", "height_m",
-                 "valence", "axis_length_m", "area_m2", "bbox_x_m", "bbox_y_m", "mass_kg", "members")
-_DIMENSIONS = ("length_m", "height_m", "valence", "axis_length_m", "area_m2", "bbox_x_m", "bbox_y_m",
-               "mass_kg")
-
-
-def types_csv(families: Families, rows: list[dict], mm_per_unit: float) -> str:
-    """``types.csv``: one row per part type (beams per family, nodes, panels) with its count,
-    mirror-image types, the largest deviation of a member from the first, the first member's
-    dimensions from the schedule ``rows`` and every member's name."""
-    import csv
-    import io
-
-    by_id = {row["id"]: row for row in rows}
-    names = {"beam-1": "B{}-F1", "beam-2": "B{}-F2", "node": "N{}", "panel": "P{}"}
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=TYPES_COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    for kind, types in families.kinds.items():
-        counts = types.counts
-        for t in range(types.n_types):
-            members = [names[kind].format(i) for i in types.members(t)]
-            first = by_id[members[0]]
-            dev = float(types.deviation[types.type_of == t].max()) * mm_per_unit
-            row = {"kind": kind, "type": types.label(t), "count": int(counts[t]),
-                   "mirror_types": " ".join(types.label(u) for u in types.mirror_partners(t)),
-                   "max_deviation_mm": f"{dev:.3g}", "members": " ".join(members)}
-            row.update({k: (f"{first[k]:.10g}" if isinstance(first[k], float) else first[k])
-                        for k in _DIMENSIONS if k in first})
-            writer.writerow(row)
-    return buf.getvalue()

@@ -11,9 +11,10 @@ import subprocess
 import numpy as np
 import pytest
 
-from fabrication.export import ExportOptions, schedule_rows
+from fabrication.export import ExportOptions
 from fabrication.families import gridshell_families
 from fabrication.offsets import check_offsets
+from fabrication.schedule import schedule_rows
 from fabrication.writers.report import report_html
 from scmc.checks import check_mesh
 

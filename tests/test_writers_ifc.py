@@ -8,8 +8,9 @@ import uuid
 import numpy as np
 import pytest
 
-from fabrication.export import ExportOptions, schedule_rows
+from fabrication.export import ExportOptions
 from fabrication.families import gridshell_families, prism_corners
+from fabrication.schedule import schedule_rows
 from fabrication.writers.ifc import NAMESPACE, guid, write_ifc
 
 ifcopenshell = pytest.importorskip("ifcopenshell", reason="ifcopenshell (IFC reader/validator) not installed")
@@ -43,7 +44,7 @@ def test_dome_validates(dome_ifc):
 
 def test_where_rules_hold_on_a_small_mesh(tmp_path):
     """The EXPRESS WHERE rules too (slow, so on a small unduloid in millimetres)."""
-    from fabrication.export import build_gridshell
+    from fabrication.gridshell import build_gridshell
     from scmc.pipeline import generate_unduloid
 
     mesh = generate_unduloid(0.3, (8, 6), 0.1, scale=10000, units="mm")[0]

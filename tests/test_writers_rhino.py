@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fabrication.export import ExportOptions, schedule_rows
+from fabrication.export import ExportOptions
 from fabrication.families import gridshell_families, prism_corners
+from fabrication.schedule import schedule_rows
 from fabrication.writers.rhino import write_3dm
 
 rhino3dm = pytest.importorskip("rhino3dm", reason="rhino3dm (optional 3dm writer) not installed")

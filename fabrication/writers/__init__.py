@@ -1,1 +1,1 @@
-"""One writer module per output format, each over the gridshell model."""
+"""One module per output format, each over the gridshell model; writers never import each other."""

@@ -20,7 +20,7 @@ NetWeight), and for connectors, which have no standard set, ``SCMC_ConnectorQuan
 become ``IfcMemberType``/``IfcPlateType``/``IfcDiscreteAccessoryType`` objects related to their
 members. GlobalIds are derived from the part names (UUID 5), so the file is deterministic.
 
-The ISO 10303-21 text is formatted here, as ``step_direct.py`` does for STEP: building the
+The ISO 10303-21 text is formatted here, as the STEP writer does (``writers/step_direct.py``): building the
 same entities through ifcopenshell's Python API costs about 0.1 ms per entity, and the
 8,064-edge unduloid has some 700,000 of them. The tests read the file back with ifcopenshell
 and run its schema validator (types, cardinalities and the EXPRESS WHERE rules) on it.
@@ -36,17 +36,19 @@ from typing import TYPE_CHECKING, Iterable
 
 import numpy as np
 
-from scmc.io import METRES_PER_UNIT
+from scmc.model import METRES_PER_UNIT
 
-from ..export import GLASS_DENSITY, STEEL_DENSITY, part_prisms
 from ..geometry import prism_loops
-from ..step_direct import COLOURS, _r, _reals, _s
+from ..gridshell import prism_items
+from ..part21 import real as _r, reals as _reals, string as _s
+from ..schedule import GLASS_DENSITY, STEEL_DENSITY
+from ..style import KINDS
 
 if TYPE_CHECKING:
-    from scmc.io import SCMCMesh
+    from scmc.model import SCMCMesh
 
-    from ..export import Gridshell
     from ..families import Families
+    from ..gridshell import Gridshell
 
 NAMESPACE = uuid.UUID("5f0c3c4e-7d39-4c1e-9a51-3d2f0e1b6a70")
 STEEL = ("S355 structural steel", "steel", STEEL_DENSITY)
@@ -139,7 +141,8 @@ def _context(w: _Writer, name: str) -> dict[str, int]:
         mat = ctx[mat_name] = w.add(f"IFCMATERIAL({_s(mat_name)},$,{_s(category)})")
         prop = w.add(f"IFCPROPERTYSINGLEVALUE('MassDensity',$,IFCMASSDENSITYMEASURE({_r(density)}),$)")
         w.add(f"IFCMATERIALPROPERTIES('Pset_MaterialCommon',$,(#{prop}),#{mat})")
-    for kind, rgb in COLOURS.items():
+    for kind, style in KINDS.items():
+        rgb = style.rgb
         colour = w.add(f"IFCCOLOURRGB($,{','.join(_r(float(c)) for c in rgb)})")
         transparency = GLASS_TRANSPARENCY if kind == "panel" else 0.0
         shading = w.add(f"IFCSURFACESTYLESHADING(#{colour},{_r(transparency)})")
@@ -195,7 +198,7 @@ def _element(w: _Writer, ctx: dict[str, int], name: str, kind: str, row: dict, b
 def write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os.PathLike,
               families: Families | None = None, prisms: list | None = None) -> int:
     """Write ``gridshell.ifc``; ``rows`` are the schedule rows (beams, nodes, panels, as
-    :func:`export.schedule_rows` gives them), ``prisms`` those of :func:`export.part_prisms`
+    :func:`schedule.schedule_rows` gives them), ``prisms`` those of :func:`gridshell.prism_items`
     when already at hand. Returns the number of building elements."""
     w = _Writer()
     ctx = _context(w, "gridshell")
@@ -206,7 +209,7 @@ def write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os
     by_material: dict[str, list[int]] = {STEEL[0]: [], GLASS[0]: []}
     by_type: dict[tuple[str, str], list[int]] = {}
     elements = []
-    for row, (name, kind, base, offset) in zip(rows, prisms or part_prisms(mesh, shell)):
+    for row, (name, kind, base, offset) in zip(rows, prisms or prism_items(mesh, shell)):
         label = labels.get(name)
         element = _element(w, ctx, name, kind, row, _brep(w, base, offset, scale), label, common)
         elements.append(element)

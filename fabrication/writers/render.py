@@ -7,7 +7,7 @@ triangles per pixel, so the glass is blended correctly however the panels overla
 connector and the panels around it: the torsion-free node of Tellier et al. (AAG 2018, Fig. 4),
 the fins in the beam planes, which all contain the node axis.
 
-The triangles are those of the glTF writer (``glb.kind_triangles``): each planar prism face is
+The triangles are those of the glTF file (``tessellation.kind_triangles``): each planar prism face is
 triangulated exactly, shaded flat, with the colours of the STEP file.
 """
 
@@ -18,13 +18,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..glb import kind_triangles, quad_prisms, star_prisms
-from ..step_direct import COLOURS
+from ..style import KINDS
+from ..tessellation import kind_triangles, quad_prisms, star_prisms
 
 if TYPE_CHECKING:
-    from scmc.io import SCMCMesh
+    from scmc.model import SCMCMesh
 
-    from ..export import Gridshell
+    from ..gridshell import Gridshell
 
 GLASS_OPACITY = 0.35
 BACKGROUND = ((1.0, 1.0, 1.0), (0.78, 0.84, 0.90))   # top, bottom of the gradient
@@ -76,7 +76,7 @@ def _actor(points: np.ndarray, triangles: np.ndarray, kind: str):
     actor = vtkActor()
     actor.SetMapper(mapper)
     prop = actor.GetProperty()
-    prop.SetColor(*COLOURS[kind])
+    prop.SetColor(*KINDS[kind].rgb)
     prop.SetInterpolationToFlat()
     if kind == "panel":
         prop.SetOpacity(GLASS_OPACITY)

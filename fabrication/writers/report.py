@@ -25,7 +25,7 @@ from ..offsets import PROPERTIES
 
 if TYPE_CHECKING:
     from scmc.checks import CheckReport
-    from scmc.io import SCMCMesh
+    from scmc.model import SCMCMesh
 
     from ..families import Families
     from ..offsets import OffsetReport
@@ -157,7 +157,7 @@ def report_html(mesh: SCMCMesh, rows: list[dict], offsets: OffsetReport, check: 
                 pictures: Sequence[tuple[bytes, str]] = (), nesting: Path | None = None,
                 title: str = "S-CMC gridshell") -> str:
     """The whole page as text (``pictures``: (PNG bytes, caption) pairs)."""
-    from scmc.io import METRES_PER_UNIT
+    from scmc.model import METRES_PER_UNIT
 
     source = mesh.meta.get("source", {}) if isinstance(mesh.meta, dict) else {}
     what = ", ".join(f"{k} {v}" for k, v in source.items() if isinstance(v, (str, int, float)))

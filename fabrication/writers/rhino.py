@@ -22,23 +22,23 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..export import part_prisms
-from ..step_direct import COLOURS
+from ..gridshell import prism_items
+from ..style import KINDS
 
 if TYPE_CHECKING:
-    from scmc.io import SCMCMesh
+    from scmc.model import SCMCMesh
 
-    from ..export import Gridshell
     from ..families import Families
+    from ..gridshell import Gridshell
 
 NAMESPACE = uuid.UUID("9b7f3e0a-51c4-4d8e-a2f1-6c0d3b8e7a14")
 UNIT_SYSTEMS = {"m": "Meters", "mm": "Millimeters"}
 LAYERS = (  # (full path, colour 0-1 RGB)
-    ("beams", COLOURS["beam-1"]),
-    ("beams::family 1", COLOURS["beam-1"]),
-    ("beams::family 2", COLOURS["beam-2"]),
-    ("nodes", COLOURS["node"]),
-    ("panels", COLOURS["panel"]),
+    ("beams", KINDS["beam-1"].rgb),
+    ("beams::family 1", KINDS["beam-1"].rgb),
+    ("beams::family 2", KINDS["beam-2"].rgb),
+    ("nodes", KINDS["node"].rgb),
+    ("panels", KINDS["panel"].rgb),
     ("net", (0.10, 0.10, 0.10)),
     ("axes", (0.75, 0.10, 0.10)),
 )
@@ -101,15 +101,15 @@ def _line(a: np.ndarray, b: np.ndarray):
 def gridshell_model(mesh: SCMCMesh, shell: Gridshell, rows: list[dict],
                     families: Families | None = None, prisms: list | None = None):
     """The ``rhino3dm.File3dm`` of the gridshell; ``rows`` are the schedule rows (one per part,
-    beams, then nodes, then panels, as :func:`export.schedule_rows` gives them), ``prisms``
-    those of :func:`export.part_prisms` when already at hand."""
+    beams, then nodes, then panels, as :func:`schedule.schedule_rows` gives them), ``prisms``
+    those of :func:`gridshell.prism_items` when already at hand."""
     import rhino3dm
 
     model = rhino3dm.File3dm()
     model.Settings.ModelUnitSystem = getattr(rhino3dm.UnitSystem, UNIT_SYSTEMS[mesh.units])
     layer = _layers(model)
     labels = families.labels_by_name() if families is not None else {}
-    for row, (name, kind, base, offset) in zip(rows, prisms or part_prisms(mesh, shell)):
+    for row, (name, kind, base, offset) in zip(rows, prisms or prism_items(mesh, shell)):
         text = {k: v for k, v in row.items() if k not in USER_TEXT_SKIP}
         text["kind"] = row["kind"]
         if name in labels:

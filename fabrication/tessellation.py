@@ -1,40 +1,22 @@
-"""Binary glTF (``gridshell.glb``) of the gridshell, built with trimesh from the prism corners.
+"""Exact triangulations of the gridshell's prisms, for the glTF file and the rendered pictures.
 
-One named mesh per kind: ``beams-F1`` and ``beams-F2`` (one colour per beam family), ``nodes``
-and ``panels`` (translucent glass). Every part is a closed prism whose planar faces are
-triangulated directly: quads (beams, panels) along an inner diagonal, the star-shaped node
-sections as a fan from the node axis, which every corner of the star sees. No OCCT
-tessellation is involved, so the triangles are exact up to the file's 32-bit floats.
-
-glTF is metres and +Y up: the vertices are stored in metres relative to the centre of the
-gridshell's bounding box (so the 32-bit floats keep ~1e-7 of the span), and each mesh node's
-4 × 4 matrix (JSON, full double precision) moves them back and turns the mesh's +Z up into +Y.
-No normals are written: viewers then shade every triangle flat, as the planar faces are.
+Every part is a closed prism whose planar faces are triangulated directly: quads (beams,
+panels) along an inner diagonal, the star-shaped node sections as a fan from the node axis,
+which every corner of the star sees. No OCCT tessellation is involved.
 """
 
 from __future__ import annotations
 
-import os
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from scmc.io import METRES_PER_UNIT
-
 from .geometry import oriented, polygon_area_vector, prism_loops, rowdot
-from .step_direct import COLOURS
 
 if TYPE_CHECKING:
-    import trimesh
+    from scmc.model import SCMCMesh
 
-    from scmc.io import SCMCMesh
-
-    from .export import Gridshell
-
-MESH_NAMES = {"beam-1": "beams-F1", "beam-2": "beams-F2", "node": "nodes", "panel": "panels"}
-GLASS_ALPHA = 0.35
-# mesh +Z up to glTF +Y up: (x, y, z) -> (x, z, -y)
-Z_UP_TO_Y_UP = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+    from .gridshell import Gridshell
 
 
 def quad_prisms(bases: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -92,7 +74,7 @@ def _merge(parts: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.n
 
 
 def kind_triangles(mesh: SCMCMesh, shell: Gridshell) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """(vertices, triangles) per kind (a key of COLOURS), in the mesh's units and frame."""
+    """(vertices, triangles) per kind (a key of :data:`style.KINDS`), in the mesh's units and frame."""
     out = {}
     beams = shell.beams
     for fam in (1, 2):
@@ -109,51 +91,3 @@ def kind_triangles(mesh: SCMCMesh, shell: Gridshell) -> dict[str, tuple[np.ndarr
     out["node"] = _merge(groups)
     out["panel"] = quad_prisms(shell.glass_base, shell.glass_offset)
     return out
-
-
-def srgb_to_linear(c: np.ndarray) -> np.ndarray:
-    """glTF colour factors are linear; the STEP colours are sRGB."""
-    c = np.asarray(c, dtype=float)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
-def _material(kind: str):
-    from trimesh.visual.material import PBRMaterial
-
-    rgb = srgb_to_linear(COLOURS[kind]).tolist()
-    if kind == "panel":
-        return PBRMaterial(name="glass", baseColorFactor=rgb + [GLASS_ALPHA], metallicFactor=0.0,
-                           roughnessFactor=0.1, alphaMode="BLEND", doubleSided=True)
-    return PBRMaterial(name=f"steel-{kind}", baseColorFactor=rgb + [1.0], metallicFactor=0.3,
-                       roughnessFactor=0.6)
-
-
-def gridshell_scene(mesh: SCMCMesh, shell: Gridshell) -> trimesh.Scene:
-    """trimesh Scene: one mesh node per kind, vertices in metres about the gridshell's centre."""
-    import trimesh
-    from trimesh.visual import TextureVisuals
-
-    scale = METRES_PER_UNIT[mesh.units]
-    kinds = kind_triangles(mesh, shell)
-    lo = np.min([v.min(axis=0) for v, _ in kinds.values()], axis=0)
-    hi = np.max([v.max(axis=0) for v, _ in kinds.values()], axis=0)
-    centre = 0.5 * (lo + hi) * scale
-    matrix = np.eye(4)
-    matrix[:3, :3] = Z_UP_TO_Y_UP
-    matrix[:3, 3] = Z_UP_TO_Y_UP @ centre
-    scene = trimesh.Scene()
-    for kind, (verts, tris) in kinds.items():
-        part = trimesh.Trimesh(verts * scale - centre, tris, process=False, validate=False,
-                               visual=TextureVisuals(material=_material(kind)))
-        name = MESH_NAMES[kind]
-        scene.add_geometry(part, node_name=name, geom_name=name, transform=matrix)
-    return scene
-
-
-def write_glb(mesh: SCMCMesh, shell: Gridshell, path: str | os.PathLike) -> int:
-    """Write ``gridshell.glb``; returns the number of triangles."""
-    scene = gridshell_scene(mesh, shell)
-    data = scene.export(file_type="glb")
-    with open(path, "wb") as fh:
-        fh.write(data)
-    return int(sum(len(g.faces) for g in scene.geometry.values()))

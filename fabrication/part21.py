@@ -1,0 +1,50 @@
+"""ISO 10303-21 (STEP physical file) text of numbers and strings, shared by the STEP and IFC
+writers: reals in the shortest decimal that reads back to the same double, strings quoted and
+escaped as the standard requires."""
+
+from __future__ import annotations
+
+import re
+from itertools import groupby
+
+import numpy as np
+
+
+def real(x: float) -> str:
+    """Shortest round-trip decimal in Part 21 syntax (mantissa with a point, upper-case E)."""
+    s = repr(x)
+    if "e" in s:
+        mantissa, exponent = s.split("e")
+        return (mantissa if "." in mantissa else mantissa + ".") + "E" + exponent
+    return s
+
+
+def reals(values: np.ndarray) -> list[str]:
+    """:func:`real` of every value, formatted in one pass (``repr`` then Part 21 exponents)."""
+    text = "\x00".join(map(repr, values.tolist()))
+    if "e" in text:
+        text = _MANTISSA_WITHOUT_POINT.sub(r"\1.E", text).replace("e", "E")
+    return text.split("\x00")
+
+
+_MANTISSA_WITHOUT_POINT = re.compile(r"(?<![\d.])(-?\d+)e")
+
+
+def string(text: str) -> str:
+    """A Part 21 string literal: quote and backslash doubled, anything outside printable
+    ASCII written as ``\\X2\\`` (BMP code points) or ``\\X4\\`` (beyond the BMP) hex runs."""
+    escaped = text.replace("\\", "\\\\").replace("'", "''")
+    return "'" + _UNPRINTABLE.sub(_hex_run, escaped) + "'"
+
+
+_UNPRINTABLE = re.compile(r"[^\x20-\x7e]+")
+
+
+def _hex_run(match: re.Match) -> str:
+    """``\\X2\\`` with 4 hex digits per BMP character, ``\\X4\\`` with 8 beyond it,
+    one run per stretch of the same width, each closed by ``\\X0\\``."""
+    out = []
+    for wide, chars in groupby(match.group(0), key=lambda ch: ord(ch) >= 0x10000):
+        digits, tag = (8, "X4") if wide else (4, "X2")
+        out.append(f"\\{tag}\\" + "".join(f"{ord(ch):0{digits}X}" for ch in chars) + "\\X0\\")
+    return "".join(out)
