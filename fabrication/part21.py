@@ -4,6 +4,7 @@ escaped as the standard requires."""
 
 from __future__ import annotations
 
+import os
 import re
 from itertools import groupby
 
@@ -48,3 +49,24 @@ def _hex_run(match: re.Match) -> str:
         digits, tag = (8, "X4") if wide else (4, "X2")
         out.append(f"\\{tag}\\" + "".join(f"{ord(ch):0{digits}X}" for ch in chars) + "\\X0\\")
     return "".join(out)
+
+
+class EntityWriter:
+    """Numbers entities and collects their text lines; writes the file (the ``HEADER`` text,
+    which opens the DATA section, with ``{name}`` for the file's name)."""
+
+    def __init__(self) -> None:
+        self.next = 1
+        self.lines: list[str] = []
+
+    def add(self, body: str) -> int:
+        i = self.next
+        self.lines.append(f"#{i}={body};\n")
+        self.next += 1
+        return i
+
+    def save(self, path: str | os.PathLike, header: str) -> None:
+        with open(path, "w", encoding="ascii", newline="\n") as fh:
+            fh.write(header.format(name=string(os.path.basename(str(path)))))
+            fh.writelines(self.lines)
+            fh.write("ENDSEC;\nEND-ISO-10303-21;\n")

@@ -40,7 +40,7 @@ from scmc.model import METRES_PER_UNIT
 
 from ..geometry import prism_loops
 from ..gridshell import prism_items
-from ..part21 import real as _r, reals as _reals, string as _s
+from ..part21 import EntityWriter as _Writer, real as _r, reals as _reals, string as _s
 from ..schedule import GLASS_DENSITY, STEEL_DENSITY
 from ..style import KINDS
 
@@ -90,20 +90,6 @@ def guid(text: str) -> str:
     n = int.from_bytes(digest, "big") & ~(0xF000 << 64) | (0x5000 << 64)  # version 5
     n = n & ~(0xC000 << 48) | (0x8000 << 48)                               # RFC 4122 variant
     return "'" + base64.b64encode(n.to_bytes(18, "big"))[2:].translate(_TO_IFC_DIGITS).decode() + "'"
-
-
-class _Writer:
-    """Numbers entities and collects their text lines."""
-
-    def __init__(self) -> None:
-        self.next = 1
-        self.lines: list[str] = []
-
-    def add(self, body: str) -> int:
-        i = self.next
-        self.lines.append(f"#{i}={body};\n")
-        self.next += 1
-        return i
 
 
 def _refs(ids: Iterable[int]) -> str:
@@ -226,8 +212,5 @@ def write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os
         otype = _s(object_type) if object_type else "$"
         typ = w.add(f"{entity}TYPE({guid('type ' + label)},$,{_s(label)},$,$,$,$,$,{otype},.{predefined}.)")
         w.add(f"IFCRELDEFINESBYTYPE({guid('defines ' + label)},$,$,$,{_refs(related)},#{typ})")
-    with open(path, "w", encoding="ascii", newline="\n") as fh:
-        fh.write(HEADER.format(name=_s(os.path.basename(str(path)))))
-        fh.writelines(w.lines)
-        fh.write("ENDSEC;\nEND-ISO-10303-21;\n")
+    w.save(path, HEADER)
     return len(elements)

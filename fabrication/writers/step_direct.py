@@ -17,7 +17,7 @@ from typing import Iterable, Iterator, Sequence
 import numpy as np
 
 from ..geometry import prism_loops
-from ..part21 import real as _r, reals as _reals, string as _s
+from ..part21 import EntityWriter as _Writer, real as _r, reals as _reals, string as _s
 from ..style import GROUPS, KINDS
 
 HEADER = """ISO-10303-21;
@@ -29,20 +29,6 @@ ENDSEC;
 DATA;
 """
 SI_LENGTH = {"m": "SI_UNIT($,.METRE.)", "mm": "SI_UNIT(.MILLI.,.METRE.)"}
-
-
-class _Writer:
-    """Numbers entities and collects their text lines."""
-
-    def __init__(self) -> None:
-        self.next = 1
-        self.lines: list[str] = []
-
-    def add(self, body: str) -> int:
-        i = self.next
-        self.lines.append(f"#{i}={body};\n")
-        self.next += 1
-        return i
 
 
 class _BrepTemplate:
@@ -236,10 +222,7 @@ def write_step_direct(parts: Iterable[tuple[str, str, np.ndarray, Sequence[Seque
     for chunk in range(0, len(styled), 1000):
         items = ",".join(f"#{s}" for s in styled[chunk:chunk + 1000])
         w.add(f"MECHANICAL_DESIGN_GEOMETRIC_PRESENTATION_REPRESENTATION('',({items}),#{ctx['geo']})")
-    with open(path, "w", encoding="ascii", newline="\n") as fh:
-        fh.write(HEADER.format(name=_s(os.path.basename(str(path)))))
-        fh.writelines(w.lines)
-        fh.write("ENDSEC;\nEND-ISO-10303-21;\n")
+    w.save(path, HEADER)
     return count
 
 
