@@ -121,3 +121,28 @@ def test_opens_in_headless_chromium(chromium, page, tmp_path):
     # the stand-in pictures are on the page
     blue = np.all(np.abs(img - [30, 90, 160]) < 3, axis=-1).sum()
     assert blue > 1000
+
+
+def test_nesting_summary(dome, tmp_path):
+    """A nesting folder (as ``scmc-fab nest`` writes it) is summarised per sheet, its picture
+    embedded; a folder without nesting.csv is refused by the export."""
+    from fabrication.export import nesting_folder
+    from scmc.errors import SCMCError
+
+    mesh, shell = dome
+    folder = tmp_path / "nesting"
+    folder.mkdir()
+    lines = ["panel,sheet,x_mm,y_mm,rotation_deg,mirrored,centre_x_mm,centre_y_mm,area_mm2"]
+    lines += [f"P{f},S{1 + f % 3:02d},0,0,0,no,0,0,{1e6 * (1 + f % 2):.1f}" for f in range(mesh.n_faces)]
+    (folder / "nesting.csv").write_text("\n".join(lines) + "\n")
+    (folder / "nesting.png").write_bytes(_png((10, 200, 10)))
+    rows = schedule_rows(mesh, shell, ExportOptions().resolved(mesh.units))
+    text = report_html(mesh, rows, check_offsets(mesh, 0.12), check_mesh(mesh), nesting=folder)
+    assert f"{mesh.n_faces} panels on 3 sheets" in text
+    s1 = sum(1 + f % 2 for f in range(0, mesh.n_faces, 3))
+    assert f"<td>S01</td><td>128</td><td>{float(s1):.6g}</td>" in text
+    assert text.count("data:image/png;base64,") == 1
+    assert nesting_folder(tmp_path / "fab", None, mesh.n_faces) == folder   # found beside the output
+    assert nesting_folder(tmp_path / "fab", None, mesh.n_faces + 1) is None  # another mesh's
+    with pytest.raises(SCMCError, match="no nesting.csv"):
+        nesting_folder(tmp_path / "fab", str(tmp_path), mesh.n_faces)
