@@ -1,15 +1,18 @@
-"""Export of an S-CMC mesh as a steel-glass gridshell: STEP, DXF cut sheets, schedule, previews.
+"""Export of an S-CMC mesh as a steel-glass gridshell: STEP, DXF, glTF, 3dm, IFC, report, schedule.
 
 ``export_gridshell`` checks the orthotropic edge offset (:mod:`fabrication.offsets`), builds the
 gridshell model (:mod:`fabrication.gridshell`: one prism per beam, node connector and glass
-panel), writes it with the writers of :mod:`fabrication.writers` (STEP by the direct writer or
-the slower cadquery route giving the same parts, glTF, DXF sheets, schedule CSV, offset report,
-preview), checks every solid's B-rep (:mod:`fabrication.brep`) with ``BRepCheck_Analyzer``, and
+panel), finds its part types (:mod:`fabrication.families`), writes it with the writers of
+:mod:`fabrication.writers` (STEP by the direct writer or the slower cadquery route giving the
+same parts, glTF, DXF sheets, Rhino 3dm, IFC4, the report page with its rendered pictures,
+schedule and types CSV, offset report, preview), checks every solid's B-rep (:mod:`fabrication.brep`) with ``BRepCheck_Analyzer``, and
 does all of it in a fresh folder next to the target, renamed into place only once everything
 has succeeded (:func:`scmc.staging.staged_folder`).
 
-Outputs in ``out_dir``: ``gridshell.step``, ``gridshell.glb``, ``panels/P<face>.dxf``,
-``schedule.csv``, ``offset-check.json``, ``preview.png``.
+Outputs in ``out_dir`` per chosen format (:mod:`fabrication.formats`; default every installed
+one): ``gridshell.step``, ``panels/P<face>.dxf``, ``gridshell.glb``, ``gridshell.3dm``,
+``gridshell.ifc``, ``report.html`` with ``render.png`` and ``node.png``; always ``schedule.csv``,
+``types.csv``, ``offset-check.json`` and ``preview.png`` (unless no preview is asked for).
 """
 
 from __future__ import annotations
@@ -32,8 +35,9 @@ from scmc.model import METRES_PER_UNIT, SCMCMesh
 from scmc.progress import Progress
 from scmc.staging import output_folder, staged_folder
 
-from .geometry import Sizes, oriented
-from .gridshell import Gridshell, build_gridshell, gridshell_parts
+from .families import DEFAULT_TOL_MM, Families, gridshell_families
+from .geometry import Sizes
+from .gridshell import Gridshell, PrismItem, build_gridshell, prism_items
 from .offsets import OffsetReport, check_offsets
 from .panels import DEFAULT_JOINT_M
 from .processes import Forked, fork_call
@@ -42,12 +46,9 @@ DEFAULTS_M = {"beam_height": 0.12, "beam_width": 0.06, "joint": DEFAULT_JOINT_M,
               "glass_gap": 0.005}
 # Sizes below this fraction of the mean edge length make degenerate solids that OCCT refuses.
 MIN_SIZE_FRACTION = 1e-6
-STAGES = 6  # progress lines of one export
+STAGES = 7  # progress lines of one export
 CHECKERS = 2  # processes running BRepCheck_Analyzer
 STEP_WRITERS = ("direct", "cadquery")
-
-# (name, kind, base, offset) of one prism, base counter-clockwise about the offset
-PrismItem = tuple[str, str, np.ndarray, np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,9 @@ class ExportOptions:
     preview: bool = True                 # preview.png
     glb: bool = True                     # gridshell.glb
     step_writer: str = "direct"          # "direct" (fast text writer) or "cadquery" (Assembly)
+    formats: str | None = None           # comma-separated (formats.py); None: all installed
+    type_tol_mm: float = DEFAULT_TOL_MM  # congruence tolerance of the part types
+    nesting: str | None = None           # nesting folder summarised in report.html
 
     def resolved(self, units: str) -> dict[str, float]:
         """All sizes in ``units``, validated (positive and finite)."""
@@ -83,6 +87,15 @@ class ExportOptions:
             raise SCMCError(f"tolerance must be a positive number, got {self.tol}")
         if self.step_writer not in STEP_WRITERS:
             raise SCMCError(f"step writer must be 'direct' or 'cadquery', got {self.step_writer!r}")
+        if not (isinstance(self.type_tol_mm, (int, float)) and self.type_tol_mm > 0):
+            raise SCMCError(f"type tolerance must be a positive number of mm, got {self.type_tol_mm}")
+
+    def chosen_formats(self) -> tuple[str, ...]:
+        """The formats to write (:func:`fabrication.formats.resolve_formats`), glTF dropped
+        when ``glb`` is off."""
+        from .formats import resolve_formats
+
+        return tuple(f for f in resolve_formats(self.formats) if f != "glb" or self.glb)
 
 
 def check_size_scale(mesh: SCMCMesh, sizes_in: dict[str, float]) -> None:
@@ -158,6 +171,8 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
     sizes_in = options.resolved(mesh.units)
     check_size_scale(mesh, sizes_in)
     options.check()
+    formats = options.chosen_formats()
+    nesting = nesting_folder(out_dir, options.nesting, mesh.n_faces) if "report" in formats else None
     with stages.stage("check_s", "invariants and offset check on every node"):
         verify_mesh(mesh, options.tol, options.force)
         report = check_offsets(mesh, sizes_in["beam_height"], tol=options.tol, side=-1)
@@ -166,49 +181,89 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
     with stages.stage("geometry_s", "beam, node and panel geometry"):
         shell = build_gridshell(mesh, sizes_in, force=options.force)
     with staged_folder(out_dir, "export", options.force, inputs) as tmp:
-        _write_all(mesh, shell, sizes_in, report, tmp, options, stages)
+        families = _write_all(mesh, shell, sizes_in, report, tmp, options, formats, nesting, stages)
     n = mesh.n_edges + mesh.n_vertices + mesh.n_faces
     counts = {"beams": mesh.n_edges, "nodes": mesh.n_vertices, "panels": mesh.n_faces,
-              "solids": n, "dxf": mesh.n_faces}
+              "solids": n, "dxf": mesh.n_faces if "dxf" in formats else 0, "types": families.n_types}
     return ExportResult(out_dir=out_dir, counts=counts, timings=stages.timings, sizes=shell.sizes,
-                        glass_setback=shell.glass_setback, offsets=report)
+                        glass_setback=shell.glass_setback, offsets=report,
+                        extra={"formats": formats, "families": families.summary()})
 
 
-def prism_items(mesh: SCMCMesh, shell: Gridshell) -> list[PrismItem]:
-    """Every part's prism with its base oriented counter-clockwise about its offset."""
-    return [(name, kind, oriented(base, off), off) for name, kind, base, off in gridshell_parts(mesh, shell)]
+def nesting_folder(out_dir: Path, given: str | None, n_faces: int) -> Path | None:
+    """The nesting folder for the report: ``given``, or a ``nesting`` folder beside ``out_dir``
+    that holds a ``nesting.csv`` of as many panels as the mesh has faces."""
+    if given is not None:
+        folder = Path(given)
+        if not (folder / "nesting.csv").is_file():
+            raise SCMCError(f"--nesting {given}: no nesting.csv in that folder")
+        return folder
+    folder = out_dir.parent / "nesting"
+    try:
+        with open(folder / "nesting.csv", encoding="utf-8") as fh:
+            return folder if sum(1 for _ in fh) - 1 == n_faces else None
+    except OSError:
+        return None
 
 
 def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], report: OffsetReport,
-               tmp: Path, options: ExportOptions, stages: _Stages) -> None:
-    """Write every output into the fresh folder ``tmp``.
+               tmp: Path, options: ExportOptions, formats: tuple[str, ...], nesting: Path | None,
+               stages: _Stages) -> Families:
+    """Write every output into the fresh folder ``tmp``; returns the part types.
 
-    Forked processes share the work: this one writes the STEP text, ``CHECKERS`` others rebuild
-    every solid as a B-rep and run BRepCheck_Analyzer on it, one more writes the DXF sheets and
-    the previews (none of them needs the others' results until the end)."""
+    Forked processes share the work: ``CHECKERS`` of them rebuild every solid as a B-rep and
+    run BRepCheck_Analyzer on it (they start first, needing nothing else); then this process
+    finds the part types, which the DXF labels, the schedule and the trade formats carry, and
+    forks one process each for the DXF sheets with the previews, the 3dm, the IFC and the
+    report, while it writes the STEP text and the tables itself (none of them needs the
+    others' results until the end)."""
     items = prism_items(mesh, shell)
-    side = fork_call(_side_outputs, mesh, shell, str(tmp), options.preview, options.glb)
+    forked: list[Forked] = []
     checkers: list[Forked] = []
     try:
-        # imported once here, after the side process left, so the checkers inherit build123d;
-        # an interrupt inside OCCT's initialisation would surface as ImportError: defer it
-        with deferred_signals():
-            from . import brep  # noqa: F401
+        if "step" in formats:
+            # imported before forking, so the checkers inherit build123d; an interrupt
+            # inside OCCT's initialisation would surface as ImportError: defer it
+            with deferred_signals():
+                from . import brep  # noqa: F401
 
-        if options.step_writer == "direct":
-            # two checkers: the B-rep check is the longest task and this leaves no core idle
-            checkers = [fork_call(_invalid_solids, items[k::CHECKERS]) for k in range(CHECKERS)]
-        _write_step(items, tmp / "gridshell.step", mesh.units, options.step_writer, stages)
-        with stages.stage("files_s", "schedule and offset report"):
-            _write_tables(mesh, shell, sizes_in, report, tmp)
+            if options.step_writer == "direct":
+                # two checkers: the B-rep check is the longest task and this leaves no core idle
+                checkers = [fork_call(_invalid_solids, items[k::CHECKERS]) for k in range(CHECKERS)]
+                forked += checkers
+        with stages.stage("types_s", f"part types of {len(items)} parts "
+                                     f"(tolerance {options.type_tol_mm:g} mm)"):
+            from .schedule import schedule_rows
+
+            families = gridshell_families(mesh, shell, options.type_tol_mm)
+            rows = schedule_rows(mesh, shell, sizes_in, families)
+        writers = {"DXF sheets and previews": fork_call(_side_outputs, mesh, shell, str(tmp), formats,
+                                                        options.preview, families.labels_by_name())}
+        if "3dm" in formats:
+            writers["3dm"] = fork_call(_write_3dm, mesh, shell, rows, families, tmp, items)
+        if "ifc" in formats:
+            writers["IFC"] = fork_call(_write_ifc, mesh, shell, rows, families, tmp, items)
+        if "report" in formats:
+            writers["report"] = fork_call(_write_report, mesh, shell, rows, families, report, tmp,
+                                          options.type_tol_mm, nesting)
+        forked += writers.values()
+        if "step" in formats:
+            _write_step(items, tmp / "gridshell.step", mesh.units, options.step_writer, stages)
+        else:
+            with stages.stage("step_s", "no STEP (not among the formats)"):
+                pass
+        with stages.stage("files_s", "schedule, part types and offset report"):
+            _write_tables(mesh, families, rows, report, tmp)
         with stages.stage("validity_s", f"validity of {len(items)} solids (BRepCheck_Analyzer)"):
             bad = sorted(name for c in checkers for name in c.result("checking the solids"))
             _refuse_invalid(bad)
-        with stages.stage("dxf_s", f"{mesh.n_faces} DXF cut sheets and previews"):
-            side.result("writing the DXF sheets or the previews")
+        with stages.stage("writers_s", ", ".join(writers)):
+            for what, proc in writers.items():
+                proc.result(f"writing the {what}")
     finally:
-        for proc in [side] + checkers:
+        for proc in forked:
             proc.stop()
+    return families
 
 
 def _write_step(items: list[PrismItem], path: Path, units: str, writer: str, stages: _Stages) -> None:
@@ -225,23 +280,27 @@ def _write_step(items: list[PrismItem], path: Path, units: str, writer: str, sta
             write_step(_checked_solids(items), path, units)
 
 
-def _write_tables(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], report: OffsetReport,
+def _write_tables(mesh: SCMCMesh, families: Families, rows: list[dict], report: OffsetReport,
                   folder: Path) -> None:
-    from .schedule import schedule_rows
     from .writers.offset_report import write_offset_report
     from .writers.schedule_csv import write_schedule_csv
+    from .writers.types_csv import write_types_csv
 
-    write_schedule_csv(schedule_rows(mesh, shell, sizes_in), folder / "schedule.csv")
+    write_schedule_csv(rows, folder / "schedule.csv")
+    write_types_csv(families, rows, METRES_PER_UNIT[mesh.units] / METRES_PER_UNIT["mm"],
+                    folder / "types.csv")
     write_offset_report(report, folder / "offset-check.json")
 
 
-def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, preview: bool, glb: bool) -> None:
-    """DXF sheets, PNG and glTF previews: numpy/ezdxf/matplotlib/trimesh only, no OCCT, so
-    it can run in a forked process."""
-    from .writers.dxf import write_panel_dxfs
+def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, formats: tuple[str, ...],
+                  preview: bool, types: dict[str, str]) -> None:
+    """DXF sheets (with their type labels), PNG and glTF previews: numpy/ezdxf/matplotlib/
+    trimesh only, no OCCT, so it can run in a forked process."""
+    if "dxf" in formats:
+        from .writers.dxf import write_panel_dxfs
 
-    write_panel_dxfs(shell.outlines, os.path.join(folder, "panels"))
-    if glb:
+        write_panel_dxfs(shell.outlines, os.path.join(folder, "panels"), types)
+    if "glb" in formats:
         from .writers.glb import write_glb
 
         write_glb(mesh, shell, os.path.join(folder, "gridshell.glb"))
@@ -249,6 +308,39 @@ def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, preview: bool, 
         from .writers.preview import write_preview
 
         write_preview(mesh, shell.panel_polys, os.path.join(folder, "preview.png"))
+
+
+def _write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: Path,
+               items: list[PrismItem]) -> None:
+    from .writers.rhino import write_3dm
+
+    write_3dm(mesh, shell, rows, folder / "gridshell.3dm", families, items)
+
+
+def _write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: Path,
+               items: list[PrismItem]) -> None:
+    from .writers.ifc import write_ifc
+
+    write_ifc(mesh, shell, rows, folder / "gridshell.ifc", families, items)
+
+
+def _write_report(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families,
+                  report: OffsetReport, folder: Path, tol_mm: float, nesting: Path | None) -> None:
+    """``render.png``, ``node.png`` and ``report.html``, which embeds them."""
+    from scmc.checks import check_mesh
+
+    from .writers.render import render_gridshell, render_node
+    from .writers.report import write_report
+
+    render_gridshell(mesh, shell, folder / "render.png")
+    v = render_node(mesh, shell, folder / "node.png")
+    pictures = [((folder / "render.png").read_bytes(),
+                 "the gridshell: beams per family, node connectors, glass (translucent)"),
+                ((folder / "node.png").read_bytes(),
+                 f"node N{v} from inside: the torsion-free connector, its fins in the beam planes, "
+                 "the beams and the glass above")]
+    write_report(folder / "report.html", mesh, rows, report, check_mesh(mesh), families,
+                 tol_mm=tol_mm, pictures=pictures, nesting=nesting)
 
 
 def _refuse_invalid(bad: list[str]) -> None:

@@ -20,8 +20,8 @@ import numpy as np
 from scmc.errors import SCMCError
 from scmc.model import SCMCMesh
 
-from .geometry import (BeamSet, NodeSet, Sizes, beam_prisms, connector_sizes, node_prisms, rowdot,
-                       vertex_solid_points)
+from .geometry import (BeamSet, NodeSet, Sizes, beam_prisms, connector_sizes, node_prisms, oriented,
+                       rowdot, vertex_solid_points)
 from .panels import FacePlanes, PanelOutline, face_planes, outlines_from, setback_polygons
 from .style import beam_kind, beam_name, node_name, panel_name
 
@@ -111,3 +111,29 @@ def gridshell_parts(mesh: SCMCMesh, shell: Gridshell) -> Iterator[tuple[str, str
         yield node_name(v), "node", shell.nodes.base[v], shell.nodes.offset[v]
     for f in range(mesh.n_faces):
         yield panel_name(f), "panel", shell.glass_base[f], shell.glass_offset[f]
+
+
+# (name, kind, base, offset) of one prism, base counter-clockwise about the offset
+PrismItem = tuple[str, str, np.ndarray, np.ndarray]
+
+
+def prism_items(mesh: SCMCMesh, shell: Gridshell) -> list[PrismItem]:
+    """Every part's prism (:func:`gridshell_parts` order) with its base oriented
+    counter-clockwise about its offset, oriented in batches of one size (per part, the
+    orientation would cost more than the writers that use it)."""
+    b = shell.beams
+    beams = oriented(b.base, b.offset)
+    panels = oriented(shell.glass_base, shell.glass_offset)
+    nodes: list[np.ndarray] = list(shell.nodes.base)
+    sizes = np.array([len(x) for x in nodes])
+    for n in np.unique(sizes):
+        sel = np.flatnonzero(sizes == n)
+        for v, base in zip(sel, oriented(np.stack([nodes[v] for v in sel]), shell.nodes.offset[sel])):
+            nodes[v] = base
+    out: list[PrismItem] = []
+    for e in range(mesh.n_edges):
+        fam = int(mesh.family[e])
+        out.append((beam_name(e, fam), beam_kind(fam), beams[e], b.offset[e]))
+    out += [(node_name(v), "node", nodes[v], shell.nodes.offset[v]) for v in range(mesh.n_vertices)]
+    out += [(panel_name(f), "panel", panels[f], shell.glass_offset[f]) for f in range(mesh.n_faces)]
+    return out

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from scmc.model import METRES_PER_UNIT, SCMCMesh
 
+from .families import Families
 from .gridshell import Gridshell
 from .style import beam_name, node_name
 
@@ -15,8 +16,18 @@ STEEL_DENSITY = 7850.0   # kg/m³
 GLASS_DENSITY = 2500.0   # kg/m³
 
 
-def schedule_rows(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float]) -> list[dict]:
-    """One row per beam, node and panel, lengths in metres and masses in kilograms."""
+def schedule_rows(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float],
+                  families: Families | None = None) -> list[dict]:
+    """One row per beam, node and panel, lengths in metres and masses in kilograms, and the
+    part type (:mod:`fabrication.families`) when ``families`` are given."""
+    rows = _part_rows(mesh, shell, sizes_in)
+    if families is not None:
+        labels = families.labels_by_name()
+        rows = [{"kind": r["kind"], "id": r["id"], "type": labels[r["id"]], **r} for r in rows]
+    return rows
+
+
+def _part_rows(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float]) -> list[dict]:
     m = METRES_PER_UNIT[mesh.units]
     b = shell.beams
     rows: list[dict] = []
@@ -44,6 +55,6 @@ def schedule_rows(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float]) 
     return rows
 
 
-SCHEDULE_COLUMNS = ("kind", "id", "family", "valence", "length_m", "height_m", "width_m",
+SCHEDULE_COLUMNS = ("kind", "id", "type", "family", "valence", "length_m", "height_m", "width_m",
                     "axis_length_m", "area_m2", "perimeter_m", "incircle_radius_m", "bbox_x_m",
                     "bbox_y_m", "thickness_m", "volume_m3", "mass_kg")

@@ -11,9 +11,12 @@ from ..schedule import SCHEDULE_COLUMNS
 
 
 def schedule_csv(rows: list[dict]) -> str:
-    """The rows as CSV text: the columns above, floats to 10 significant digits."""
+    """The rows as CSV text: the columns above (``type`` only when the rows have part types),
+    floats to 10 significant digits."""
+    typed = bool(rows) and "type" in rows[0]
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=SCHEDULE_COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(buf, fieldnames=[c for c in SCHEDULE_COLUMNS if c != "type" or typed],
+                            lineterminator="\n")
     writer.writeheader()
     for row in rows:
         writer.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in row.items()})

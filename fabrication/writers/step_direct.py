@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import operator
 import os
-import re
-from itertools import groupby
 from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
 from ..geometry import prism_loops
+from ..part21 import EntityWriter as _Writer, real as _r, reals as _reals, string as _s
 from ..style import GROUPS, KINDS
 
 HEADER = """ISO-10303-21;
@@ -30,60 +29,6 @@ ENDSEC;
 DATA;
 """
 SI_LENGTH = {"m": "SI_UNIT($,.METRE.)", "mm": "SI_UNIT(.MILLI.,.METRE.)"}
-
-
-def _r(x: float) -> str:
-    """Shortest round-trip decimal in Part 21 syntax (mantissa with a point, upper-case E)."""
-    s = repr(x)
-    if "e" in s:
-        mantissa, exponent = s.split("e")
-        return (mantissa if "." in mantissa else mantissa + ".") + "E" + exponent
-    return s
-
-
-def _reals(values: np.ndarray) -> list[str]:
-    """:func:`_r` of every value, formatted in one pass (``repr`` then Part 21 exponents)."""
-    text = "\x00".join(map(repr, values.tolist()))
-    if "e" in text:
-        text = _MANTISSA_WITHOUT_POINT.sub(r"\1.E", text).replace("e", "E")
-    return text.split("\x00")
-
-
-_MANTISSA_WITHOUT_POINT = re.compile(r"(?<![\d.])(-?\d+)e")
-
-
-def _s(text: str) -> str:
-    """A Part 21 string literal: quote and backslash doubled, anything outside printable
-    ASCII written as ``\\X2\\`` (BMP code points) or ``\\X4\\`` (beyond the BMP) hex runs."""
-    escaped = text.replace("\\", "\\\\").replace("'", "''")
-    return "'" + _UNPRINTABLE.sub(_hex_run, escaped) + "'"
-
-
-_UNPRINTABLE = re.compile(r"[^\x20-\x7e]+")
-
-
-def _hex_run(match: re.Match) -> str:
-    """``\\X2\\`` with 4 hex digits per BMP character, ``\\X4\\`` with 8 beyond it,
-    one run per stretch of the same width, each closed by ``\\X0\\``."""
-    out = []
-    for wide, chars in groupby(match.group(0), key=lambda ch: ord(ch) >= 0x10000):
-        digits, tag = (8, "X4") if wide else (4, "X2")
-        out.append(f"\\{tag}\\" + "".join(f"{ord(ch):0{digits}X}" for ch in chars) + "\\X0\\")
-    return "".join(out)
-
-
-class _Writer:
-    """Numbers entities and collects their text lines."""
-
-    def __init__(self) -> None:
-        self.next = 1
-        self.lines: list[str] = []
-
-    def add(self, body: str) -> int:
-        i = self.next
-        self.lines.append(f"#{i}={body};\n")
-        self.next += 1
-        return i
 
 
 class _BrepTemplate:
@@ -277,10 +222,7 @@ def write_step_direct(parts: Iterable[tuple[str, str, np.ndarray, Sequence[Seque
     for chunk in range(0, len(styled), 1000):
         items = ",".join(f"#{s}" for s in styled[chunk:chunk + 1000])
         w.add(f"MECHANICAL_DESIGN_GEOMETRIC_PRESENTATION_REPRESENTATION('',({items}),#{ctx['geo']})")
-    with open(path, "w", encoding="ascii", newline="\n") as fh:
-        fh.write(HEADER.format(name=_s(os.path.basename(str(path)))))
-        fh.writelines(w.lines)
-        fh.write("ENDSEC;\nEND-ISO-10303-21;\n")
+    w.save(path, HEADER)
     return count
 
 
