@@ -164,7 +164,7 @@ def _run_check(args: argparse.Namespace) -> int:
 
 
 # Sub-commands provided by the fabrication stage; each module has register(subparsers).
-_PLUGINS = ("fabrication.export_cli", "fabrication.nesting.cli")
+_PLUGINS = ("fabrication.export_cli", "fabrication.nesting.cli", "fabrication.cli.inflate")
 
 
 def build_parser() -> argparse.ArgumentParser:

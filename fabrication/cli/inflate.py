@@ -1,0 +1,61 @@
+"""``scmc-fab inflate``: a CMC soap film with volume on a designer's boundary."""
+
+from __future__ import annotations
+
+import argparse
+
+from scmc.cli import positive_float
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text}")
+    return value
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``inflate`` sub-command."""
+    p = subparsers.add_parser(
+        "inflate", help="inflate a CMC soap film on boundary curves (volume, H or apex height)",
+        description="Span the closed boundary curves (fixed wires, and free edges sliding on "
+                    "planes) with a triangulated film and inflate it to a discrete constant mean "
+                    "curvature surface: a critical point of area at fixed enclosed volume, "
+                    "converged by Newton to a relative residual of 1e-10. Writes the film "
+                    "(binary PLY, or OBJ by extension) with per-vertex normals, FILM.json with "
+                    "every figure and FILM.png (mean curvature and |k1 - k2|).")
+    p.add_argument("boundary", metavar="BOUNDARY",
+                   help="scmc-boundary JSON file, or a DXF of closed LWPOLYLINE / 3-D POLYLINE")
+    mode = p.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--volume", type=_number, metavar="V",
+                      help="enclosed volume between the film and the surface its boundary spans "
+                           "(the boundary's plane when planar); positive bulges to +z")
+    mode.add_argument("--mean-curvature", type=_number, metavar="H", dest="mean_curvature",
+                      help="mean curvature H (pressure 2H at unit surface tension)")
+    mode.add_argument("--height", type=positive_float, metavar="Z",
+                      help="apex height above a planar boundary's plane (the volume is solved for)")
+    p.add_argument("--edge-length", type=positive_float, default=None, metavar="L",
+                   help="target edge length (default: the boundary's bounding-box diagonal / 40)")
+    p.add_argument("-o", "--output", required=True, metavar="FILM.ply",
+                   help="output mesh (.ply or .obj); FILM.json and FILM.png are written beside it")
+    p.add_argument("--no-preview", action="store_true", help="do not write the PNG picture")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from scmc.film import inflate_file
+
+    result = inflate_file(args.boundary, args.output, volume=args.volume,
+                          mean_curvature=args.mean_curvature, height=args.height,
+                          edge_length=args.edge_length, preview=not args.no_preview,
+                          progress=not args.quiet)
+    if not args.quiet:
+        print(f"film: H = {result.mean_curvature:.10g}, V = {result.volume:.10g}, "
+              f"A = {result.area:.10g}, {len(result.faces)} triangles, min angle "
+              f"{result.min_angle_deg:.1f} deg, residual {result.residual:.2e} after "
+              f"{result.newton_iterations} Newton iterations")
+    return 0
