@@ -29,9 +29,8 @@ def inflate_file(boundary_path: str | os.PathLike, output: str | os.PathLike, *,
     mesh_kind(output)
     for p in film_outputs(output)[: 3 if preview else 2]:
         output_path(p)            # refuse unwritable targets before the solve
-    stages = Progress(5, enabled=progress)
-    with stages.stage(f"reading {boundary_path}"):
-        boundary = read_boundary(boundary_path)
+    boundary = read_boundary(boundary_path)      # instant; its errors come alone on stderr
+    stages = Progress(4, enabled=progress)
     result = solve_film(boundary, volume=volume, mean_curvature=mean_curvature, height=height,
                         edge_length=edge_length, progress=stages)
     with stages.stage(f"writing {output}"):

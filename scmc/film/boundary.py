@@ -283,7 +283,7 @@ def validate_boundary(b: Boundary) -> None:
                                   f"(the closing point is implied, do not repeat it)")
         c, frame = best_fit_plane(pts)
         q = (pts - c) @ frame[:2].T
-        if abs(polygon_area_2d(q)) <= 1e-9 * size ** 2:
+        if np.linalg.svd(pts - c, compute_uv=False)[1] <= 1e-9 * size:
             raise _fail(b.source, f"curve {k} encloses no area (its points are collinear)")
         hit = self_intersection(q, 1e-12 * size ** 2)
         if hit is not None:

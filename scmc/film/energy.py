@@ -109,3 +109,45 @@ def volume_hessian(x: np.ndarray, faces: np.ndarray, ref: np.ndarray) -> sp.csr_
         blocks[:, a, _NEXT[a]] = -c[:, _PREV[a]]
         blocks[:, _NEXT[a], a] = c[:, _PREV[a]]
     return _assemble(faces, blocks, len(x))
+
+
+# ---------------------------------------------------------------------- along directions
+# With one displacement per vertex along a direction d (normal offsets), the Hessians reduce to
+# the scalars d_a^T H_ab d_b: nine per triangle instead of 81, from the same block formulas.
+
+def area_hessian_along(x: np.ndarray, faces: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """``k[f, a, b] = d_a^T (d2A_f / dx_a dx_b) d_b`` for per-vertex directions ``d``."""
+    p = x[faces]
+    dd = d[faces]
+    m = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    norm = np.linalg.norm(m, axis=1)
+    mhat = m / norm[:, None]
+    s = np.cross(_opposite_edges(p), dd)                     # e_a x d_a
+    s_t = s - np.einsum("fai,fi->fa", s, mhat)[:, :, None] * mhat[:, None, :]
+    k = np.einsum("fai,fbi->fab", s_t, s) / (2.0 * norm)[:, None, None]
+    for a in range(3):
+        for b, sign in ((_PREV[a], 1.0), (_NEXT[a], -1.0)):
+            k[:, a, b] += 0.5 * sign * np.einsum("fi,fi->f", mhat, np.cross(dd[:, b], dd[:, a]))
+    return k
+
+
+def volume_hessian_along(x: np.ndarray, faces: np.ndarray, ref: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """``k[f, a, b] = d_a^T (d2V_f / dy_a dy_b) d_b``."""
+    y = x[faces] - ref
+    dd = d[faces]
+    k = np.zeros((len(faces), 3, 3))
+    for a in range(3):
+        b, c = _NEXT[a], _PREV[a]
+        val = -np.einsum("fi,fi->f", y[:, c], np.cross(dd[:, b], dd[:, a])) / 6.0
+        k[:, a, b] = val
+        k[:, b, a] = val
+    return k
+
+
+def assemble_scalar(faces: np.ndarray, k: np.ndarray, dof: np.ndarray, m: int) -> sp.csr_matrix:
+    """Sparse ``m x m`` matrix from per-face ``(F, 3, 3)`` scalars; ``dof[v]`` is the unknown of
+    vertex ``v`` or -1 for a fixed one (its rows and columns are dropped)."""
+    r = np.broadcast_to(dof[faces][:, :, None], k.shape).ravel()
+    c = np.broadcast_to(dof[faces][:, None, :], k.shape).ravel()
+    keep = (r >= 0) & (c >= 0)
+    return sp.csr_matrix((k.ravel()[keep], (r[keep], c[keep])), shape=(m, m))

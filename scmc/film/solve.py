@@ -136,6 +136,22 @@ class _Film:
         hv = energy.volume_hessian(xa, fa, self.ref)[:n3, :n3]
         return ha, hv
 
+    def reduced_hessian(self, x, lam: float, D: sp.csr_matrix) -> sp.csc_matrix:
+        """``D^T (d2A - lam d2V) D`` assembled from nine scalars per triangle."""
+        n = len(x)
+        d = np.zeros((n + len(self.mesh.centres), 3))
+        d[:n] = np.asarray(D.sum(axis=1)).reshape(n, 3)    # one column per movable vertex
+        dof = np.full(len(d), -1)
+        movable = np.nonzero(self.mesh.kind != FIXED)[0]
+        dof[movable] = np.arange(len(movable))
+        xa, fa = self._all(x)
+        ka = energy.area_hessian_along(x, self.mesh.faces, d[:n])
+        kv = energy.volume_hessian_along(xa, fa, self.ref, d)
+        K = energy.assemble_scalar(self.mesh.faces, ka, dof, len(movable))
+        if lam != 0.0:
+            K = K - lam * energy.assemble_scalar(fa, kv, dof, len(movable))
+        return K.tocsc()
+
     def directions(self, x) -> sp.csr_matrix:
         """``D``: one unit direction column per movable vertex (see the module docstring)."""
         m = self.mesh
@@ -200,7 +216,7 @@ def _faces_flipped(x0, x1, faces) -> bool:
 
 
 def newton(film: _Film, state: _State, con: _Constraint, tol: float, max_iter: int,
-           D: sp.csr_matrix | None = None, max_step: float | None = None):
+           D: sp.csr_matrix | None = None, max_step: float | None = None, refresh: bool = False):
     """Newton on the normal-offset system with the exact sparse Hessian (bordered by the
     constraint, solved by one sparse LU and two back-solves); backtracking keeps every triangle
     oriented and the merit decreasing.  Returns (state, residual history, converged, K-solver)."""
@@ -226,8 +242,7 @@ def newton(film: _Film, state: _State, con: _Constraint, tol: float, max_iter: i
             return _State(x, lam), history, True, D
         if it == max_iter:
             break
-        ha, hv = film.hessians(x)
-        K = (D.T @ (ha - lam * hv) @ D).tocsc()
+        K = film.reduced_hessian(x, lam, D)
         try:
             lu = spla.splu(K)
         except RuntimeError:
@@ -261,6 +276,9 @@ def newton(film: _Film, state: _State, con: _Constraint, tol: float, max_iter: i
         else:
             break
         x, lam, ga, gv, r, c = xt, lt, gat, gvt, rt, ct
+        if refresh:
+            D = film.directions(x)
+            ga, gv, r, c = evaluate(x, lam)
     return _State(x, lam), history, False, D
 
 
@@ -268,8 +286,7 @@ def _sensitivity(film: _Film, state: _State):
     """Rates of lambda and of the normal offsets per unit volume at a converged state."""
     D = film.directions(state.x)
     ga, gv = film.gradients(state.x)
-    ha, hv = film.hessians(state.x)
-    K = (D.T @ (ha - state.lam * hv) @ D).tocsc()
+    K = film.reduced_hessian(state.x, state.lam, D)
     b = D.T @ gv.ravel()
     w = spla.splu(K).solve(b)
     bw = b @ w
@@ -294,10 +311,13 @@ def _plane_of(boundary: Boundary, mesh: FilmMesh):
     return c, n
 
 
-def _apex(x, p0, n):
+def _apex(x, p0, n, rate=None):
+    """The highest vertex and its height; ties (a flat film) go to the fastest rising one."""
     h = (x - p0) @ n
+    if rate is not None:
+        h = h + 1e-9 * (rate @ n) * max(np.abs(h).max(), 1e-300) if np.ptp(h) > 0 else rate @ n
     i = int(np.argmax(h))
-    return i, float(h[i])
+    return i, float((x[i] - p0) @ n)
 
 
 def solve_film(boundary: Boundary, *, volume: float | None = None,
@@ -313,6 +333,8 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
     target = float([volume, mean_curvature, height][given.index(True)])
     if not np.isfinite(target):
         raise SCMCError(f"the {mode.replace('_', ' ')} must be finite")
+    if mode == "mean_curvature":
+        _flux_bound(boundary, target)
     h = edge_length if edge_length is not None else boundary.size / 40
     stage = progress.stage if progress is not None else (lambda label: nullcontext())
     timings = {}
@@ -321,8 +343,6 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
         mesh = initial_mesh(boundary, h)
     film = _Film(mesh, boundary)
     timings["mesh"] = time.perf_counter() - t0
-    if mode == "mean_curvature":
-        _flux_bound(boundary, target)
     plane = _plane_of(boundary, mesh) if mode == "height" else None
     if mode == "height" and target < 0:
         raise NoSolution(f"apex height {target:g} is negative: the apex is the highest point "
@@ -363,7 +383,7 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
                                        f"(at {q:.6g})")
             dlam_dV, dx_dV = _sensitivity(film, state)
             dq = {"volume": 1.0, "mean_curvature": 0.5 * dlam_dV,
-                  "height": float(dx_dV[_apex(state.x, *plane)[0]] @ plane[1]) if plane else 0.0}[mode]
+                  "height": float(dx_dV[_apex(state.x, *plane, dx_dV)[0]] @ plane[1]) if plane else 0.0}[mode]
             if fold_sign is not None and np.sign(dq) != fold_sign and np.sign(target - q) * fold_sign > 0 \
                     and mode != "volume":
                 raise NoSolution(f"{boundary.source}: no film with {mode.replace('_', ' ')} {target:g}: "
@@ -408,7 +428,7 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
         else:
             con = _Constraint("height", target, _apex(state.x, *plane)[0], *plane)
         for _ in range(4):
-            final, history, ok, D = newton(film, state, con, tol, max_newton)
+            final, history, ok, D = newton(film, state, con, tol, max_newton, refresh=True)
             if not ok:
                 raise FilmNotConverged(f"{boundary.source}: Newton did not reach the residual {tol:g} "
                                        f"in {max_newton} iterations (residual {history[-1]:.3g})")
