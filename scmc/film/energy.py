@@ -46,6 +46,14 @@ def area(x: np.ndarray, faces: np.ndarray) -> float:
     return 0.5 * float(np.linalg.norm(face_normals(x, faces), axis=1).sum())
 
 
+def scatter_corners(faces: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Sum per-corner vectors ``values[f, a]`` onto the vertices ``faces[f, a]`` (bincount is
+    several times faster than ``np.add.at``)."""
+    idx = faces.ravel()
+    v = values.reshape(-1, values.shape[-1])
+    return np.column_stack([np.bincount(idx, weights=v[:, k], minlength=n) for k in range(v.shape[1])])
+
+
 def _opposite_edges(p: np.ndarray) -> np.ndarray:
     """``e_a = x_prev(a) - x_next(a)`` for the three corners, shape ``(F, 3, 3)``."""
     return p[:, _PREV] - p[:, _NEXT]
@@ -57,9 +65,7 @@ def area_gradient(x: np.ndarray, faces: np.ndarray) -> np.ndarray:
     m = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     mhat = m / np.linalg.norm(m, axis=1)[:, None]
     g = 0.5 * np.cross(mhat[:, None, :], _opposite_edges(p))
-    out = np.zeros_like(x)
-    np.add.at(out, faces.ravel(), g.reshape(-1, 3))
-    return out
+    return scatter_corners(faces, g, len(x))
 
 
 def _assemble(faces: np.ndarray, blocks: np.ndarray, n: int) -> sp.csr_matrix:
@@ -95,9 +101,7 @@ def volume(x: np.ndarray, faces: np.ndarray, ref: np.ndarray) -> float:
 def volume_gradient(x: np.ndarray, faces: np.ndarray, ref: np.ndarray) -> np.ndarray:
     y = x[faces] - ref
     g = np.cross(y[:, _NEXT], y[:, _PREV]) / 6.0
-    out = np.zeros_like(x)
-    np.add.at(out, faces.ravel(), g.reshape(-1, 3))
-    return out
+    return scatter_corners(faces, g, len(x))
 
 
 def volume_hessian(x: np.ndarray, faces: np.ndarray, ref: np.ndarray) -> sp.csr_matrix:

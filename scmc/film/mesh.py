@@ -204,7 +204,7 @@ def _planar_mesh(b: Boundary, h: float, layout) -> FilmMesh:
     if holes:
         data["holes"] = np.array(holes)
     max_area = np.sqrt(3) / 4 * h * h
-    t = triangle.triangulate(data, f"pq30a{max_area:.17g}Y")
+    t = triangle.triangulate(data, f"pq30a{max_area:.20f}Y")   # no exponent: triangle reads "e" as a switch
     nb = start
     v2, faces = t["vertices"], t["triangles"].astype(np.int64)
     if len(v2) < nb or not np.allclose(v2[:nb], data["vertices"]):
@@ -304,10 +304,9 @@ def min_angle_deg(x: np.ndarray, faces: np.ndarray) -> float:
 
 def vertex_normals(x: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Unit area-weighted vertex normals (the direction of the volume gradient inside)."""
+    from .energy import scatter_corners
     m = np.cross(x[faces[:, 1]] - x[faces[:, 0]], x[faces[:, 2]] - x[faces[:, 0]])
-    out = np.zeros_like(x)
-    for a in range(3):
-        np.add.at(out, faces[:, a], m)
+    out = scatter_corners(faces, np.repeat(m[:, None, :], 3, axis=1), len(x))
     return out / np.linalg.norm(out, axis=1)[:, None]
 
 

@@ -234,12 +234,13 @@ def newton(film: _Film, state: _State, con: _Constraint, tol: float, max_iter: i
         return ga, gv, r, c
 
     ga, gv, r, c = evaluate(x, lam)
+    last = None                       # the last factorisation, reused for the sensitivity
     ctol = tol * (film.size ** 3 if con.kind == "volume" else film.size)
     for it in range(max_iter + 1):
         rho = _relative_residual(r, ga)
         history.append(rho)
         if rho <= tol and abs(c) <= ctol:
-            return _State(x, lam), history, True, D
+            return _State(x, lam), history, True, (D, last)
         if it == max_iter:
             break
         K = film.reduced_hessian(x, lam, D)
@@ -247,6 +248,7 @@ def newton(film: _Film, state: _State, con: _Constraint, tol: float, max_iter: i
             lu = spla.splu(K)
         except RuntimeError:
             break
+        last = (lu, D)
         b = D.T @ gv.ravel()
         u = lu.solve(r)
         if con.kind == "mean_curvature":
@@ -279,16 +281,20 @@ def newton(film: _Film, state: _State, con: _Constraint, tol: float, max_iter: i
         if refresh:
             D = film.directions(x)
             ga, gv, r, c = evaluate(x, lam)
-    return _State(x, lam), history, False, D
+    return _State(x, lam), history, False, (D, last)
 
 
-def _sensitivity(film: _Film, state: _State):
-    """Rates of lambda and of the normal offsets per unit volume at a converged state."""
-    D = film.directions(state.x)
+def _sensitivity(film: _Film, state: _State, factor=None):
+    """Rates of lambda and of the normal offsets per unit volume at a converged state (from
+    the last Newton factorisation when given: a predictor and step control need no more)."""
     ga, gv = film.gradients(state.x)
-    K = film.reduced_hessian(state.x, state.lam, D)
+    if factor is None:
+        D = film.directions(state.x)
+        lu = spla.splu(film.reduced_hessian(state.x, state.lam, D))
+    else:
+        lu, D = factor
     b = D.T @ gv.ravel()
-    w = spla.splu(K).solve(b)
+    w = lu.solve(b)
     bw = b @ w
     return 1.0 / bw, (D @ (w / bw)).reshape(-1, 3)
 
@@ -351,6 +357,7 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
     with stage("inflating: continuation in volume with remeshing"):
         t1 = time.perf_counter()
         V_init = film.values(mesh.x)[1]
+        factor = None
         state, hist, ok, _ = newton(film, _State(mesh.x, 0.0), _Constraint("volume", V_init),
                                     1e-8, 20, max_step=0.2 * film.size)
         if not ok:
@@ -381,7 +388,7 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
                 raise FilmNotConverged(f"{boundary.source}: continuation did not reach the "
                                        f"{mode.replace('_', ' ')} {target:g} in {max_steps} steps "
                                        f"(at {q:.6g})")
-            dlam_dV, dx_dV = _sensitivity(film, state)
+            dlam_dV, dx_dV = _sensitivity(film, state, factor)
             dq = {"volume": 1.0, "mean_curvature": 0.5 * dlam_dV,
                   "height": float(dx_dV[_apex(state.x, *plane, dx_dV)[0]] @ plane[1]) if plane else 0.0}[mode]
             if fold_sign is not None and np.sign(dq) != fold_sign and np.sign(target - q) * fold_sign > 0 \
@@ -392,13 +399,13 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
             if dq == 0:
                 raise NoSolution(f"{boundary.source}: the {mode.replace('_', ' ')} does not change "
                                  f"with the volume here")
-            dV_max = 0.08 * film.size / max(np.abs(dx_dV).max(), 1e-300) * shrink
+            dV_max = 0.12 * film.size / max(np.abs(dx_dV).max(), 1e-300) * shrink
             dV = float(np.clip((target - q) / dq, -dV_max, dV_max))
             trial_V = V + dV
             pred = _State(state.x + dx_dV * dV, state.lam + dlam_dV * dV)
             if _faces_flipped(state.x, pred.x, mesh.faces):
                 pred = _State(state.x, state.lam)
-            st, hist, ok, _ = newton(film, pred, _Constraint("volume", trial_V), 1e-7, 10,
+            st, hist, ok, (_, last) = newton(film, pred, _Constraint("volume", trial_V), 1e-7, 10,
                                      max_step=0.1 * film.size)
             flow_its += len(hist) - 1
             steps += 1
@@ -410,6 +417,7 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
                                            f"{mode.replace('_', ' ')} is out of reach")
                 continue
             shrink = min(1.0, shrink * 2)
+            factor = last if last is not None else None
             state, V = st, trial_V
             mesh.x = state.x
             flips += _remesh(film)
