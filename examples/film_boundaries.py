@@ -5,6 +5,8 @@ window.json      square window 2 x 2 m
 courtyard.json   rectangle 73 x 97 m around a drum of radius 22 m, both at z = 0
 rings.json       two coaxial rings of radius 1 m, 1 m apart (a Delaunay piece)
 half-circle.json half of the unit circle, the diameter a free edge sliding on the plane y = 0
+courtyard-quarter.json  a quarter of the courtyard between its two symmetry planes x = 0 and
+                 y = 0, on which its straight edges slide (reflected twice it is the courtyard)
 
 Run:  python examples/film_boundaries.py
 """
@@ -41,6 +43,17 @@ def half_circle(n: int) -> dict:
                     planes=[{"point": [0.0, 0.0, 0.0], "normal": [0.0, -1.0, 0.0]}])
 
 
+def courtyard_quarter(n_arc: int) -> dict:
+    a, b, r = 73.0 / 2, 97.0 / 2, 22.0
+    t = np.pi / 2 * np.arange(n_arc - 1, 0, -1) / n_arc          # the drum, from y to x axis
+    arc = np.column_stack([r * np.cos(t), r * np.sin(t), np.zeros(len(t))]).round(12).tolist()
+    pts = [[r, 0.0, 0.0], [a, 0.0, 0.0], [a, b, 0.0], [0.0, b, 0.0], [0.0, r, 0.0]] + arc
+    return document([{"points": pts, "free": [{"from": 0, "to": 1, "plane": 1},
+                                              {"from": 3, "to": 4, "plane": 0}]}],
+                    planes=[{"point": [0.0, 0.0, 0.0], "normal": [-1.0, 0.0, 0.0]},
+                            {"point": [0.0, 0.0, 0.0], "normal": [0.0, -1.0, 0.0]}])
+
+
 def main() -> None:
     HERE.mkdir(exist_ok=True)
     files = {
@@ -49,6 +62,7 @@ def main() -> None:
         "courtyard.json": document([rectangle(73.0, 97.0), circle(22.0, 96)]),
         "rings.json": document([circle(1.0, 96, -0.5), circle(1.0, 96, 0.5)]),
         "half-circle.json": half_circle(64),
+        "courtyard-quarter.json": courtyard_quarter(24),
     }
     for name, doc in files.items():
         (HERE / name).write_text(json.dumps(doc) + "\n", encoding="utf-8")

@@ -113,3 +113,28 @@ def test_free_run_off_its_plane_is_refused():
             "planes": [{"point": [0, 0, 0], "normal": [0, 1, 0]}],
             "curves": [{"points": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]],
                         "free": [{"from": 1, "to": 2, "plane": 0}]}]})
+
+
+def test_courtyard_and_its_quarter_on_the_symmetry_planes():
+    """The courtyard (rectangle 73 x 97 m around a drum of radius 22 m) at an apex height of
+    8 m is a valid mesh, and its quarter with edges sliding on the symmetry planes is the same
+    film: the same H, a quarter of the volume."""
+    import json
+    from pathlib import Path
+
+    from scmc.film.mesh import corner_angles
+
+    here = Path(__file__).resolve().parents[1] / "examples" / "boundaries"
+    whole = solve_film(boundary_from_json_dict(json.loads((here / "courtyard.json").read_text())),
+                       height=8.0, edge_length=2.5)
+    quarter = solve_film(boundary_from_json_dict(
+        json.loads((here / "courtyard-quarter.json").read_text())), height=8.0, edge_length=2.5)
+    for res in (whole, quarter):
+        assert res.residual <= 1e-10 and res.newton_iterations <= 10
+        assert abs(res.apex_height - 8.0) <= 1e-9
+        assert res.min_angle_deg >= 20.0
+        m = energy.face_normals(res.x, res.faces)
+        assert (m[:, 2] > 0).all()                     # no flipped triangle
+        assert corner_angles(res.x, res.faces).max() < np.radians(120)
+    assert abs(quarter.mean_curvature - whole.mean_curvature) <= 2e-3 * whole.mean_curvature
+    assert abs(4 * quarter.volume - whole.volume) <= 2e-3 * whole.volume

@@ -159,7 +159,8 @@ def _interior_point(q: np.ndarray) -> np.ndarray:
     t = triangle.triangulate({"vertices": q, "segments": _ring(len(q))}, "p")
     f = t["triangles"]
     p = t["vertices"][f]
-    area = np.abs(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
+    u, v = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    area = np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
     return p[np.argmax(area)].mean(axis=0)
 
 

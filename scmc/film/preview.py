@@ -53,6 +53,11 @@ def film_png(path, x: np.ndarray, faces: np.ndarray, boundary_curves, title: str
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     H, D = principal_curvatures(x, faces)
+    # colour limits from the interior: the one-sided estimate on the boundary is biased
+    he = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    edges, count = np.unique(he, axis=0, return_counts=True)
+    inner = np.ones(len(x), dtype=bool)
+    inner[edges[count == 1].ravel()] = False
     fig = plt.figure(figsize=(13, 6), dpi=110)
     light = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
     m = np.cross(x[faces[:, 1]] - x[faces[:, 0]], x[faces[:, 2]] - x[faces[:, 0]])
@@ -63,7 +68,7 @@ def film_png(path, x: np.ndarray, faces: np.ndarray, boundary_curves, title: str
                                               (D, "|k1 - k2|", "viridis"))):
         ax = fig.add_subplot(1, 2, i + 1, projection="3d")
         vals = field[faces].mean(axis=1)
-        lo, hi = np.percentile(field, [2, 98])
+        lo, hi = np.percentile(field[inner] if inner.any() else field, [1, 99])
         if hi - lo < 1e-12 * max(1.0, abs(hi)):
             lo, hi = lo - 1e-6 * max(1.0, abs(lo)), hi + 1e-6 * max(1.0, abs(hi))
         norm = colors.Normalize(lo, hi)
