@@ -100,6 +100,13 @@ def test_unsolvable_targets(tmp_path, args, code, message):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b.json"]
 
 
+def test_tube_with_a_negative_volume_has_no_solution(tmp_path):
+    path = write_boundary(tmp_path / "b.json", [circle(z=-0.5), circle(z=0.5)])
+    proc = run_cli("inflate", str(path), "--volume", "-1", "-o", str(tmp_path / "film.ply"))
+    assert proc.returncode == 2 and "encloses a positive volume" in proc.stderr, proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.json"]
+
+
 def test_unreadable_inputs(tmp_path):
     bad_dxf = tmp_path / "b.dxf"
     bad_dxf.write_text("this is not a drawing\n")

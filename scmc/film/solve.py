@@ -78,6 +78,7 @@ class FilmResult:
     timings: dict[str, float]
     units: str = "m"
     continuation: list[dict] = field(default_factory=list)
+    gradient_angle_deg: float | None = None
 
     @property
     def pressure(self) -> float:
@@ -101,6 +102,9 @@ class FilmResult:
             "residual_definition": "||D^T (grad A - lambda grad V)|| / ||grad A||, D = unit "
                                    "normal directions of the movable vertices, frozen for the "
                                    "final Newton solve; grad A over all vertices",
+            "normals": "unit area-weighted vertex normals: the direction of the volume gradient "
+                       "and of the normal part of the area gradient",
+            "area_gradient_angle_max_deg": self.gradient_angle_deg,
             "continuation": self.continuation,
             "timings_s": self.timings,
         }
@@ -349,6 +353,9 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
         mesh = initial_mesh(boundary, h)
     film = _Film(mesh, boundary)
     timings["mesh"] = time.perf_counter() - t0
+    if mode == "volume" and mesh.domain == "tube" and target <= 0:
+        raise NoSolution(f"{boundary.source}: no film with volume {target:g}: a tube between two "
+                         f"curves encloses a positive volume")
     plane = _plane_of(boundary, mesh) if mode == "height" else None
     if mode == "height" and target < 0:
         raise NoSolution(f"apex height {target:g} is negative: the apex is the highest point "
@@ -447,14 +454,23 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
     timings["newton"] = time.perf_counter() - t2
     mesh.x = final.x
     A, Vf = film.values(final.x)
+    normals = vertex_normals(final.x, mesh.faces)
+    inner = mesh.kind == FREE
+    gradient_angle = None
+    if final.lam != 0 and inner.any():
+        # how far the full area gradient (the paper's mesh Gauss map) is from the normals
+        ga = film.gradients(final.x)[0][inner] * np.sign(final.lam)
+        cos = np.einsum("ij,ij->i", ga, normals[inner]) / np.linalg.norm(ga, axis=1)
+        gradient_angle = float(np.degrees(np.arccos(np.clip(cos, -1, 1))).max())
     timings["total"] = time.perf_counter() - t0
     return FilmResult(
-        x=final.x, faces=mesh.faces.copy(), normals=vertex_normals(final.x, mesh.faces), mesh=mesh,
+        x=final.x, faces=mesh.faces.copy(), normals=normals, mesh=mesh,
         mode=mode, target=target, mean_curvature=final.lam / 2, volume=Vf, area=A,
         apex_height=_apex(final.x, *plane)[1] if plane else None,
         residual_history=history, continuation_steps=steps, flow_iterations=flow_its,
         newton_iterations=len(history) - 1, min_angle_deg=min_angle_deg(final.x, mesh.faces),
-        flips=flips, timings=timings, units=boundary.units, continuation=log)
+        flips=flips, timings=timings, units=boundary.units, continuation=log,
+        gradient_angle_deg=gradient_angle)
 
 
 def _flux_bound(boundary: Boundary, H: float) -> None:
