@@ -5,9 +5,10 @@ Prints three tables:
    iterations after the continuation and the final relative residual, for 5k-100k triangles;
 2. against a Kangaroo2-style first-order scheme on the same initial mesh: every triangle
    proposes the move -dA_T/dx_i for its corners (SoapFilm), a Volume goal proposes
-   (V_target - V) / A_total along each vertex normal, weighted by the vertex area, and every
-   vertex takes the weighted average of the moves proposed to it (a projective/Jacobi sweep,
-   as the Kangaroo2 solver does); run until the same residual as Newton or a time cap;
+   (V_target - V) / A_total along each vertex normal, weighted by the vertex area, a
+   TangentialSmooth goal keeps the triangles, and every vertex takes the weighted average of
+   the moves proposed to it (a projective/Jacobi sweep, as the Kangaroo2 solver does); run
+   until the same residual as Newton or a time cap;
 3. against Surface Evolver (Brakke 1992; Debian package ``evolver-nox``, installed here with
    apt-get if missing, skipped with the reason otherwise): pressure and wall time on the same
    boundary and volume at a similar triangle count.
@@ -66,9 +67,19 @@ def scaling(sizes):
     return out
 
 
-def kangaroo_style(edge: float, target: float, cap_s: float, weight: float = 1.0):
+def kangaroo_style(edge: float, target: float, cap_s: float, volume_weight: float = 50.0,
+                   smooth_weight: float = 6.0):
     """First-order Kangaroo2-style relaxation from the flat mesh; returns (time, sweeps,
-    residual, H, volume) when the residual reaches ``target`` or the time cap."""
+    residual, H, volume, triangles) when the residual reaches ``target`` or the time cap.
+
+    Goals, each proposing moves that every vertex averages with the goals' weights: SoapFilm
+    (per triangle, -dA_T/dx_i, weight 1), Volume ((V_target - V) / A_total along the vertex
+    normal, weight ``volume_weight`` times the vertex area over the mean vertex area; it is a
+    soft goal, so V ends slightly off target) and TangentialSmooth (toward the neighbours' mean
+    in the tangent plane, weight ``smooth_weight``: without it the triangles degenerate and the
+    scheme never settles)."""
+    import scipy.sparse as sp
+
     b = window()
     mesh = initial_mesh(b, edge)
     film = _Film(mesh, b)
@@ -76,13 +87,18 @@ def kangaroo_style(edge: float, target: float, cap_s: float, weight: float = 1.0
     f = mesh.faces
     movable = mesh.kind != FIXED
     count = np.bincount(f.ravel(), minlength=len(x)).astype(float)
+    rows = np.concatenate([f[:, 0], f[:, 1], f[:, 2], f[:, 1], f[:, 2], f[:, 0]])
+    cols = np.concatenate([f[:, 1], f[:, 2], f[:, 0], f[:, 0], f[:, 1], f[:, 2]])
+    adj = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(x), len(x)))
+    adj.data[:] = 1.0
+    deg = np.asarray(adj.sum(axis=1)).ravel()
     t0 = time.perf_counter()
     sweeps = 0
     res = np.inf
     lam = 0.0
     while True:
         ga, gv = film.gradients(x)
-        a_v = np.linalg.norm(gv, axis=1)                  # vertex area (3 |grad V| / 3)
+        a_v = np.linalg.norm(gv, axis=1)                  # vertex area (|grad V|)
         n = gv / np.maximum(a_v, 1e-300)[:, None]
         if sweeps % 50 == 0:
             # the residual Newton reports, with the best-fitting pressure
@@ -91,14 +107,15 @@ def kangaroo_style(edge: float, target: float, cap_s: float, weight: float = 1.0
             fv = np.einsum("ij,ij->i", gv[movable], nn)
             lam = float(fa @ fv / (fv @ fv))
             res = np.linalg.norm(fa - lam * fv) / np.linalg.norm(ga)
-            inflated = abs(film.values(x)[1] - VOLUME) <= 1e-2 * VOLUME    # not the flat start
-            if (res <= target and inflated) or time.perf_counter() - t0 > cap_s:
+            if (res <= target and sweeps > 0) or time.perf_counter() - t0 > cap_s:
                 break
         A_tot = energy.area(x, f)
         V = film.values(x)[1]
-        w_v = weight * 6.0 * a_v / a_v[movable].mean()    # a volume weight comparable to 6 triangles
-        move = -ga + (w_v * (VOLUME - V) / A_tot)[:, None] * n
-        step = move / (count + w_v)[:, None]
+        w_v = volume_weight * a_v / a_v[movable].mean()
+        smooth = adj @ x / deg[:, None] - x
+        smooth -= np.einsum("ij,ij->i", smooth, n)[:, None] * n
+        move = -ga + (w_v * (VOLUME - V) / A_tot)[:, None] * n + smooth_weight * smooth
+        step = move / (count + w_v + smooth_weight)[:, None]
         step[~movable] = 0.0
         x = x + step
         sweeps += 1
@@ -176,7 +193,7 @@ def run_evolver(exe: str):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[5000, 10000, 25000, 50000, 100000])
-    ap.add_argument("--k2-sizes", type=int, nargs="+", default=[5000])
+    ap.add_argument("--k2-sizes", type=int, nargs="+", default=[1000, 5000])
     ap.add_argument("--k2-cap", type=float, default=600.0, help="time cap of the first-order run (s)")
     ap.add_argument("--no-evolver", action="store_true")
     args = ap.parse_args()

@@ -156,3 +156,26 @@ def test_square_window_quality_and_symmetry():
     top = res.x[np.argmax(res.x[:, 2])]
     assert np.hypot(top[0], top[1]) <= 0.12
     assert (res.x[:, 2] >= -1e-12).all()
+
+
+def test_mean_curvature_past_the_fold_has_no_solution():
+    """On a 2 x 0.5 rectangle the flux bound allows |H| <= 2.5, but H(V) peaks near 2.17 (a
+    long window carries at most about the half cylinder's H = 2): the continuation sees the
+    fold and refuses, while H = 1.5 below it is solved."""
+    rect = [[-1, -0.25, 0], [1, -0.25, 0], [1, 0.25, 0], [-1, 0.25, 0]]
+    b = boundary_from_json_dict({"format": "scmc-boundary", "version": 1, "curves": [rect]})
+    ok = solve_film(b, mean_curvature=1.5, edge_length=0.05)
+    assert ok.residual <= 1e-10 and ok.mean_curvature == 1.5
+    with pytest.raises(NoSolution, match="peaks at about 2.1"):
+        solve_film(b, mean_curvature=2.3, edge_length=0.05)
+
+
+def test_past_the_hemisphere_the_remeshed_film_keeps_its_quality():
+    res = solve_film(circle_boundary(64), volume=3.0, edge_length=0.1)
+    # a cap beyond the hemisphere: the sphere through the unit circle with this volume
+    R = 1 / res.mean_curvature
+    h = R + np.sqrt(R * R - 1)
+    # the film stretched to ~4x its area without edge splits: a coarse (~2 %) discretisation
+    assert abs(np.pi * h * h * (3 * R - h) / 3 - 3.0) <= 0.06
+    assert res.flips > 0 and res.min_angle_deg >= 20.0
+    assert res.residual <= 1e-10
