@@ -44,7 +44,7 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     for name in args.names or list(RECIPES):
         boundary, options = RECIPES[name]
-        cmd = [sys.executable, "-m", "scmc.cli", "inflate", str(BOUNDARIES / boundary), *options,
+        cmd = [sys.executable, "-m", "fabrication.cli", "inflate", str(BOUNDARIES / boundary), *options,
                "-o", str(out / f"{name}.ply")]
         print("$", " ".join(cmd[1:]), flush=True)
         if subprocess.run(cmd).returncode:

@@ -4,20 +4,13 @@ refused in one line with the right exit code and nothing written."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
-CLI = "scmc.cli"
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "boundaries"
-
-
-def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", CLI, *args], capture_output=True, text=True,
-                          timeout=600)
 
 
 def write_boundary(path: Path, curves, **extra) -> Path:
@@ -123,7 +116,7 @@ def test_non_convergence_exits_1_and_writes_nothing(tmp_path, monkeypatch, capsy
     import functools
 
     import scmc.film
-    from scmc.cli import main
+    from fabrication.cli import main
 
     monkeypatch.setattr(scmc.film, "solve_film", functools.partial(scmc.film.solve_film, max_newton=0))
     code = main(["inflate", str(EXAMPLES / "window.json"), "--volume", "1", "--edge-length", "0.2",

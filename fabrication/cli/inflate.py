@@ -4,17 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from scmc.cli import positive_float
-
-
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if value != value or value in (float("inf"), float("-inf")):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text}")
-    return value
+from .args import number, positive_float
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,10 +20,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("boundary", metavar="BOUNDARY",
                    help="scmc-boundary JSON file, or a DXF of closed LWPOLYLINE / 3-D POLYLINE")
     mode = p.add_mutually_exclusive_group(required=True)
-    mode.add_argument("--volume", type=_number, metavar="V",
+    mode.add_argument("--volume", type=number, metavar="V",
                       help="enclosed volume between the film and the surface its boundary spans "
                            "(the boundary's plane when planar); positive bulges to +z")
-    mode.add_argument("--mean-curvature", type=_number, metavar="H", dest="mean_curvature",
+    mode.add_argument("--mean-curvature", type=number, metavar="H", dest="mean_curvature",
                       help="mean curvature H (pressure 2H at unit surface tension)")
     mode.add_argument("--height", type=positive_float, metavar="Z",
                       help="apex height above a planar boundary's plane (the volume is solved for)")

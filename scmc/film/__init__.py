@@ -22,7 +22,7 @@ def inflate_file(boundary_path: str | os.PathLike, output: str | os.PathLike, *,
                  preview: bool = True, progress: bool = True) -> FilmResult:
     """Read ``boundary_path`` (JSON or DXF), solve, write ``output`` (.ply/.obj) with the
     ``.json`` figures and ``.png`` picture beside it; nothing is written if anything fails."""
-    from ..io import output_path
+    from ..staging import output_path
     from ..progress import Progress
     from .io import film_outputs, mesh_kind, write_film
 

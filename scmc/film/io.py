@@ -60,7 +60,7 @@ def film_outputs(output: str | os.PathLike) -> tuple[Path, Path, Path]:
 def write_film(result, output: str | os.PathLike, boundary_curves, preview: bool = True) -> list[Path]:
     """Write the mesh, its figures and (optionally) the picture together: all are staged to
     temporary files and renamed into place only when every one is written."""
-    from ..io import staged_outputs
+    from ..staging import staged_outputs
     from .preview import film_png
 
     kind = mesh_kind(output)
