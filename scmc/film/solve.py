@@ -79,10 +79,18 @@ class FilmResult:
     units: str = "m"
     continuation: list[dict] = field(default_factory=list)
     gradient_angle_deg: float | None = None
+    edge_length: float = 0.0
 
     @property
     def pressure(self) -> float:
         return 2.0 * self.mean_curvature
+
+    @property
+    def mean_edge_length(self) -> float:
+        """Mean edge length of the film (inflation stretches it beyond the requested one)."""
+        e = np.concatenate([self.faces[:, [0, 1]], self.faces[:, [1, 2]], self.faces[:, [2, 0]]])
+        e = np.unique(np.sort(e, axis=1), axis=0)
+        return float(np.linalg.norm(self.x[e[:, 0]] - self.x[e[:, 1]], axis=1).mean())
 
     @property
     def residual(self) -> float:
@@ -96,6 +104,8 @@ class FilmResult:
             "volume": self.volume, "area": self.area, "apex_height": self.apex_height,
             "vertices": int(len(self.x)), "triangles": int(len(self.faces)),
             "min_angle_deg": self.min_angle_deg, "edge_flips": self.flips,
+            "edge_length_requested": self.edge_length,
+            "edge_length_mean": self.mean_edge_length,
             "continuation_steps": self.continuation_steps,
             "flow_iterations": self.flow_iterations, "newton_iterations": self.newton_iterations,
             "residual": self.residual, "residual_history": self.residual_history,
@@ -470,7 +480,7 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
         residual_history=history, continuation_steps=steps, flow_iterations=flow_its,
         newton_iterations=len(history) - 1, min_angle_deg=min_angle_deg(final.x, mesh.faces),
         flips=flips, timings=timings, units=boundary.units, continuation=log,
-        gradient_angle_deg=gradient_angle)
+        gradient_angle_deg=gradient_angle, edge_length=h)
 
 
 def _flux_bound(boundary: Boundary, H: float) -> None:
