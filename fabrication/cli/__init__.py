@@ -17,11 +17,11 @@ from scmc import __version__
 from scmc.errors import SCMCError
 from scmc.interrupts import Interrupted, handle_termination, last_signal, restore_handlers
 
-from . import check, export, generate, nest
+from . import check, export, generate, inflate, nest
 from .args import Parser
 
 # Sub-commands in the order ``--help`` lists them.
-COMMANDS = (generate, check, export, nest)
+COMMANDS = (generate, check, export, nest, inflate)
 
 
 def build_parser() -> argparse.ArgumentParser:
