@@ -1,0 +1,8 @@
+"""From a triangulated CMC to its isothermic curvature-line net and S-CMC mesh.
+
+Steps 1–3 of Tellier, Hauswirth, Douthe, Baverel (AAG 2018) for surfaces without equations:
+:mod:`.surface` (reading, validation), :mod:`.curvature` (normals, H, the discrete Hopf field),
+:mod:`.umbilics` (zeros of the Hopf field and their order), :mod:`.isothermic` (the chart
+w = ∫√Q dz), :mod:`.quadnet` (the integer grid of step ε on the input) and :mod:`.pipeline`
+(the S-CMC core on that net).
+"""

@@ -1,0 +1,202 @@
+"""From a triangulated CMC to its S-CMC mesh (Tellier et al., AAG 2018, Steps 1–3).
+
+Curvature and the CMC test → isothermic chart w → integer grid of step ε → the core: Gauss map
+at the net's nodes from the mesh normals, boundary angles, t² = 1 + ε² (w is normalised by the
+Hopf constant), ODCP, layout, M+; then M+ is placed on the input by the best similarity and
+scaled back to the input's units.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..errors import SCMCError
+from ..io import SCMCMesh
+from ..odcp import ODCPOptions
+from ..pipeline import SCMCSolution, checked_output, solve_net, write_mesh_outputs
+from ..progress import Progress
+from ..surfaces.net import CurvatureNet
+from .curvature import CMCReport, Curvature, cmc_report, curvature
+from .distance import distance_to_surface
+from .isothermic import IsothermicChart, isothermic_chart, round_sides
+from .quadnet import GridNet, grid_net
+from .surface import TriSurface, read_surface
+from .umbilics import Umbilic, find_umbilics
+
+DEFAULT_MAX_H_SPREAD = 0.05    # relative; a film from a CMC solver is far below, a random
+                               # doubly curved shape far above
+UMBILIC_LEVEL = 0.02           # |κ1 − κ2|/2 below this fraction of H almost everywhere: a sphere
+MAX_NET_CELLS = 250_000
+
+
+@dataclass
+class MeshNetSolution:
+    """Every stage's result, for scripts, previews and tests."""
+
+    surface: TriSurface
+    curvature: Curvature
+    cmc: CMCReport
+    umbilics: list[Umbilic]
+    chart: IsothermicChart
+    grid: GridNet
+    net: CurvatureNet
+    solution: SCMCSolution
+    mesh: SCMCMesh                  # placed on the input, in its units
+    distance: np.ndarray            # per-vertex distance of mesh to the input surface
+    similarity: dict[str, Any] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def similarity_fit(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(s, rotation, translation) minimising Σ |s·rot·src + tr − dst|² (Umeyama 1991)."""
+    mu_s, mu_d = src.mean(0), dst.mean(0)
+    a, b = src - mu_s, dst - mu_d
+    U, S, Vt = np.linalg.svd(b.T @ a)
+    d = np.sign(np.linalg.det(U @ Vt))
+    D = np.diag([1.0, 1.0, d])
+    rot = U @ D @ Vt
+    s = float(np.trace(np.diag(S) @ D) / np.sum(a * a))
+    return s, rot, mu_d - s * rot @ mu_s
+
+
+def place_mesh(mesh: SCMCMesh, s: float, rot: np.ndarray, tr: np.ndarray, units: str) -> SCMCMesh:
+    """The similarity X ↦ s·rot·X + tr applied to an S-CMC mesh: G rotates, ρ and the scale
+    (1/H) grow by s; every invariant is kept."""
+    return SCMCMesh(vertices=mesh.vertices @ rot.T * s + tr, faces=mesh.faces, edges=mesh.edges,
+                    family=mesh.family, gauss=mesh.gauss @ rot.T,
+                    sphere_radius=mesh.sphere_radius * s, curvature_sign=mesh.curvature_sign,
+                    t=mesh.t, scale=mesh.scale * s, units=units, meta=mesh.meta)
+
+
+def choose_step(surf: TriSurface, chart: IsothermicChart, cells: int | None = None,
+                edge_length: float | None = None, step: float | None = None) -> float:
+    """ε from exactly one of: the step in w (t² = 1 + ε²), a number of cells (ε² = chart
+    area / N) or an edge length L in the input's units (N = surface area / L²)."""
+    given = [x is not None for x in (cells, edge_length, step)]
+    if sum(given) != 1:
+        raise SCMCError("give exactly one of cells, edge length or step")
+    w = chart.w[surf.faces]
+    area_w = float(0.5 * np.sum((w[:, 1, 0] - w[:, 0, 0]) * (w[:, 2, 1] - w[:, 0, 1])
+                                - (w[:, 1, 1] - w[:, 0, 1]) * (w[:, 2, 0] - w[:, 0, 0])))
+    if step is not None:
+        if not (np.isfinite(step) and step > 0):
+            raise SCMCError(f"step must be a positive number, got {step}")
+        return float(step)
+    if cells is not None:
+        if cells < 1:
+            raise SCMCError(f"cells must be positive, got {cells}")
+        return float(np.sqrt(area_w / cells))
+    if not (np.isfinite(edge_length) and edge_length > 0):
+        raise SCMCError(f"edge length must be a positive number, got {edge_length}")
+    n = float(np.sum(surf.face_areas)) / edge_length ** 2
+    return float(np.sqrt(area_w / max(n, 1e-300)))
+
+
+def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float | None = None,
+                  step: float | None = None, t: float | None = None,
+                  max_h_spread: float = DEFAULT_MAX_H_SPREAD, units: str | None = None,
+                  options: ODCPOptions = ODCPOptions(),
+                  progress: Progress | None = None) -> MeshNetSolution:
+    """The S-CMC mesh M+ of a triangulated CMC, placed on it, in its units."""
+    progress = progress or Progress(5, enabled=False)
+    timings: dict[str, float] = {}
+    start = time.perf_counter()
+
+    def stage(key: str, label: str, fn, *args, **kw):
+        t0 = time.perf_counter()
+        with progress.stage(label):
+            out = fn(*args, **kw)
+        timings[key] = time.perf_counter() - t0
+        return out
+
+    curv = stage("curvature_s", f"curvature of {surf.n_faces} triangles", curvature, surf)
+    cmc = cmc_report(surf, curv)
+    src = surf.source
+    if not (cmc.spread <= max_h_spread):
+        raise SCMCError(f"{src}: not a CMC: H varies by {100 * cmc.spread:.3g} % of its mean "
+                        f"{cmc.H_mean:.6g} (worst at vertex {cmc.worst_vertex}); allowed "
+                        f"{100 * max_h_spread:.3g} % (--max-h-spread)")
+    H = cmc.H_mean
+    level = np.abs(curv.hopf) / H
+    if np.quantile(level, 0.9) < UMBILIC_LEVEL:
+        raise SCMCError(f"{src}: the surface is totally umbilic (a piece of a sphere: "
+                        f"|κ1 − κ2|/2H < {UMBILIC_LEVEL:g} on 90 % of it): it has no curvature lines")
+    K = curv.H_face ** 2 - np.abs(curv.hopf) ** 2
+    if np.min(K) < -UMBILIC_LEVEL * H ** 2:
+        f = int(np.argmin(K))
+        raise SCMCError(f"{src}: the surface is anticlastic near triangle {f} (K < 0); "
+                        "M+ needs K > 0 and folds are not supported yet")
+    umb = stage("umbilics_s", "umbilics", find_umbilics, surf, curv)
+    chart = stage("chart_s", "isothermic coordinates", isothermic_chart, surf, curv, H)
+    if chart.flipped_faces:
+        raise SCMCError(f"{src}: the isothermic chart folds over ({chart.flipped_faces} triangles "
+                        "reversed); the curvature estimate is too noisy for this mesh")
+    eps = choose_step(surf, chart, cells, edge_length, step)
+    chart = stage("round_s", f"grid of step {eps:.6g}", round_sides, surf, chart, eps)
+    grid = grid_net(surf, chart)
+    if grid.mesh.n_faces > MAX_NET_CELLS:
+        raise SCMCError(f"the net would have {grid.mesh.n_faces} cells (at most {MAX_NET_CELLS})")
+    points = grid.interpolate(surf, surf.vertices) * H
+    normals = grid.interpolate(surf, curv.normals)
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    net = CurvatureNet(mesh=grid.mesh, points=points, normals=normals, step=eps, hopf=1.0,
+                       params={"surface": "mesh", "source": os.path.basename(src),
+                               "triangles": surf.n_faces, "step": eps,
+                               "cells": grid.mesh.n_faces})
+    sol = solve_net(net, scale=1.0, units=units or surf.units or "m", t=t, options=options,
+                    progress=progress)
+    s, rot, tr = similarity_fit(sol.mesh.vertices, points / H)
+    mesh = place_mesh(sol.mesh, s, rot, tr, units or surf.units or "m")
+    dist, _ = distance_to_surface(surf, mesh.vertices)
+    span = surf.span
+    timings["total_s"] = time.perf_counter() - start
+    sim = {"scale": s, "scale_over_input": s * H, "rotation_angle_deg":
+           float(np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1, 1))))}
+    mesh.meta.update({
+        "software": f"scmc-fab {__version__}",
+        "source": net.params,
+        "input": {"triangles": surf.n_faces, "vertices": surf.n_vertices, "H": H,
+                  "H_spread": cmc.spread, "H_spread_rms": cmc.spread_rms,
+                  "reoriented": bool(curv.flipped or surf.info.get("reoriented_faces"))},
+        "net": {"step": eps, "cells": grid.mesh.n_faces, "vertices": grid.mesh.n_vertices,
+                "rows": grid.info["rows"], "columns": grid.info["columns"],
+                "cut_cells": grid.info["cut_cells"],
+                "uncovered_fraction": grid.info["uncovered_fraction"],
+                "curvature_line_sides": len(chart.sides),
+                "chart_residual_rms": chart.residual_rms,
+                "umbilics": [u.as_dict() for u in umb]},
+        "placement": sim,
+        "distance_to_input": {"max": float(dist.max()), "rms": float(np.sqrt(np.mean(dist ** 2))),
+                              "max_over_span": float(dist.max() / span), "span": span},
+        "timings_s": {**timings, **sol.timings},
+    })
+    return MeshNetSolution(surface=surf, curvature=curv, cmc=cmc, umbilics=umb, chart=chart,
+                           grid=grid, net=net, solution=sol, mesh=mesh, distance=dist,
+                           similarity=sim, timings=timings)
+
+
+def generate_mesh_file(surface: str | os.PathLike, output: str | os.PathLike,
+                       cells: int | None = None, edge_length: float | None = None,
+                       step: float | None = None, t: float | None = None,
+                       max_h_spread: float = DEFAULT_MAX_H_SPREAD, units: str | None = None,
+                       preview: bool = True, progress: bool = True) -> MeshNetSolution:
+    """:func:`generate_mesh` on a surface file, then the scmc-mesh file and its PNG."""
+    out = checked_output(output)
+    prog = Progress(8 if preview else 7, enabled=progress)
+    with prog.stage(f"read {surface}"):
+        surf = read_surface(surface, units)
+    res = generate_mesh(surf, cells, edge_length, step, t, max_h_spread, units, progress=prog)
+    writer = None
+    if preview:
+        from .preview import write_mesh_net_preview
+
+        def writer(path):
+            write_mesh_net_preview(res, path)
+    write_mesh_outputs(res.mesh, out, prog, writer)
+    return res

@@ -1,0 +1,284 @@
+"""A triangulated input surface: reading, validation and the discrete operators on it.
+
+The input of the mesh route (Tellier et al., AAG 2018, Sec. 3: "triangulated inputs", e.g. a
+Kangaroo2 soap film) is any oriented manifold triangle mesh. :func:`read_surface` accepts PLY,
+OBJ, STL and OFF through trimesh, merges coincident vertices (STL stores none shared) and
+:func:`validate_surface` refuses, with one line naming the place, what the later stages cannot
+use: no faces, non-finite coordinates, degenerate triangles, non-manifold edges or vertices, a
+non-orientable or disconnected mesh. An orientable mesh with inconsistently ordered faces is
+re-oriented (breadth-first over the faces), not refused.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import SCMCError
+
+SUFFIXES = (".ply", ".obj", ".stl", ".off")
+
+
+@dataclass
+class TriSurface:
+    """Vertices (V, 3) and CCW triangles (F, 3) of an oriented manifold mesh."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    units: str | None = None
+    source: str = ""
+    info: dict = field(default_factory=dict)
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.vertices)
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.faces)
+
+    @cached_property
+    def edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unique undirected edges (E, 2) and, per half-edge (3F,), its edge index.
+
+        Half-edge ``3 f + k`` runs from ``faces[f, k]`` to ``faces[f, k + 1]``."""
+        a = self.faces.ravel()
+        b = np.roll(self.faces, -1, axis=1).ravel()
+        key = np.minimum(a, b) * self.n_vertices + np.maximum(a, b)
+        uniq, inv = np.unique(key, return_inverse=True)
+        return np.stack([uniq // self.n_vertices, uniq % self.n_vertices], axis=1), inv
+
+    @cached_property
+    def edge_faces(self) -> np.ndarray:
+        """(E, 2) the faces on each side of an edge, -1 on the boundary."""
+        e, he_edge = self.edges
+        out = np.full((len(e), 2), -1, np.int64)
+        h = np.arange(3 * self.n_faces)
+        order = np.argsort(he_edge, kind="stable")
+        first = np.ones(len(h), bool)
+        first[1:] = he_edge[order][1:] != he_edge[order][:-1]
+        out[he_edge[order][first], 0] = order[first] // 3
+        out[he_edge[order][~first], 1] = order[~first] // 3
+        return out
+
+    @cached_property
+    def boundary_edges(self) -> np.ndarray:
+        """Directed boundary half-edges (B, 2), in the direction of their face."""
+        _, he_edge = self.edges
+        count = np.bincount(he_edge)
+        h = np.nonzero(count[he_edge] == 1)[0]
+        a = self.faces.ravel()[h]
+        b = np.roll(self.faces, -1, axis=1).ravel()[h]
+        return np.stack([a, b], axis=1)
+
+    @cached_property
+    def boundary_loops(self) -> list[np.ndarray]:
+        """Vertex loops of the boundary, each following its faces' orientation."""
+        be = self.boundary_edges
+        nxt = dict(zip(be[:, 0].tolist(), be[:, 1].tolist()))
+        seen: set[int] = set()
+        loops = []
+        for start in be[:, 0].tolist():
+            if start in seen:
+                continue
+            loop, v = [], start
+            while v not in seen:
+                seen.add(v)
+                loop.append(v)
+                v = nxt[v]
+            loops.append(np.array(loop, np.int64))
+        return loops
+
+    @cached_property
+    def is_boundary_vertex(self) -> np.ndarray:
+        out = np.zeros(self.n_vertices, bool)
+        out[self.boundary_edges.ravel()] = True
+        return out
+
+    @cached_property
+    def face_normals_unnormalised(self) -> np.ndarray:
+        """(F, 3) twice the area times the unit normal of each triangle."""
+        X, f = self.vertices, self.faces
+        return np.cross(X[f[:, 1]] - X[f[:, 0]], X[f[:, 2]] - X[f[:, 0]])
+
+    @cached_property
+    def face_areas(self) -> np.ndarray:
+        return 0.5 * np.linalg.norm(self.face_normals_unnormalised, axis=1)
+
+    @cached_property
+    def face_normals(self) -> np.ndarray:
+        return self.face_normals_unnormalised / (2.0 * self.face_areas[:, None])
+
+    @cached_property
+    def area_normals(self) -> np.ndarray:
+        """(V, 3) unit area gradients of the vertex stars' volume: the paper's mesh normal
+        (Sec. 3, the area-weighted sum of the incident face normals)."""
+        n = np.zeros((self.n_vertices, 3))
+        for k in range(3):
+            np.add.at(n, self.faces[:, k], self.face_normals_unnormalised)
+        return n / np.linalg.norm(n, axis=1)[:, None]
+
+    @cached_property
+    def adjacency(self) -> sp.csr_matrix:
+        """(V, V) vertex adjacency (symmetric, no diagonal)."""
+        e, _ = self.edges
+        V = self.n_vertices
+        A = sp.coo_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])),
+                          shape=(V, V))
+        return A.tocsr()
+
+    @property
+    def span(self) -> float:
+        return float(np.ptp(self.vertices, axis=0).max())
+
+    def gradient_operator(self) -> sp.csr_matrix:
+        """(3F, V) per-face gradient of a piecewise-linear function, rows (f, xyz) flattened.
+
+        ∇φ on face f = Σ_i φ_i (N × e_i)/(2A), e_i the edge opposite corner i (CCW)."""
+        X, f = self.vertices, self.faces
+        N = self.face_normals
+        twoA = 2.0 * self.face_areas
+        rows, cols, vals = [], [], []
+        for i in range(3):
+            e = X[f[:, (i + 2) % 3]] - X[f[:, (i + 1) % 3]]
+            g = np.cross(N, e) / twoA[:, None]
+            for c in range(3):
+                rows.append(3 * np.arange(len(f)) + c)
+                cols.append(f[:, i])
+                vals.append(g[:, c])
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(3 * len(f), self.n_vertices))
+
+
+def read_surface(path: str | os.PathLike, units: str | None = None) -> TriSurface:
+    """Read a triangle mesh (PLY, OBJ, STL, OFF) and validate it (:func:`validate_surface`)."""
+    p = Path(path)
+    if p.suffix.lower() not in SUFFIXES:
+        raise SCMCError(f"{p}: unsupported surface format {p.suffix or '(none)'}; "
+                        f"use one of {', '.join(s[1:].upper() for s in SUFFIXES)}")
+    if not p.is_file():
+        raise SCMCError(f"{p}: no such file")
+    import trimesh
+
+    try:
+        loaded = trimesh.load(str(p), force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types on malformed files
+        raise SCMCError(f"{p}: cannot read the surface ({type(exc).__name__}: {exc})") from None
+    X = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), float).reshape(-1, 3)
+    F = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), np.int64).reshape(-1, 3)
+    file_units = getattr(loaded, "units", None)
+    surf = surface_from_arrays(X, F, units=units or file_units, source=str(p))
+    return surf
+
+
+def surface_from_arrays(vertices: np.ndarray, faces: np.ndarray, units: str | None = None,
+                        source: str = "surface") -> TriSurface:
+    """Merge coincident vertices, validate, orient consistently; the one place arrays enter."""
+    X = np.asarray(vertices, float)
+    F = np.asarray(faces)
+    if F.ndim != 2 or F.shape[1] != 3 or len(F) == 0:
+        raise SCMCError(f"{source}: the mesh has no triangles")
+    if X.ndim != 2 or X.shape[1] != 3:
+        raise SCMCError(f"{source}: vertices must be (V, 3)")
+    F = F.astype(np.int64)
+    if F.min() < 0 or F.max() >= len(X):
+        raise SCMCError(f"{source}: a face refers to a vertex outside 0..{len(X) - 1}")
+    bad = ~np.isfinite(X).all(axis=1)
+    used = np.zeros(len(X), bool)
+    used[F.ravel()] = True
+    if np.any(bad & used):
+        raise SCMCError(f"{source}: vertex {int(np.argmax(bad & used))} has a non-finite coordinate")
+    # merge exact duplicates, drop unused vertices
+    keep = np.nonzero(used)[0]
+    uniq, inv = np.unique(X[keep], axis=0, return_inverse=True)
+    remap = np.full(len(X), -1, np.int64)
+    remap[keep] = inv.ravel()
+    F = remap[F]
+    surf = TriSurface(uniq, F, units=units, source=source)
+    validate_surface(surf)
+    return surf
+
+
+def validate_surface(surf: TriSurface) -> None:
+    """Refuse what the net construction cannot use; re-orient an orientable mesh in place."""
+    src, F = surf.source, surf.faces
+    if np.any(F == np.roll(F, 1, axis=1)):
+        f = int(np.argmax(np.any(F == np.roll(F, 1, axis=1), axis=1)))
+        raise SCMCError(f"{src}: triangle {f} repeats a vertex")
+    area = surf.face_areas
+    tiny = area <= 1e-14 * max(surf.span, 1e-300) ** 2
+    if np.any(tiny):
+        raise SCMCError(f"{src}: triangle {int(np.argmax(tiny))} has zero area")
+    _, he_edge = surf.edges
+    count = np.bincount(he_edge)
+    if count.max() > 2:
+        e = surf.edges[0][int(np.argmax(count))]
+        raise SCMCError(f"{src}: non-manifold edge {e[0]}-{e[1]} shared by {count.max()} triangles")
+    _orient(surf)
+    _check_vertex_fans(surf)
+    n_comp = sp.csgraph.connected_components(surf.adjacency, directed=False)[0]
+    if n_comp > 1:
+        raise SCMCError(f"{src}: the mesh has {n_comp} separate pieces; give one connected surface")
+
+
+def _orient(surf: TriSurface) -> None:
+    """Make the faces consistently oriented, or refuse a non-orientable mesh (a Möbius band)."""
+    F = surf.faces
+    inner = np.nonzero(surf.edge_faces[:, 1] >= 0)[0]
+    if len(inner) == 0:
+        return
+    _, he_edge = surf.edges
+    # the two half-edges of every inner edge; equal directions mean the faces disagree
+    order = np.argsort(he_edge, kind="stable")
+    start = np.searchsorted(he_edge[order], inner)
+    h0, h1 = order[start], order[start + 1]
+    a = F.ravel()
+    same = a[h0] == a[h1]
+    f_of, g_of = (h0 // 3).tolist(), (h1 // 3).tolist()
+    nbrs: list[list[tuple[int, bool]]] = [[] for _ in range(len(F))]
+    for f, g, s in zip(f_of, g_of, same.tolist()):
+        nbrs[f].append((g, s))
+        nbrs[g].append((f, s))
+    flip = np.full(len(F), -1, np.int8)
+    for root in range(len(F)):
+        if flip[root] >= 0:
+            continue
+        flip[root] = 0
+        queue = deque([root])
+        while queue:
+            f = queue.popleft()
+            for g, same in nbrs[f]:
+                want = flip[f] ^ int(same)
+                if flip[g] < 0:
+                    flip[g] = want
+                    queue.append(g)
+                elif flip[g] != want:
+                    raise SCMCError(f"{surf.source}: the mesh is not orientable "
+                                    f"(triangles {f} and {g} cannot agree)")
+    if flip.any():
+        F[flip == 1] = F[flip == 1][:, ::-1]
+        surf.info["reoriented_faces"] = int(flip.sum())
+        for key in ("edges", "edge_faces", "boundary_edges", "boundary_loops",
+                    "is_boundary_vertex", "face_normals_unnormalised", "face_normals",
+                    "area_normals"):
+            surf.__dict__.pop(key, None)
+
+
+def _check_vertex_fans(surf: TriSurface) -> None:
+    """Every vertex star must be one fan (a disk or a half-disk): faces = edges − boundary."""
+    V = surf.n_vertices
+    e, _ = surf.edges
+    n_faces = np.bincount(surf.faces.ravel(), minlength=V)
+    n_edges = np.bincount(e.ravel(), minlength=V)
+    n_bd = np.bincount(surf.boundary_edges.ravel(), minlength=V)
+    # one fan: interior  F = E, boundary  F = E − 1 with exactly two boundary edges
+    ok = np.where(n_bd == 0, n_faces == n_edges, (n_bd == 2) & (n_faces == n_edges - 1))
+    if not ok.all():
+        v = int(np.argmin(ok))
+        raise SCMCError(f"{surf.source}: non-manifold vertex {v} (its triangles form several fans)")
