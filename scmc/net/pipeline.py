@@ -139,6 +139,10 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
                         "reversed); the curvature estimate is too noisy for this mesh")
     eps = choose_step(surf, chart, cells, edge_length, step)
     chart = stage("round_s", f"grid of step {eps:.6g}", round_sides, surf, chart, eps)
+    if chart.flipped_faces:
+        raise SCMCError(f"no grid cell of step {eps:.4g} fits between the curvature-line sides "
+                        "(rounding them to whole steps folds the chart); choose a smaller step "
+                        "or more cells")
     grid = grid_net(surf, chart)
     if grid.mesh.n_faces > MAX_NET_CELLS:
         raise SCMCError(f"the net would have {grid.mesh.n_faces} cells (at most {MAX_NET_CELLS})")

@@ -1,0 +1,268 @@
+"""The mesh route on triangulated surfaces whose curvature lines and umbilics are known."""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from scmc.checks import check_mesh
+from scmc.errors import SCMCError
+from scmc.net.curvature import cmc_report, curvature
+from scmc.net.isothermic import isothermic_chart
+from scmc.net.pipeline import generate_mesh
+from scmc.net.samples import jittered_rectangle, unduloid_triangulation
+from scmc.net.surface import surface_from_arrays
+from scmc.net.umbilics import find_umbilics, line_field_index
+from scmc.pipeline import solve_net
+from scmc.surfaces.unduloid import Unduloid, unduloid_patch
+
+NECK, CELLS, STEP = 0.3, 16, 0.08          # the analytic net: 16 x 16 cells of step 0.08
+HALF = CELLS * STEP / 2
+
+
+@pytest.fixture(scope="module")
+def bulge():
+    """~25k irregular triangles of the bulge patch |u|, |v| ≤ 0.64 (sides: curvature lines)."""
+    X, T, P = unduloid_triangulation(NECK, (-HALF, HALF), (-HALF, HALF), 25_000, seed=3)
+    surf = surface_from_arrays(X, T, source="bulge")
+    _, i = cKDTree(X).query(surf.vertices)
+    return surf, P[i]
+
+
+@pytest.fixture(scope="module")
+def bulge_scmc(bulge):
+    surf, _ = bulge
+    q = Unduloid(NECK).hopf
+    return generate_mesh(surf, step=np.sqrt(q) * STEP)
+
+
+def test_mesh_curvature_against_the_unduloid(bulge):
+    surf, uv = bulge
+    assert 24_000 < surf.n_faces < 26_000
+    curv = curvature(surf)
+    und = Unduloid(NECK)
+    n = und.normal(uv[:, 0], uv[:, 1])
+    assert np.max(np.linalg.norm(curv.normals - n, axis=1)) < 1e-4   # boundary included
+    rep = cmc_report(surf, curv)
+    assert rep.H_mean == pytest.approx(1.0, abs=1e-3)
+    assert rep.spread < 5e-3
+    kp, km = und.principal_curvatures(uv[surf.faces].mean(axis=1)[:, 0])
+    assert np.max(np.abs(np.abs(curv.hopf) - (kp - km) / 2)) < 1e-2
+
+
+def test_isothermic_chart_is_the_conformal_curvature_line_chart(bulge):
+    """w = ±√q (v, u) + c: the analytic coordinates up to scale (fixed by the Hopf constant),
+    order and translation."""
+    surf, uv = bulge
+    curv = curvature(surf)
+    chart = isothermic_chart(surf, curv, cmc_report(surf, curv).H_mean)
+    assert chart.flipped_faces == 0
+    assert len(chart.sides) == 4
+    q = Unduloid(NECK).hopf
+    A = np.column_stack([uv, np.ones(len(uv))])
+    for k, analytic in ((0, 1), (1, 0)):                 # u follows the angle v, v the axis u
+        coef, *_ = np.linalg.lstsq(A, chart.w[:, k], rcond=None)
+        assert abs(coef[analytic]) == pytest.approx(np.sqrt(q), rel=1e-3)
+        assert abs(coef[1 - analytic]) < 1e-5
+        assert np.max(np.abs(A @ coef - chart.w[:, k])) < 1e-4 * np.ptp(chart.w[:, k])
+
+
+def test_bulge_patch_acceptance(bulge_scmc):
+    """The S-CMC from the triangulation: checked at 1e-9, within 1e-3 of the span from the
+    smooth unduloid, the analytic net's combinatorics and t for the same step."""
+    res = bulge_scmc
+    ref = solve_net(unduloid_patch(NECK, (CELLS, CELLS), STEP))
+    mesh = res.mesh
+    report = check_mesh(mesh, tol=1e-9)
+    assert report.ok, report.summary()
+    info = res.grid.info
+    assert abs(info["rows"] - CELLS) <= 1 and abs(info["columns"] - CELLS) <= 1
+    assert info["cut_cells"] == 0                    # curvature-line sides: whole cells
+    assert abs(mesh.n_faces - ref.mesh.n_faces) <= 2 * CELLS + 1
+    assert mesh.t == pytest.approx(ref.mesh.t, abs=1e-9)
+    valence = np.bincount(mesh.edges.ravel())
+    assert valence.max() == 4
+    d, _ = Unduloid(NECK).closest(mesh.vertices / mesh.scale)
+    span = float(np.ptp(ref.net.points, axis=0).max())
+    assert d.max() / span < 1e-3
+    assert mesh.meta["distance_to_input"]["max_over_span"] < 1e-3
+    assert mesh.scale == pytest.approx(1.0, abs=2e-3)          # H = 1 input, placed at H ≈ 1
+    assert res.umbilics == []
+
+
+def test_mesh_route_is_scale_and_orientation_free(bulge):
+    """The same surface ×3 with reversed triangles: the same net, M scaled by 3."""
+    surf, _ = bulge
+    big = surface_from_arrays(3.0 * surf.vertices, surf.faces[:, ::-1].copy())
+    q = Unduloid(NECK).hopf
+    a = generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()), step=np.sqrt(q) * STEP)
+    b = generate_mesh(big, step=np.sqrt(q) * STEP)
+    assert b.mesh.n_faces == a.mesh.n_faces
+    assert b.mesh.t == pytest.approx(a.mesh.t, abs=1e-12)
+    assert b.mesh.scale == pytest.approx(3 * a.mesh.scale, rel=1e-6)
+    assert check_mesh(b.mesh).ok
+
+
+def test_cells_and_edge_length_choose_the_step(bulge):
+    surf, _ = bulge
+    res = generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()), cells=100)
+    assert res.grid.info["rows"] == 10 and res.grid.info["columns"] == 10
+    L = np.sqrt(np.sum(surf.face_areas) / 64)
+    res = generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()), edge_length=L)
+    assert res.grid.info["rows"] == 8 and res.grid.info["columns"] == 8
+
+
+# --------------------------------------------------------------------------- umbilics
+def _graph(n: int, z0: complex, points: np.ndarray, tri: np.ndarray, amp: float = 0.3):
+    """z = amp·Re((x + iy − z0)^n): an umbilic of order n − 2 at z0 (its Hessian vanishes,
+    q = −amp·conj(n(n−1)(z − z0)^{n−2}) to first order)."""
+    z = points[:, 0] + 1j * points[:, 1]
+    X = np.column_stack([points, amp * np.real((z - z0) ** n)])
+    return surface_from_arrays(X, tri)
+
+
+@pytest.mark.parametrize("n", [3, 4, 5])
+def test_umbilic_order_and_sub_triangle_position(n):
+    P, T = jittered_rectangle((-1, -1), (1, 1), 8000, seed=n)
+    z0 = 0.0123 - 0.0071j                     # not on a vertex
+    surf = _graph(n, z0, P, T)
+    h = np.sqrt(np.mean(surf.face_areas) * 2)
+    umb = find_umbilics(surf, curvature(surf))
+    assert len(umb) == 1
+    assert umb[0].order == n - 2 and umb[0].valence == 2 * n
+    err = abs(complex(*umb[0].position[:2]) - z0)
+    assert err < 0.1 * h                      # well inside one triangle
+    assert umb[0].face in _faces_near(surf, z0, h)
+
+
+def _faces_near(surf, z0, h):
+    c = surf.vertices[surf.faces].mean(axis=1)
+    return set(np.nonzero(np.abs(c[:, 0] + 1j * c[:, 1] - z0) < 2 * h)[0].tolist())
+
+
+def _symmetric_disk(n: int, rings: int = 30, seed: int = 0):
+    """Points of a disk with exact n-fold rotational symmetry about 0, Delaunay-triangulated."""
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(seed)
+    pts = [np.zeros((1, 2))]
+    for k in range(1, rings + 1):
+        r = k / rings
+        m = max(1, int(round(2 * np.pi * k / n)))
+        ang = (np.arange(m) + rng.uniform(-0.3, 0.3, m) * (k < rings)) * (2 * np.pi / n) / m
+        rr = r + rng.uniform(-0.3, 0.3, m) / rings * (k < rings)
+        sector = np.column_stack([rr * np.cos(ang), rr * np.sin(ang)])
+        for j in range(n):
+            c, s = np.cos(2 * np.pi * j / n), np.sin(2 * np.pi * j / n)
+            pts.append(sector @ np.array([[c, s], [-s, c]]))
+    P = np.concatenate(pts)
+    tri = Delaunay(P).simplices
+    a, b, c = P[tri[:, 0]], P[tri[:, 1]], P[tri[:, 2]]
+    cross = (b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]
+    return P, np.where((cross < 0)[:, None], tri[:, ::-1], tri)
+
+
+@pytest.mark.parametrize("n", [3, 4])
+def test_rotational_symmetry_forces_the_order(n):
+    """Q(ζz)ζ² = Q(z) under a rotation by ζ = e^{2πi/n} leaves only z^{n−2+kn}: the centre is
+    an umbilic of order n − 2, found exactly there on a symmetric triangulation."""
+    P, T = _symmetric_disk(n)
+    surf = _graph(n, 0j, P, T)
+    curv = curvature(surf)
+    umb = find_umbilics(surf, curv)
+    assert [u.order for u in umb] == [n - 2]
+    # symmetric to round-off amplified by the curvature fits (h = 1/30 here)
+    assert np.linalg.norm(umb[0].position) < 1e-5 / 30
+    ind = line_field_index(surf, curv)
+    assert np.nansum(ind) == -(n - 2) / 2
+
+
+def test_symmetric_input_gives_symmetric_umbilics():
+    """F = (z² − a²)³/3 has F'' = (z² − a²)(10z² − 2a²): four simple umbilics in two orbits
+    of the half-turn z ↦ −z, which the triangulation shares: found in the same orbits."""
+    P, T = _symmetric_disk(2, rings=36, seed=4)
+    z = P[:, 0] + 1j * P[:, 1]
+    a = 0.31 + 0.12j
+    X = np.column_stack([P, 0.3 * np.real((z * z - a * a) ** 3 / 3)])
+    surf = surface_from_arrays(X, T)
+    umb = find_umbilics(surf, curvature(surf))
+    assert [u.order for u in umb] == [1, 1, 1, 1]
+    pos = np.array([complex(*u.position[:2]) for u in umb])
+    for p in pos:
+        assert np.min(np.abs(pos + p)) < 1e-5 / 36              # −p is found too
+    assert np.min(np.abs(pos - a)) < 0.5 / 36                  # within half a mesh spacing
+
+
+def test_no_umbilic_on_the_unduloid(bulge):
+    surf, _ = bulge
+    assert find_umbilics(surf, curvature(surf)) == []
+
+
+# --------------------------------------------------------------------------- bad input
+def _tetra_fan():
+    X = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0, -1, 0.2]], float)
+    return X
+
+
+def test_rejects_non_manifold_edge():
+    X = _tetra_fan()
+    T = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4]])
+    with pytest.raises(SCMCError, match="non-manifold edge"):
+        surface_from_arrays(X, T)
+
+
+def test_rejects_non_orientable_band():
+    """A Möbius band of 10 triangles."""
+    k = 5
+    ang = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    top = np.column_stack([np.cos(ang), np.sin(ang), 0.2 * np.cos(ang / 2)])
+    bot = np.column_stack([np.cos(ang), np.sin(ang), -0.2 * np.cos(ang / 2)])
+    X = np.concatenate([top, bot])
+    T = []
+    for i in range(k):
+        j = (i + 1) % k
+        a, b = i, k + i
+        c, d = (j, k + j) if j else (k + j, j)          # the half-twist closes the band
+        T += [[a, b, c], [b, d, c]]
+    with pytest.raises(SCMCError, match="not orientable"):
+        surface_from_arrays(X, np.array(T))
+
+
+def test_rejects_empty_and_nan():
+    with pytest.raises(SCMCError, match="no triangles"):
+        surface_from_arrays(np.zeros((3, 3)), np.zeros((0, 3), int))
+    X = _tetra_fan()
+    X[2, 1] = np.nan
+    with pytest.raises(SCMCError, match="non-finite"):
+        surface_from_arrays(X, np.array([[0, 1, 2], [0, 2, 3]]))
+
+
+def test_reorients_an_inconsistent_but_orientable_mesh(bulge):
+    surf, _ = bulge
+    F = surf.faces.copy()
+    F[::7] = F[::7, ::-1]
+    fixed = surface_from_arrays(surf.vertices, F)
+    assert fixed.info["reoriented_faces"] > 0
+    n = fixed.face_normals
+    assert np.all(np.einsum("ij,ij->i", n, surf.face_normals) * np.sign(
+        np.einsum("ij,ij->i", n[:1], surf.face_normals[:1])) > 0)
+
+
+def test_refuses_what_is_not_a_cmc(bulge):
+    surf, uv = bulge
+    bump = np.exp(-((uv[:, 0] - 0.1) ** 2 + uv[:, 1] ** 2) / 0.05)
+    X = surf.vertices + 0.02 * bump[:, None] * curvature(surf).normals
+    with pytest.raises(SCMCError, match="not a CMC: H varies by"):
+        generate_mesh(surface_from_arrays(X, surf.faces.copy()), cells=50)
+
+
+def test_refuses_a_spherical_cap():
+    P, T = jittered_rectangle((-0.6, -0.6), (0.6, 0.6), 4000, seed=2)
+    X = np.column_stack([P, np.sqrt(1.0 - np.sum(P ** 2, axis=1))])
+    with pytest.raises(SCMCError, match="totally umbilic.*no curvature lines"):
+        generate_mesh(surface_from_arrays(X, T), cells=50)
+
+
+def test_refuses_a_step_too_coarse(bulge):
+    surf, _ = bulge
+    with pytest.raises(SCMCError, match="no grid cell of step"):
+        generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()), step=2.0)
