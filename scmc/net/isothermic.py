@@ -91,8 +91,9 @@ def combed_frame(surf: TriSurface, curv: Curvature) -> tuple[np.ndarray, np.ndar
     return np.stack([e1, e2], axis=1), s, bad
 
 
-def _boundary_sides(surf: TriSurface, w: np.ndarray) -> list[Side]:
-    """Runs of boundary edges whose image in w is axis-parallel (curvature lines)."""
+def boundary_sides(surf: TriSurface, w: np.ndarray, skip=None) -> list[Side]:
+    """Runs of boundary edges whose image in w is axis-parallel (curvature lines); edges
+    (a, b) with ``skip(a, b)`` true (the two banks of a cut) belong to no side."""
     sides: list[Side] = []
     for loop in surf.boundary_loops:
         d = w[np.roll(loop, -1)] - w[loop]
@@ -100,6 +101,9 @@ def _boundary_sides(surf: TriSurface, w: np.ndarray) -> list[Side]:
         axis = np.full(len(loop), -1)
         axis[np.abs(np.sin(ang)) < np.sin(SIDE_ANGLE)] = 1          # v constant
         axis[np.abs(np.cos(ang)) < np.sin(SIDE_ANGLE)] = 0          # u constant
+        if skip is not None:
+            nxt = np.roll(loop, -1)
+            axis[[skip(int(a), int(b)) for a, b in zip(loop, nxt)]] = -1
         if np.all(axis == axis[0]):
             if axis[0] >= 0:
                 sides.append(Side(int(axis[0]), loop.copy()))
@@ -175,7 +179,7 @@ def isothermic_chart(surf: TriSurface, curv: Curvature, H: float) -> IsothermicC
     tv = (target[:, None] * frame[:, 1]).ravel()
     pin = int(np.argmin(np.linalg.norm(surf.vertices - surf.vertices.mean(0), axis=1)))
     w = np.stack([sys.solve(tu, [], pin), sys.solve(tv, [], pin)], axis=1)
-    sides = _boundary_sides(surf, w)
+    sides = boundary_sides(surf, w)
     if sides:
         w = np.stack([sys.solve(tu, [sd for sd in sides if sd.axis == 0], pin),
                       sys.solve(tv, [sd for sd in sides if sd.axis == 1], pin)], axis=1)

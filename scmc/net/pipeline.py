@@ -25,7 +25,8 @@ from ..surfaces.net import CurvatureNet
 from .curvature import CMCReport, Curvature, cmc_report, curvature
 from .distance import distance_to_surface
 from .isothermic import IsothermicChart, isothermic_chart, round_sides
-from .quadnet import GridNet, grid_net
+from .cones import ConeChart, cone_net
+from .quadnet import GridNet, _chart_area, grid_net
 from .surface import TriSurface, read_surface
 from .umbilics import Umbilic, find_umbilics
 
@@ -43,7 +44,7 @@ class MeshNetSolution:
     curvature: Curvature
     cmc: CMCReport
     umbilics: list[Umbilic]
-    chart: IsothermicChart
+    chart: IsothermicChart | ConeChart
     grid: GridNet
     net: CurvatureNet
     solution: SCMCSolution
@@ -74,16 +75,16 @@ def place_mesh(mesh: SCMCMesh, s: float, rot: np.ndarray, tr: np.ndarray, units:
                     t=mesh.t, scale=mesh.scale * s, units=units, meta=mesh.meta)
 
 
-def choose_step(surf: TriSurface, chart: IsothermicChart, cells: int | None = None,
+def check_step_choice(cells: int | None, edge_length: float | None, step: float | None) -> None:
+    if sum(x is not None for x in (cells, edge_length, step)) != 1:
+        raise SCMCError("give exactly one of cells, edge length or step")
+
+
+def choose_step(surf: TriSurface, area_w: float, cells: int | None = None,
                 edge_length: float | None = None, step: float | None = None) -> float:
     """ε from exactly one of: the step in w (t² = 1 + ε²), a number of cells (ε² = chart
     area / N) or an edge length L in the input's units (N = surface area / L²)."""
-    given = [x is not None for x in (cells, edge_length, step)]
-    if sum(given) != 1:
-        raise SCMCError("give exactly one of cells, edge length or step")
-    w = chart.w[surf.faces]
-    area_w = float(0.5 * np.sum((w[:, 1, 0] - w[:, 0, 0]) * (w[:, 2, 1] - w[:, 0, 1])
-                                - (w[:, 1, 1] - w[:, 0, 1]) * (w[:, 2, 0] - w[:, 0, 0])))
+    check_step_choice(cells, edge_length, step)
     if step is not None:
         if not (np.isfinite(step) and step > 0):
             raise SCMCError(f"step must be a positive number, got {step}")
@@ -132,22 +133,31 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
         f = int(np.argmin(K))
         raise SCMCError(f"{src}: the surface is anticlastic near triangle {f} (K < 0); "
                         "M+ needs K > 0 and folds are not supported yet")
+    check_step_choice(cells, edge_length, step)
     umb = stage("umbilics_s", "umbilics", find_umbilics, surf, curv)
-    chart = stage("chart_s", "isothermic coordinates", isothermic_chart, surf, curv, H)
-    if chart.flipped_faces:
-        raise SCMCError(f"{src}: the isothermic chart folds over ({chart.flipped_faces} triangles "
-                        "reversed); the curvature estimate is too noisy for this mesh")
-    eps = choose_step(surf, chart, cells, edge_length, step)
-    chart = stage("round_s", f"grid of step {eps:.6g}", round_sides, surf, chart, eps)
-    if chart.flipped_faces:
-        raise SCMCError(f"no grid cell of step {eps:.4g} fits between the curvature-line sides "
-                        "(rounding them to whole steps folds the chart); choose a smaller step "
-                        "or more cells")
-    grid = grid_net(surf, chart)
+    if umb:
+        chart, grid = stage("chart_s", f"isothermic coordinates with {len(umb)} cone points",
+                            cone_net, surf, umb, H,
+                            lambda area: choose_step(surf, area, cells, edge_length, step))
+        eps = chart.step
+        on, on_curv = chart.surf, chart.curv
+    else:
+        chart = stage("chart_s", "isothermic coordinates", isothermic_chart, surf, curv, H)
+        if chart.flipped_faces:
+            raise SCMCError(f"{src}: the isothermic chart folds over ({chart.flipped_faces} "
+                            "triangles reversed); the curvature estimate is too noisy for this mesh")
+        eps = choose_step(surf, _chart_area(surf, chart.w), cells, edge_length, step)
+        chart = stage("round_s", f"grid of step {eps:.6g}", round_sides, surf, chart, eps)
+        if chart.flipped_faces:
+            raise SCMCError(f"no grid cell of step {eps:.4g} fits between the curvature-line "
+                            "sides (rounding them to whole steps folds the chart); choose a "
+                            "smaller step or more cells")
+        grid = grid_net(surf, chart)
+        on, on_curv = surf, curv
     if grid.mesh.n_faces > MAX_NET_CELLS:
         raise SCMCError(f"the net would have {grid.mesh.n_faces} cells (at most {MAX_NET_CELLS})")
-    points = grid.interpolate(surf, surf.vertices) * H
-    normals = grid.interpolate(surf, curv.normals)
+    points = grid.interpolate(on, on.vertices) * H
+    normals = grid.interpolate(on, on_curv.normals)
     normals /= np.linalg.norm(normals, axis=1)[:, None]
     net = CurvatureNet(mesh=grid.mesh, points=points, normals=normals, step=eps, hopf=1.0,
                        params={"surface": "mesh", "source": os.path.basename(src),
@@ -172,8 +182,8 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
                 "rows": grid.info["rows"], "columns": grid.info["columns"],
                 "cut_cells": grid.info["cut_cells"],
                 "uncovered_fraction": grid.info["uncovered_fraction"],
-                "curvature_line_sides": len(chart.sides),
-                "chart_residual_rms": chart.residual_rms,
+                "valences": {str(k): int(v) for k, v in zip(*np.unique(
+                    grid.mesh.valence[~grid.mesh.is_boundary_vertex], return_counts=True))},
                 "umbilics": [u.as_dict() for u in umb]},
         "placement": sim,
         "distance_to_input": {"max": float(dist.max()), "rms": float(np.sqrt(np.mean(dist ** 2))),

@@ -1,0 +1,330 @@
+"""Isothermic charts with umbilics as cone points, and the net traced through them.
+
+At an umbilic of order m the flat metric |κ1 − κ2|·g has a cone of angle (m + 2)π; its
+holonomy is a rotation by mπ, so the principal directions come back as ±e1 and the chart's
+transitions are w ↦ ±w + c, never a quarter turn (films-and-nets §3.4, F3). Here:
+
+1. each umbilic becomes a mesh vertex (its triangle is split at the located position, or the
+   nearest vertex is used when the position is next to one);
+2. umbilics of odd order are joined to the boundary by shortest edge paths, and the mesh is
+   cut open along them (duplicated vertices on the right side); the combed e1 flips across;
+3. w is the constrained least-squares integral of the scaled frame (a KKT system): across every
+   cut w_right = σ w_left + c with one unknown c per cut, curvature-line sides constant; then
+   the umbilics are rounded to grid nodes and the sides to grid lines, greedily (MIQ-style);
+4. the net is traced in the developing map: from every grid node the walk along ±ε in u and
+   v crosses triangles (and cuts, with their transition) to the next node; a 4-cycle u, v, −u,
+   −v is a cell. Around an order-m umbilic the walk finds 4 + 2m directions: the singular node.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.csgraph as csg
+import scipy.sparse.linalg as spla
+from scipy.spatial import cKDTree
+
+from ..errors import SCMCError
+from ..mesh import QuadMesh
+from .curvature import Curvature, curvature
+from .isothermic import boundary_sides
+from .surface import TriSurface
+from .umbilics import Umbilic
+
+SNAP_BARY = 0.08            # a position this close (barycentric) to a vertex uses the vertex
+
+
+@dataclass
+class ConeChart:
+    """A chart on the mesh cut open at the odd-order umbilics."""
+
+    surf: TriSurface                 # the mesh with the umbilics as vertices
+    curv: Curvature
+    faces: np.ndarray                # (F, 3) faces of the cut mesh (duplicated vertex ids)
+    original: np.ndarray             # (Vc,) original vertex of each cut-mesh vertex
+    w: np.ndarray                    # (Vc, 2)
+    cone_vertices: list[int]
+    orders: list[int]
+    step: float | None = None
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    info: dict = field(default_factory=dict)
+
+
+def insert_umbilics(surf: TriSurface, umbilics: list[Umbilic]) -> tuple[TriSurface, list[int]]:
+    """The surface with each umbilic as a vertex (a 1→3 split of its triangle)."""
+    from .surface import surface_from_arrays
+
+    X, F = surf.vertices.copy(), surf.faces.copy()
+    cones = []
+    extra_X, extra_F, drop = [], [], []
+    for um in umbilics:
+        f = um.face
+        tri = X[F[f]]
+        T = np.stack([tri[1] - tri[0], tri[2] - tri[0]], axis=1)
+        lam, *_ = np.linalg.lstsq(T, um.position - tri[0], rcond=None)
+        bary = np.r_[1 - lam.sum(), lam]
+        if bary.min() < SNAP_BARY or f in drop:
+            cones.append(int(F[f, np.argmax(bary)]) if f not in drop else um.vertex)
+            continue
+        v = len(X) + len(extra_X)
+        extra_X.append(um.position)
+        a, b, c = F[f]
+        extra_F += [[a, b, v], [b, c, v], [c, a, v]]
+        drop.append(f)
+        cones.append(v)
+    if extra_X:
+        keep = np.setdiff1d(np.arange(len(F)), drop)
+        X = np.concatenate([X, np.array(extra_X)])
+        F = np.concatenate([F[keep], np.array(extra_F)])
+        out = surface_from_arrays(X, F, units=surf.units, source=surf.source)
+        # surface_from_arrays sorts vertices: find the cones again
+        tree = cKDTree(out.vertices)
+        all_pos = np.concatenate([surf.vertices, np.array(extra_X)])
+        cones = [int(tree.query(all_pos[c])[1]) for c in cones]
+        return out, cones
+    return surf, cones
+
+
+def _cut_paths(surf: TriSurface, cones: list[int], odd: list[bool]) -> list[np.ndarray]:
+    """Shortest edge paths from each odd cone to the boundary, disjoint, through the interior."""
+    e, _ = surf.edges
+    X = surf.vertices
+    length = np.linalg.norm(X[e[:, 0]] - X[e[:, 1]], axis=1)
+    blocked = np.zeros(surf.n_vertices, bool)
+    blocked[cones] = True
+    paths = []
+    for c, is_odd in zip(cones, odd):
+        if not is_odd:
+            continue
+        ok = ~blocked[e[:, 0]] | (e[:, 0] == c)
+        ok &= ~blocked[e[:, 1]] | (e[:, 1] == c)
+        # no travelling along the boundary: only the last vertex may be a boundary vertex
+        bd = surf.is_boundary_vertex
+        ok &= ~(bd[e[:, 0]] & bd[e[:, 1]])
+        G = sp.coo_matrix((length[ok], (e[ok, 0], e[ok, 1])), shape=(surf.n_vertices,) * 2)
+        dist, pred = csg.dijkstra(G, directed=False, indices=c, return_predecessors=True)
+        cand = np.nonzero(bd & np.isfinite(dist))[0]
+        if len(cand) == 0:
+            raise SCMCError(f"{surf.source}: no cut from the umbilic at vertex {c} to the boundary")
+        end = int(cand[np.argmin(dist[cand])])
+        path = [end]
+        while path[-1] != c:
+            path.append(int(pred[path[-1]]))
+        path = np.array(path[::-1], np.int64)
+        blocked[path] = True
+        paths.append(path)
+    return paths
+
+
+def cut_open(surf: TriSurface, paths: list[np.ndarray]
+             ) -> tuple[np.ndarray, np.ndarray, list[list[tuple[int, int]]]]:
+    """(faces of the cut mesh, original vertex per cut vertex, per path its (vertex,
+    duplicate) pairs). Faces on the right of a path (holding its half-edges backwards) get
+    duplicates of the path's vertices after the cone."""
+    F = surf.faces.copy()
+    V = surf.n_vertices
+    original = list(range(V))
+    he_face: dict[tuple[int, int], int] = {}
+    for f, (a, b, c) in enumerate(surf.faces.tolist()):
+        he_face[(a, b)] = f
+        he_face[(b, c)] = f
+        he_face[(c, a)] = f
+    pairs_per_path = []
+    for path in paths:
+        pv = path.tolist()
+        on_path = set(pv[1:])
+        dup = {v: len(original) + k for k, v in enumerate(pv[1:])}
+        original += pv[1:]
+        pairs_per_path.append(list(dup.items()))
+        path_edges = {tuple(sorted(p)) for p in zip(pv[:-1], pv[1:])}
+        seeds = [he_face[(b, a)] for a, b in zip(pv[:-1], pv[1:]) if (b, a) in he_face]
+        right: set[int] = set(seeds)
+        queue = deque(seeds)
+        while queue:                  # rotate around the path's vertices, never across it
+            f = queue.popleft()
+            tri = surf.faces[f].tolist()
+            for k in range(3):
+                a, b = tri[k], tri[(k + 1) % 3]
+                if tuple(sorted((a, b))) in path_edges or (a not in on_path and b not in on_path):
+                    continue
+                g = he_face.get((b, a))
+                if g is not None and g not in right:
+                    right.add(g)
+                    queue.append(g)
+        for f in right:
+            F[f] = [dup.get(v, v) for v in F[f].tolist()]
+    return F, np.array(original, np.int64), pairs_per_path
+
+
+def _constrained_lsq(K: sp.csr_matrix, b: np.ndarray, rows: list[dict[int, float]],
+                     rhs: list[float], n_extra: int) -> np.ndarray:
+    """min ½ xᵀKx − bᵀx over x (K padded with ``n_extra`` free unknowns) s.t. rows·x = rhs."""
+    n = K.shape[0] + n_extra
+    Kp = sp.block_diag([K, sp.csr_matrix((n_extra, n_extra))]) if n_extra else K
+    r, c, v = [], [], []
+    for i, row in enumerate(rows):
+        for j, val in row.items():
+            r.append(i)
+            c.append(j)
+            v.append(val)
+    C = sp.csr_matrix((v, (r, c)), shape=(len(rows), n))
+    A = sp.bmat([[Kp, C.T], [C, None]]).tocsc()
+    sol = spla.splu(A).solve(np.r_[b, np.zeros(n_extra), rhs])
+    return sol[:n]
+
+
+def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn) -> ConeChart:
+    """The rounded chart of a surface with umbilics; ``step_fn(chart_area)`` gives ε."""
+    surf, cones = insert_umbilics(surf0, umbilics)
+    curv = curvature(surf)
+    orders = [u.order for u in umbilics]
+    paths = _cut_paths(surf, cones, [m % 2 == 1 for m in orders])
+    Fc, original, pairs_per_path = cut_open(surf, paths)
+    Vc = len(original)
+    # comb e1 over the cut mesh (faces adjacent across uncut edges only)
+    theta = 0.5 * np.angle(curv.hopf)
+    b1, b2 = curv.face_frame[:, 0], curv.face_frame[:, 1]
+    e1 = np.cos(theta)[:, None] * b1 + np.sin(theta)[:, None] * b2
+    he = {}
+    for f, tri in enumerate(Fc.tolist()):
+        for k in range(3):
+            he[(tri[k], tri[(k + 1) % 3])] = f
+    sign = np.zeros(surf.n_faces, np.int8)
+    for root in range(surf.n_faces):
+        if sign[root]:
+            continue
+        sign[root] = 1
+        queue = deque([root])
+        while queue:
+            f = queue.popleft()
+            tri = Fc[f].tolist()
+            for k in range(3):
+                g = he.get((tri[(k + 1) % 3], tri[k]))
+                if g is not None and not sign[g]:
+                    sign[g] = 1 if float(sign[f] * e1[f] @ e1[g]) >= 0 else -1
+                    queue.append(g)
+    e1 = e1 * sign[:, None]
+    e2 = np.cross(surf.face_normals, e1)
+    s = np.sqrt(np.abs(curv.hopf)) * np.sqrt(H)
+    cut = TriSurface(surf.vertices[original], Fc, source=surf.source)
+    G = cut.gradient_operator()
+    W = sp.diags(np.repeat(cut.face_areas, 3))
+    K = (G.T @ W @ G).tocsr()
+    targets = [(s[:, None] * e1).ravel(), (s[:, None] * e2).ravel()]
+    # per cut its σ: e1 on the two faces at the cut's first edge, left and right bank
+    trans = []
+    for path, pairs in zip(paths, pairs_per_path):
+        a, b = int(path[0]), int(path[1])
+        dup_b = dict(pairs)[b]
+        fl, fr = he.get((a, b)), he.get((dup_b, a))
+        sigma = 1 if fl is None or fr is None or float(e1[fl] @ e1[fr]) >= 0 else -1
+        trans.append((sigma, pairs))
+    cut_pairs = {tuple(sorted((int(x), int(y)))) for p in paths for x, y in zip(p[:-1], p[1:])}
+    sides: list[tuple[int, np.ndarray]] = []
+    n_trans, n_sides = len(trans), 0
+
+    def solve(axis: int, fixed_vertices: dict[int, float], fixed_sides: dict[int, float]):
+        rows, rhs = [], []
+        for t, (sigma, pairs) in enumerate(trans):
+            for v, d in pairs:                   # w_d − σ w_v − c_t = 0
+                rows.append({d: 1.0, v: -float(sigma), Vc + t: -1.0})
+                rhs.append(0.0)
+            # the cone itself is not duplicated: w_tip = σ w_tip + c_t
+            rows.append({Vc + t: 1.0, int(paths[t][0]): -(1.0 - sigma)})
+            rhs.append(0.0)
+        for k, (ax, verts) in enumerate(sides):
+            if ax != axis:                       # the other axis' side values: unused here
+                rows.append({Vc + n_trans + k: 1.0})
+                rhs.append(0.0)
+                continue
+            for v in verts:
+                rows.append({int(v): 1.0, Vc + n_trans + k: -1.0})
+                rhs.append(0.0)
+            if k in fixed_sides:
+                rows.append({Vc + n_trans + k: 1.0})
+                rhs.append(fixed_sides[k])
+        for v, val in fixed_vertices.items():
+            rows.append({v: 1.0})
+            rhs.append(val)
+        b = G.T @ W @ targets[axis]
+        x = _constrained_lsq(K, b, rows, rhs, n_trans + len(sides))
+        return x[:Vc], x[Vc + n_trans:]
+
+    pin = {int(cones[0]): 0.0} if cones else {0: 0.0}
+    w = np.stack([solve(a, dict(pin), {})[0] for a in (0, 1)], axis=1)
+    found = boundary_sides(cut, w, skip=lambda x, y: tuple(sorted(
+        (int(original[x]), int(original[y])))) in cut_pairs)
+    sides += [(sd.axis, sd.vertices) for sd in found]
+    n_sides = len(sides)
+    sol = [solve(a, dict(pin), {}) for a in (0, 1)]
+    w = np.stack([sol[0][0], sol[1][0]], axis=1)
+    area = _area(w, Fc)
+    eps = step_fn(area)
+    # rounding: the first cone is the origin; then other cones and the sides, greedily
+    origin = w[cones[0]].copy() if cones else w.min(0)
+    fixed_v: list[dict[int, float]] = [{}, {}]
+    fixed_s: list[dict[int, float]] = [{}, {}]
+    if cones:
+        for a in (0, 1):
+            fixed_v[a][int(cones[0])] = float(origin[a])
+    for a in (0, 1):
+        todo_v = [c for c in cones[1:]]
+        todo_s = [k for k, (ax, _) in enumerate(sides) if ax == a]
+        if not cones and todo_s:
+            k0 = todo_s.pop(0)
+            val = sol[a][1][k0]
+            origin[a] = val
+            fixed_s[a][k0] = float(val)
+        x, sv = solve(a, fixed_v[a] or dict(pin), fixed_s[a])
+        while todo_v or todo_s:
+            cand = [(abs((x[c] - origin[a]) / eps - round((x[c] - origin[a]) / eps)), "v", c) for c in todo_v]
+            cand += [(abs((sv[k] - origin[a]) / eps - round((sv[k] - origin[a]) / eps)), "s", k) for k in todo_s]
+            _, kind, item = min(cand)
+            if kind == "v":
+                todo_v.remove(item)
+                fixed_v[a][item] = float(origin[a] + round((x[item] - origin[a]) / eps) * eps)
+            else:
+                todo_s.remove(item)
+                fixed_s[a][item] = float(origin[a] + round((sv[item] - origin[a]) / eps) * eps)
+            x, sv = solve(a, fixed_v[a] or dict(pin), fixed_s[a])
+        w[:, a] = x
+    chart = ConeChart(surf=surf, curv=curv, faces=Fc, original=original, w=w,
+                      cone_vertices=cones, orders=orders, step=eps, origin=origin,
+                      info={"paths": [p.tolist() for p in paths], "sides": len(sides),
+                            "transitions": [t[0] for t in trans]})
+    wf = w[Fc]
+    cross = (wf[:, 1, 0] - wf[:, 0, 0]) * (wf[:, 2, 1] - wf[:, 0, 1]) \
+        - (wf[:, 1, 1] - wf[:, 0, 1]) * (wf[:, 2, 0] - wf[:, 0, 0])
+    chart.info["flipped_faces"] = int(np.sum(cross <= 0))
+    return chart
+
+
+def _area(w: np.ndarray, F: np.ndarray) -> float:
+    t = w[F]
+    return float(0.5 * np.sum((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+                              - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])))
+
+
+def cone_net(surf: TriSurface, umbilics: list[Umbilic], H: float, step_fn):
+    """(chart, net) of a surface with umbilics: the rounded cone chart and the traced grid as
+    a :class:`~scmc.net.quadnet.GridNet` on ``chart.surf``."""
+    from .quadnet import GridNet
+    from .trace import trace_net
+
+    chart = cone_chart(surf, umbilics, H, step_fn)
+    if chart.info["flipped_faces"]:
+        raise SCMCError(f"{surf.source}: the isothermic chart folds over "
+                        f"({chart.info['flipped_faces']} triangles reversed) around the umbilics")
+    tn = trace_net(chart)
+    grid = GridNet(mesh=tn.mesh, ij=np.zeros((tn.mesh.n_vertices, 2), np.int64),
+                   w=np.zeros((tn.mesh.n_vertices, 2)), face=tn.face, bary=tn.bary,
+                   step=float(chart.step))
+    rows = len(np.unique(np.round(chart.w[:, 0] / chart.step)))
+    grid.info.update(cells=tn.mesh.n_faces, cut_cells=-1, uncovered_fraction=float(
+        max(0.0, 1.0 - tn.mesh.n_faces * chart.step ** 2 / _area(chart.w, chart.faces))),
+        rows=-1, columns=-1, cone_paths=len(chart.info["paths"]))
+    del rows
+    return chart, grid

@@ -1,0 +1,173 @@
+"""Tracing the integer grid of a chart with cone points on the triangle mesh.
+
+Each cut-mesh triangle carries its own copy of the chart; across an edge the two copies differ
+by w ↦ σw + c (σ = ±1; identity off the cuts), read off the edge's two end points. Nodes are
+the grid points inside triangles; from each node the walk to w ± ε e_u, w ± ε e_v crosses
+triangles along the straight segment of the developing map, and four walks u, v, −u, −v that
+close make a cell. Nothing assumes the chart is one-to-one, so a cone of angle (m + 2)π at an
+umbilic simply yields 4 + 2m directions at its node.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import SCMCError
+from ..mesh import QuadMesh
+from .cones import ConeChart
+
+TOL = 1e-7          # barycentric tolerance: points this close to an edge are on it
+MAX_STEPS = 100_000
+
+
+@dataclass
+class TracedNet:
+    mesh: QuadMesh
+    face: np.ndarray            # (V,) triangle of the (uncut) surface containing each node
+    bary: np.ndarray            # (V, 3)
+    valence: np.ndarray
+    info: dict
+
+
+class _Walker:
+    def __init__(self, chart: ConeChart) -> None:
+        self.F = chart.faces
+        self.w = (chart.w - chart.origin) / chart.step   # grid units: nodes are integers
+        orig = chart.original
+        surfF = chart.surf.faces
+        # neighbour across local edge k (corners k, k+1) on the uncut surface
+        he = {}
+        for f, tri in enumerate(surfF.tolist()):
+            for k in range(3):
+                he[(tri[k], tri[(k + 1) % 3])] = (f, k)
+        self.nbr = np.full((len(surfF), 3), -1, np.int64)
+        self.nbr_edge = np.full((len(surfF), 3), -1, np.int64)
+        for f, tri in enumerate(surfF.tolist()):
+            for k in range(3):
+                g = he.get((tri[(k + 1) % 3], tri[k]))
+                if g is not None:
+                    self.nbr[f, k], self.nbr_edge[f, k] = g
+        self.W = self.w[self.F]                          # (F, 3, 2)
+        self.orig = orig
+
+    def bary(self, f: int, p: np.ndarray) -> np.ndarray:
+        a, b, c = self.W[f]
+        T = np.array([[b[0] - a[0], c[0] - a[0]], [b[1] - a[1], c[1] - a[1]]])
+        lam = np.linalg.solve(T, p - a)
+        return np.array([1.0 - lam[0] - lam[1], lam[0], lam[1]])
+
+    def transition(self, f: int, k: int, g: int, kg: int) -> tuple[float, np.ndarray]:
+        """σ, c with w_g = σ w_f + c across local edge k of f (local edge kg of g)."""
+        pf0, pf1 = self.W[f, k], self.W[f, (k + 1) % 3]
+        pg1, pg0 = self.W[g, kg], self.W[g, (kg + 1) % 3]     # same points, reversed
+        sigma = 1.0 if float(np.dot(pf1 - pf0, pg1 - pg0)) >= 0 else -1.0
+        c = 0.5 * ((pg0 - sigma * pf0) + (pg1 - sigma * pf1))
+        return sigma, c
+
+    def walk(self, f: int, p: np.ndarray, q: np.ndarray) -> tuple[int, np.ndarray] | None:
+        """From p in face f to q (chart of f); (face, q in that face's chart) or None."""
+        for _ in range(MAX_STEPS):
+            lq = self.bary(f, q)
+            if lq.min() >= -TOL:
+                return f, q
+            lp = self.bary(f, p)
+            s_best, j_best = np.inf, -1
+            for j in range(3):
+                if lq[j] < -TOL:
+                    den = lp[j] - lq[j]
+                    s = lp[j] / den if den > 0 else 0.0
+                    if s < s_best:
+                        s_best, j_best = s, j
+            s_best = min(max(s_best, 0.0), 1.0)
+            p = p + s_best * (q - p)
+            k = (j_best + 1) % 3                         # edge opposite corner j
+            g, kg = int(self.nbr[f, k]), int(self.nbr_edge[f, k])
+            if g < 0:
+                return None
+            sigma, c = self.transition(f, k, g, kg)
+            p, q = sigma * p + c, sigma * q + c
+            f = g
+        raise SCMCError("tracing the net did not terminate (a degenerate chart)")
+
+
+def trace_net(chart: ConeChart) -> TracedNet:
+    """Nodes, cells and edge families of the integer grid of the chart."""
+    wk = _Walker(chart)
+    surf = chart.surf
+    X = surf.vertices
+    # node occurrences: integer points in every triangle
+    W = wk.W
+    lo = np.floor(W.min(axis=1) - 1e-7).astype(np.int64)
+    hi = np.ceil(W.max(axis=1) + 1e-7).astype(np.int64)
+    occ_f, occ_p = [], []
+    for f in range(len(W)):
+        for i in range(lo[f, 0], hi[f, 0] + 1):
+            for j in range(lo[f, 1], hi[f, 1] + 1):
+                p = np.array([i, j], float)
+                if wk.bary(f, p).min() >= -1e-7:
+                    occ_f.append(f)
+                    occ_p.append(p)
+    if not occ_f:
+        raise SCMCError(f"no grid node of step {chart.step:.4g} lies on the surface")
+    occ_f = np.array(occ_f)
+    pos = np.array([wk.bary(f, p) @ X[surf.faces[f]] for f, p in zip(occ_f, occ_p)])
+    h = np.sqrt(np.mean(surf.face_areas))
+    tree = cKDTree(pos)
+    pairs = tree.query_pairs(1e-6 * h, output_type="ndarray")
+    import scipy.sparse as sp
+    import scipy.sparse.csgraph as csg
+
+    n = len(pos)
+    A = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)) \
+        if len(pairs) else sp.coo_matrix((n, n))
+    n_nodes, node_of = csg.connected_components(A, directed=False)
+    rep = np.zeros(n_nodes, np.int64)
+    rep[node_of[::-1]] = np.arange(n)[::-1]
+    node_pos = pos[rep]
+    node_tree = cKDTree(node_pos)
+
+    def node_at(f: int, p: np.ndarray) -> int:
+        x = np.clip(wk.bary(f, p), 0, 1) @ X[surf.faces[f]]
+        d, i = node_tree.query(x)
+        if d > 1e-5 * h:
+            raise SCMCError("a traced grid point is not a node (the chart's transitions are "
+                            "not grid maps)")
+        return int(i)
+
+    # A cell is reached through its centre (never a cone): from each node occurrence walk
+    # half a diagonal, then from the centre to the four corners, in that chart's directions.
+    corners = [np.array(c) for c in ((-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5))]
+    cells: dict[tuple, tuple] = {}
+    for f0, p0 in zip(occ_f.tolist(), occ_p):
+        for diag in corners:
+            r = wk.walk(f0, p0, p0 - diag)
+            if r is None:
+                continue
+            fc, c = r
+            ids = []
+            for corner in corners:
+                rc = wk.walk(fc, c, c + corner)
+                if rc is None:
+                    break
+                ids.append(node_at(rc[0], np.round(rc[1])))
+            if len(ids) == 4 and len(set(ids)) == 4:
+                cells.setdefault(tuple(sorted(ids)), tuple(ids))
+    if not cells:
+        raise SCMCError(f"no grid cell of step {chart.step:.4g} fits inside the surface")
+    quads = np.array(list(cells.values()), np.int64)
+    used = np.unique(quads)
+    remap = np.full(n_nodes, -1, np.int64)
+    remap[used] = np.arange(len(used))
+    quads = remap[quads]
+    e1 = np.unique(np.sort(np.r_[quads[:, [0, 1]], quads[:, [2, 3]]], axis=1), axis=0)
+    e2 = np.unique(np.sort(np.r_[quads[:, [1, 2]], quads[:, [3, 0]]], axis=1), axis=0)
+    mesh = QuadMesh(len(used), quads, np.r_[e1, e2],
+                    np.r_[np.ones(len(e1), np.int64), np.full(len(e2), 2, np.int64)])
+    face = occ_f[rep[used]]
+    bary = np.array([np.clip(wk.bary(f, occ_p[i]), 0, 1) for f, i in zip(face, rep[used])])
+    bary /= bary.sum(1)[:, None]
+    return TracedNet(mesh=mesh, face=face, bary=bary, valence=mesh.valence,
+                     info={"cells": len(quads), "nodes": len(used)})
