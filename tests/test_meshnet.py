@@ -266,3 +266,42 @@ def test_refuses_a_step_too_coarse(bulge):
     surf, _ = bulge
     with pytest.raises(SCMCError, match="no grid cell of step"):
         generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()), step=2.0)
+
+
+# --------------------------------------------------------------------------- cone points
+@pytest.fixture(scope="module")
+def dome():
+    """The S-CMC trinoid dome (12 x 12 cells per sixth), its quads split into triangles: a
+    discrete CMC with one umbilic of order 1 on its 3-fold axis and curvature-line sides."""
+    from scmc.noid import generate_noid
+
+    mesh, _ = generate_noid(3, cells=(12, 24), half=True)
+    Q = mesh.faces
+    return mesh, surface_from_arrays(mesh.vertices, np.r_[Q[:, [0, 1, 2]], Q[:, [0, 2, 3]]])
+
+
+def test_dome_umbilic_and_its_valence_6_node(dome):
+    src, surf = dome
+    curv = curvature(surf)
+    umb = find_umbilics(surf, curv)
+    top = src.vertices[np.argmax(np.bincount(src.edges.ravel()))]      # the valence-6 node
+    assert [u.order for u in umb] == [1]
+    assert np.linalg.norm(umb[0].position - top) < 1e-9
+    res = generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()),
+                        cells=src.n_faces, t=1.0002, max_h_spread=0.5)
+    net = res.grid.mesh
+    assert net.n_faces == src.n_faces                           # the input's own combinatorics
+    inner = ~net.is_boundary_vertex
+    assert sorted(np.unique(net.valence[inner]).tolist()) == [4, 6]
+    v6 = np.nonzero(inner & (net.valence == 6))[0]
+    assert len(v6) == 1
+    assert np.linalg.norm(res.net.points[v6[0]] / res.cmc.H_mean - top) < 1e-9    # at H = 1
+    # the Hopf constant's t for that net is the t the exact S-CMC was built with
+    assert np.sqrt(1 + res.grid.step ** 2) - 1 == pytest.approx(src.t - 1, rel=0.05)
+    # 3-fold symmetric net
+    c, s = np.cos(2 * np.pi / 3), np.sin(2 * np.pi / 3)
+    rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    d, _ = cKDTree(res.net.points).query(res.net.points @ rot.T)
+    assert d.max() < 1e-4 * np.ptp(res.net.points, axis=0).max()
+    assert check_mesh(res.mesh, tol=1e-9).ok
+    assert res.mesh.meta["distance_to_input"]["max_over_span"] < 0.03
