@@ -1,0 +1,80 @@
+"""PNG preview of the mesh route: the net on the input with its umbilics, and the S-CMC
+coloured by its distance to the input (matplotlib, Agg)."""
+
+from __future__ import annotations
+
+import os
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..preview import equal_axes_3d
+
+if TYPE_CHECKING:
+    from .pipeline import MeshNetSolution
+
+MAX_TRIANGLES = 30000       # the input is drawn from a subsample above this
+
+
+def write_mesh_net_preview(res: "MeshNetSolution", path: str | os.PathLike) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+
+    surf, mesh = res.surface, res.mesh
+    H = res.cmc.H_mean
+    units = mesh.units
+    fig = plt.figure(figsize=(13, 6.2))
+    light_dir = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    F = surf.faces if surf.n_faces <= MAX_TRIANGLES else \
+        surf.faces[:: int(np.ceil(surf.n_faces / MAX_TRIANGLES))]
+    P = surf.vertices[F]
+    nrm = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    shade = plt.cm.Greys(0.15 + 0.35 * np.clip(nrm @ light_dir, 0, 1))
+    ax.add_collection3d(Poly3DCollection(P, facecolors=shade, edgecolors="none", alpha=0.6))
+    pts = res.net.points / H
+    qm = res.grid.mesh
+    for fam, col in ((1, "tab:red"), (2, "black")):
+        ax.add_collection3d(Line3DCollection(pts[qm.edges[qm.family == fam]], colors=col,
+                                             linewidths=0.7))
+    for um in res.umbilics:
+        ax.scatter(*um.position, color="magenta", s=60, marker="*", depthshade=False)
+    sing = np.nonzero(~qm.is_boundary_vertex & (qm.valence != 4))[0]
+    if len(sing):
+        ax.scatter(*pts[sing].T, facecolors="none", edgecolors="tab:green", s=90, depthshade=False)
+    view = nrm.mean(axis=0)
+    view3d = (30.0, float(np.degrees(np.arctan2(view[1], view[0]))) - 35)
+    ax.view_init(*view3d)
+    equal_axes_3d(ax, surf.vertices)
+    umb = ", ".join(f"order {u.order}" for u in res.umbilics) or "none"
+    ax.set_title(f"net on the input ({surf.n_faces} triangles): {qm.n_faces} cells, "
+                 f"step {res.grid.step:.4g}\nred family 1, black family 2; umbilics (magenta "
+                 f"stars): {umb}; singular nodes circled", fontsize=9)
+
+    ax2 = fig.add_subplot(1, 2, 2, projection="3d")
+    X = mesh.vertices
+    Q = X[mesh.faces]
+    dev = res.distance[mesh.faces].mean(axis=1)
+    norm = matplotlib.colors.Normalize(0.0, float(max(res.distance.max(), 1e-300)))
+    ax2.add_collection3d(Poly3DCollection(Q, facecolors=plt.cm.viridis(norm(dev)),
+                                          edgecolors="k", linewidths=0.2))
+    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax2, shrink=0.6, pad=0.1,
+                 label=f"distance to the input surface [{units}]")
+    ax2.view_init(*view3d)
+    equal_axes_3d(ax2, X)
+    d = mesh.meta["distance_to_input"]
+    ax2.set_title(f"S-CMC M+ (t = {mesh.t:.7g}), placed by similarity\nmax distance "
+                  f"{d['max']:.3g} {units} = {100 * d['max_over_span']:.3g} % of the span",
+                  fontsize=9)
+    for a in (ax, ax2):
+        a.set_xlabel(f"x [{units}]")
+        a.set_ylabel(f"y [{units}]")
+        a.set_zlabel(f"z [{units}]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, format="png")   # the caller stages the file
+    plt.close(fig)
