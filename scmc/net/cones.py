@@ -28,7 +28,6 @@ import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
 from ..errors import SCMCError
-from ..mesh import QuadMesh
 from .curvature import Curvature, curvature
 from .isothermic import boundary_sides
 from .surface import TriSurface
@@ -224,7 +223,7 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn) ->
         trans.append((sigma, pairs))
     cut_pairs = {tuple(sorted((int(x), int(y)))) for p in paths for x, y in zip(p[:-1], p[1:])}
     sides: list[tuple[int, np.ndarray]] = []
-    n_trans, n_sides = len(trans), 0
+    n_trans = len(trans)
 
     def solve(axis: int, fixed_vertices: dict[int, float], fixed_sides: dict[int, float]):
         rows, rhs = [], []
@@ -258,7 +257,6 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn) ->
     found = boundary_sides(cut, w, skip=lambda x, y: tuple(sorted(
         (int(original[x]), int(original[y])))) in cut_pairs)
     sides += [(sd.axis, sd.vertices) for sd in found]
-    n_sides = len(sides)
     sol = [solve(a, dict(pin), {}) for a in (0, 1)]
     w = np.stack([sol[0][0], sol[1][0]], axis=1)
     area = _area(w, Fc)
@@ -322,9 +320,9 @@ def cone_net(surf: TriSurface, umbilics: list[Umbilic], H: float, step_fn):
     grid = GridNet(mesh=tn.mesh, ij=np.zeros((tn.mesh.n_vertices, 2), np.int64),
                    w=np.zeros((tn.mesh.n_vertices, 2)), face=tn.face, bary=tn.bary,
                    step=float(chart.step))
-    rows = len(np.unique(np.round(chart.w[:, 0] / chart.step)))
-    grid.info.update(cells=tn.mesh.n_faces, cut_cells=-1, uncovered_fraction=float(
-        max(0.0, 1.0 - tn.mesh.n_faces * chart.step ** 2 / _area(chart.w, chart.faces))),
-        rows=-1, columns=-1, cone_paths=len(chart.info["paths"]))
-    del rows
+    # rows and columns are not defined around a cone; cut cells are not counted on this route
+    grid.info.update(cells=tn.mesh.n_faces, cut_cells=None, rows=None, columns=None,
+                     uncovered_fraction=float(max(0.0, 1.0 - tn.mesh.n_faces * chart.step ** 2
+                                                  / _area(chart.w, chart.faces))),
+                     cone_paths=len(chart.info["paths"]))
     return chart, grid

@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.csgraph as csg
 from scipy.spatial import cKDTree
 
 from ..errors import SCMCError
@@ -117,9 +119,6 @@ def trace_net(chart: ConeChart) -> TracedNet:
     h = np.sqrt(np.mean(surf.face_areas))
     tree = cKDTree(pos)
     pairs = tree.query_pairs(1e-6 * h, output_type="ndarray")
-    import scipy.sparse as sp
-    import scipy.sparse.csgraph as csg
-
     n = len(pos)
     A = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)) \
         if len(pairs) else sp.coo_matrix((n, n))
