@@ -28,12 +28,13 @@ import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
 from ..errors import SCMCError
-from .curvature import Curvature, curvature
+from .curvature import Curvature, curvature, smooth_hopf
 from .isothermic import boundary_sides
 from .surface import TriSurface
 from .umbilics import Umbilic
 
 SNAP_BARY = 0.08            # a position this close (barycentric) to a vertex uses the vertex
+HOPF_SMOOTHING = 0.1        # data weight of smooth_hopf: about three rings of smoothing
 
 
 @dataclass
@@ -179,6 +180,12 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn) ->
     """The rounded chart of a surface with umbilics; ``step_fn(chart_area)`` gives ε."""
     surf, cones = insert_umbilics(surf0, umbilics)
     curv = curvature(surf)
+    # Near an umbilic the field is small and the estimator's noise is not: its direction is
+    # taken from the field smoothed by the connection-aware energy (keeps the zeros, removes
+    # folds of the chart); its magnitude, which smoothing would bias low, from the raw field.
+    raw = np.abs(curv.hopf)
+    smooth = smooth_hopf(surf, curv, HOPF_SMOOTHING)
+    curv.hopf = raw * np.exp(1j * np.angle(smooth))
     orders = [u.order for u in umbilics]
     paths = _cut_paths(surf, cones, [m % 2 == 1 for m in orders])
     Fc, original, pairs_per_path = cut_open(surf, paths)
