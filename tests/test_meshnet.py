@@ -329,3 +329,43 @@ def test_four_noid_dome_gives_a_valence_8_node():
     assert np.sqrt(1 + res.grid.step ** 2) - 1 == pytest.approx(src.t - 1, rel=0.05)
     assert check_mesh(res.mesh, tol=1e-9).ok
     assert res.mesh.meta["distance_to_input"]["max_over_span"] < 0.02
+
+
+# --------------------------------------------------------------------------- files
+@pytest.mark.parametrize("ext", ["ply", "obj", "stl", "off"])
+def test_surface_files_round_trip_through_trimesh(tmp_path, ext):
+    import trimesh
+
+    from scmc.net.surface import read_surface
+
+    X, T, _ = unduloid_triangulation(NECK, (-0.3, 0.3), (-0.3, 0.3), 2000, seed=5)
+    path = tmp_path / f"film.{ext}"
+    trimesh.Trimesh(X, T, process=False).export(path)
+    surf = read_surface(path, units="mm")
+    assert (surf.n_vertices, surf.n_faces) == (len(X), len(T))      # STL's copies merged
+    _, i = cKDTree(X).query(surf.vertices)
+    assert np.max(np.abs(surf.vertices - X[i])) < 1e-7                # float32 in PLY/STL
+    assert surf.units == "mm"
+
+
+@pytest.mark.parametrize("text, match", [
+    ("v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n", "non-finite"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no triangles"),
+])
+def test_bad_surface_files(tmp_path, text, match):
+    from scmc.net.surface import read_surface
+
+    path = tmp_path / "bad.obj"
+    path.write_text(text)
+    with pytest.raises(SCMCError, match=match):
+        read_surface(path)
+
+
+def test_unknown_units_and_format(tmp_path):
+    from scmc.net.surface import read_surface, unit_name
+
+    assert unit_name("Millimeters") == "mm"
+    with pytest.raises(SCMCError, match="units 'inch'"):
+        unit_name("inch")
+    with pytest.raises(SCMCError, match="unsupported surface format .3mf"):
+        read_surface(tmp_path / "x.3mf")

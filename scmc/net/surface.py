@@ -23,6 +23,19 @@ import scipy.sparse as sp
 from ..errors import SCMCError
 
 SUFFIXES = (".ply", ".obj", ".stl", ".off")
+UNIT_NAMES = {"m": "m", "meter": "m", "meters": "m", "metre": "m", "metres": "m",
+              "mm": "mm", "millimeter": "mm", "millimeters": "mm", "millimetre": "mm",
+              "millimetres": "mm"}
+
+
+def unit_name(name: str | None, source: str = "surface") -> str | None:
+    """The scmc-mesh unit ("m" or "mm") of a unit name from a file or the command line."""
+    if name is None:
+        return None
+    unit = UNIT_NAMES.get(str(name).strip().lower())
+    if unit is None:
+        raise SCMCError(f"{source}: units {name!r} are not supported; use m or mm (--units)")
+    return unit
 
 
 @dataclass
@@ -173,8 +186,7 @@ def read_surface(path: str | os.PathLike, units: str | None = None) -> TriSurfac
     X = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), float).reshape(-1, 3)
     F = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), np.int64).reshape(-1, 3)
     file_units = getattr(loaded, "units", None)
-    surf = surface_from_arrays(X, F, units=units or file_units, source=str(p))
-    return surf
+    return surface_from_arrays(X, F, units=unit_name(units or file_units, str(p)), source=str(p))
 
 
 def surface_from_arrays(vertices: np.ndarray, faces: np.ndarray, units: str | None = None,
