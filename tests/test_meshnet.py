@@ -81,12 +81,35 @@ def test_bulge_patch_acceptance(bulge_scmc):
     assert mesh.t == pytest.approx(ref.mesh.t, abs=1e-9)
     valence = np.bincount(mesh.edges.ravel())
     assert valence.max() == 4
-    d, _ = Unduloid(NECK).closest(mesh.vertices / mesh.scale)
+    d, _ = Unduloid(NECK).closest(mesh.vertices)          # the input's units: H = 1
     span = float(np.ptp(ref.net.points, axis=0).max())
     assert d.max() / span < 1e-3
     assert mesh.meta["distance_to_input"]["max_over_span"] < 1e-3
     assert mesh.scale == pytest.approx(1.0, abs=2e-3)          # H = 1 input, placed at H ≈ 1
     assert res.umbilics == []
+
+
+def test_a_boundary_that_is_no_curvature_line_keeps_whole_cells():
+    """A disk |(u, v)| ≤ 0.6 on the bulge: no side is a curvature line, the cells cut by the
+    boundary are dropped and counted, the rest gives a checked S-CMC close to the unduloid."""
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(0)
+    g = np.linspace(-0.6, 0.6, 90)
+    P = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2) + rng.uniform(-0.004, 0.004, (8100, 2))
+    P = P[np.hypot(P[:, 0], P[:, 1]) < 0.594]
+    ang = np.linspace(0, 2 * np.pi, 300, endpoint=False)
+    P = np.r_[P, 0.6 * np.column_stack([np.cos(ang), np.sin(ang)])]
+    surf = surface_from_arrays(Unduloid(NECK).point(P[:, 0], P[:, 1]), Delaunay(P).simplices)
+    res = generate_mesh(surf, step=np.sqrt(Unduloid(NECK).hopf) * STEP)
+    assert res.chart.sides == []
+    info = res.grid.info
+    assert info["cut_cells"] > 0 and 0.05 < info["uncovered_fraction"] < 0.3
+    # whole cells of the inscribed staircase: at most the disk's area in cells
+    assert info["cells"] <= np.pi * 0.6 ** 2 / STEP ** 2
+    assert check_mesh(res.mesh).ok
+    d, _ = Unduloid(NECK).closest(res.mesh.vertices)
+    assert d.max() < 1e-3 * surf.span
 
 
 def test_mesh_route_is_scale_and_orientation_free(bulge):
