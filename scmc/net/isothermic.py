@@ -27,11 +27,13 @@ from ..errors import SCMCError
 from .curvature import Curvature, face_adjacency_transport
 from .surface import TriSurface
 
-SIDE_ANGLE = np.deg2rad(10.0)   # a boundary edge within this of an axis may belong to a side
+SIDE_ANGLE = np.deg2rad(15.0)   # a boundary edge within this of an axis may belong to a side
 MIN_SIDE_EDGES = 3              # shorter runs are corners, not sides
-SIDE_STRAIGHTNESS = 0.004       # a side's coordinate varies by at most this × its length (an
-                                # arc of a circle over 10° varies by 0.011; a curvature line
-                                # by the integration error, ~1e-5)
+SIDE_MIN_FRACTION = 0.35        # a side spans at least this part of its boundary loop's extent
+SIDE_STRAIGHTNESS = 0.1         # and its coordinate varies by at most this × its length (an arc
+                                # of a circle within ±15° of an axis spans at most 26 % of the
+                                # circle's extent; a curvature line spans a whole side, straight
+                                # to the integration error: 1e-5 on fine meshes, 0.06 on coarse)
 
 
 @dataclass
@@ -108,7 +110,7 @@ def boundary_sides(surf: TriSurface, w: np.ndarray, skip=None) -> list[Side]:
             nxt = np.roll(loop, -1)
             axis[[skip(int(a), int(b)) for a, b in zip(loop, nxt)]] = -1
         if np.all(axis == axis[0]):
-            if axis[0] >= 0 and _straight(w[loop], int(axis[0])):
+            if axis[0] >= 0 and _straight(w[loop], int(axis[0]), np.inf):
                 sides.append(Side(int(axis[0]), loop.copy()))
             continue
         start = int(np.argmax(axis != np.roll(axis, 1)))            # first edge of a run
@@ -121,16 +123,17 @@ def boundary_sides(surf: TriSurface, w: np.ndarray, skip=None) -> list[Side]:
                 j += 1
             if a[i] >= 0 and j - i + 1 >= MIN_SIDE_EDGES:
                 verts = np.r_[lp[i:j + 1], lp[(j + 1) % len(lp)]]
-                if _straight(w[verts], int(a[i])):
+                if _straight(w[verts], int(a[i]), float(np.ptp(w[loop, 1 - a[i]]))):
                     sides.append(Side(int(a[i]), verts))
             i = j + 1
     return sides
 
 
-def _straight(wv: np.ndarray, axis: int) -> bool:
-    """Is the run of chart points straight along ``axis`` (its coordinate nearly constant)?"""
+def _straight(wv: np.ndarray, axis: int, extent: float) -> bool:
+    """Is the run of chart points a side along ``axis``: long and straight?"""
     length = float(np.ptp(wv[:, 1 - axis]))
-    return bool(np.ptp(wv[:, axis]) <= SIDE_STRAIGHTNESS * max(length, 1e-300))
+    return bool(length >= SIDE_MIN_FRACTION * extent
+                and np.ptp(wv[:, axis]) <= SIDE_STRAIGHTNESS * max(length, 1e-300))
 
 
 class _System:
