@@ -17,9 +17,10 @@ import numpy as np
 
 from .. import __version__
 from ..errors import SCMCError
-from ..io import SCMCMesh
+from ..model import SCMCMesh
 from ..odcp import ODCPOptions
-from ..pipeline import SCMCSolution, checked_output, solve_net, write_mesh_outputs
+from ..pipeline import checked_output, solve_net, write_mesh_outputs
+from ..solution import Solution
 from ..progress import Progress
 from ..surfaces.net import CurvatureNet
 from .curvature import CMCReport, Curvature, cmc_report, curvature
@@ -47,7 +48,7 @@ class MeshNetSolution:
     chart: IsothermicChart | ConeChart
     grid: GridNet
     net: CurvatureNet
-    solution: SCMCSolution
+    solution: Solution
     mesh: SCMCMesh                  # placed on the input, in its units
     distance: np.ndarray            # per-vertex distance of mesh to the input surface
     similarity: dict[str, Any] = field(default_factory=dict)
