@@ -1,4 +1,5 @@
-"""``scmc-fab generate``: solve an S-CMC mesh for an analytic CMC surface (unduloid, n-noids)."""
+"""``scmc-fab generate``: solve an S-CMC mesh for an analytic CMC surface (unduloid, n-noids)
+or a triangulated one (``mesh``)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,8 @@ from .args import Parser, positive_float, positive_int
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``generate`` and its surfaces (``unduloid``, ``trinoid``, ``noid``)."""
-    gen = subparsers.add_parser("generate", help="solve an S-CMC mesh for an analytic CMC surface",
+    """Add ``generate`` and its surfaces (``unduloid``, ``trinoid``, ``noid``, ``mesh``)."""
+    gen = subparsers.add_parser("generate", help="solve an S-CMC mesh for a CMC surface",
                          description="Solve the orthogonal double circle packing of a CMC's "
                                      "Gauss map and write the S-CMC mesh (scmc-mesh JSON + PNG).")
     kinds = gen.add_subparsers(dest="surface", metavar="SURFACE", parser_class=Parser)
@@ -50,6 +51,38 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                       help="number of ends n >= 2 (default 4)")
     _noid_options(noid)
     noid.set_defaults(func=run_noid)
+    _add_mesh(kinds)
+
+
+def _add_mesh(kinds: argparse._SubParsersAction) -> None:
+    from scmc.net import DEFAULT_MAX_H_SPREAD
+
+    mesh = kinds.add_parser(
+        "mesh", help="any triangulated CMC (PLY, OBJ, STL, OFF): its curvature-line net",
+        description="The isothermic curvature-line net of a triangulated CMC (a soap film from "
+                    "inflate, Kangaroo2, Surface Evolver or a modeller), with its singular nodes "
+                    "on the umbilics, then the S-CMC mesh M+ of that net, placed on the input.")
+    mesh.add_argument("surface", metavar="SURFACE", help="the triangle mesh: .ply, .obj, .stl or .off")
+    size = mesh.add_mutually_exclusive_group(required=True)
+    size.add_argument("--cells", type=positive_int, metavar="N",
+                      help="about N cells in the net")
+    size.add_argument("--edge-length", type=positive_float, metavar="L",
+                      help="mean edge length L of the net, in the surface's units")
+    size.add_argument("--step", type=positive_float, metavar="E",
+                      help="grid step ε in the isothermic coordinates normalised by the Hopf "
+                           "constant (t = sqrt(1 + ε²))")
+    mesh.add_argument("--t", type=float, default=None, metavar="T", dest="t",
+                      help="ODCP constant t >= 1 (default sqrt(1 + step^2), which matches the input)")
+    mesh.add_argument("--max-h-spread", type=positive_float, default=DEFAULT_MAX_H_SPREAD,
+                      metavar="X", help="refuse a surface whose mean curvature varies by more "
+                                        f"than X times its mean (default {DEFAULT_MAX_H_SPREAD:g})")
+    mesh.add_argument("--units", choices=("m", "mm"), default=None,
+                      help="length unit of the surface (default: from the file, else m)")
+    mesh.add_argument("-o", "--output", required=True, metavar="MESH.json",
+                      help="output scmc-mesh file; a PNG preview is written next to it")
+    mesh.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
+    mesh.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    mesh.set_defaults(func=run_mesh)
 
 
 def _noid_options(p: argparse.ArgumentParser) -> None:
@@ -94,4 +127,14 @@ def run_unduloid(args: argparse.Namespace) -> int:
                            scale=args.scale, units=args.units, branch=args.sheet, t=args.t,
                            output=args.output, preview=not args.no_preview,
                            progress=not args.quiet)
+    return 0
+
+
+def run_mesh(args: argparse.Namespace) -> int:
+    """Net and S-CMC mesh of a triangulated CMC."""
+    from scmc.net.pipeline import generate_mesh_file
+
+    generate_mesh_file(args.surface, args.output, cells=args.cells, edge_length=args.edge_length,
+                       step=args.step, t=args.t, max_h_spread=args.max_h_spread, units=args.units,
+                       preview=not args.no_preview, progress=not args.quiet)
     return 0

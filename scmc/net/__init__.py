@@ -6,3 +6,6 @@ Steps 1–3 of Tellier, Hauswirth, Douthe, Baverel (AAG 2018) for surfaces witho
 w = ∫√Q dz), :mod:`.quadnet` (the integer grid of step ε on the input) and :mod:`.pipeline`
 (the S-CMC core on that net).
 """
+
+DEFAULT_MAX_H_SPREAD = 0.05    # relative spread of H refused by default: a film from a CMC
+                               # solver is far below it, a random doubly curved shape far above

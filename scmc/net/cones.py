@@ -313,13 +313,12 @@ def _area(w: np.ndarray, F: np.ndarray) -> float:
                               - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])))
 
 
-def cone_net(surf: TriSurface, umbilics: list[Umbilic], H: float, step_fn):
-    """(chart, net) of a surface with umbilics: the rounded cone chart and the traced grid as
-    a :class:`~scmc.net.quadnet.GridNet` on ``chart.surf``."""
+def cone_grid(surf: TriSurface, chart: ConeChart):
+    """The traced grid of a rounded cone chart as a :class:`~scmc.net.quadnet.GridNet` on
+    ``chart.surf`` (the surface with the umbilics as vertices)."""
     from .quadnet import GridNet
     from .trace import trace_net
 
-    chart = cone_chart(surf, umbilics, H, step_fn)
     if chart.info["flipped_faces"]:
         raise SCMCError(f"{surf.source}: the isothermic chart folds over "
                         f"({chart.info['flipped_faces']} triangles reversed) around the umbilics")
@@ -332,4 +331,4 @@ def cone_net(surf: TriSurface, umbilics: list[Umbilic], H: float, step_fn):
                      uncovered_fraction=float(max(0.0, 1.0 - tn.mesh.n_faces * chart.step ** 2
                                                   / _area(chart.w, chart.faces))),
                      cone_paths=len(chart.info["paths"]))
-    return chart, grid
+    return grid

@@ -26,13 +26,12 @@ from ..surfaces.net import CurvatureNet
 from .curvature import CMCReport, Curvature, cmc_report, curvature
 from .distance import distance_to_surface
 from .isothermic import IsothermicChart, isothermic_chart, round_sides
-from .cones import ConeChart, cone_net
+from . import DEFAULT_MAX_H_SPREAD
+from .cones import ConeChart, cone_chart, cone_grid
 from .quadnet import GridNet, _chart_area, grid_net
 from .surface import TriSurface, read_surface
 from .umbilics import Umbilic, find_umbilics
 
-DEFAULT_MAX_H_SPREAD = 0.05    # relative; a film from a CMC solver is far below, a random
-                               # doubly curved shape far above
 UMBILIC_LEVEL = 0.02           # |κ1 − κ2|/2 below this fraction of H almost everywhere: a sphere
 MAX_NET_CELLS = 250_000
 
@@ -137,10 +136,11 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
     check_step_choice(cells, edge_length, step)
     umb = stage("umbilics_s", "umbilics", find_umbilics, surf, curv)
     if umb:
-        chart, grid = stage("chart_s", f"isothermic coordinates with {len(umb)} cone points",
-                            cone_net, surf, umb, H,
-                            lambda area: choose_step(surf, area, cells, edge_length, step))
+        chart = stage("chart_s", f"isothermic coordinates with {len(umb)} cone points",
+                      cone_chart, surf, umb, H,
+                      lambda area: choose_step(surf, area, cells, edge_length, step))
         eps = chart.step
+        grid = stage("round_s", f"trace the grid of step {eps:.6g}", cone_grid, surf, chart)
         on, on_curv = chart.surf, chart.curv
     else:
         chart = stage("chart_s", "isothermic coordinates", isothermic_chart, surf, curv, H)
@@ -203,7 +203,7 @@ def generate_mesh_file(surface: str | os.PathLike, output: str | os.PathLike,
                        preview: bool = True, progress: bool = True) -> MeshNetSolution:
     """:func:`generate_mesh` on a surface file, then the scmc-mesh file and its PNG."""
     out = checked_output(output)
-    prog = Progress(8 if preview else 7, enabled=progress)
+    prog = Progress(11 if preview else 10, enabled=progress)
     with prog.stage(f"read {surface}"):
         surf = read_surface(surface, units)
     res = generate_mesh(surf, cells, edge_length, step, t, max_h_spread, units, progress=prog)

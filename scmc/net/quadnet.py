@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from matplotlib.tri import Triangulation
 
 from ..errors import SCMCError
 from ..mesh import QuadMesh
@@ -43,6 +42,8 @@ def locate(surf: TriSurface, w: np.ndarray, points: np.ndarray, tol: float
            ) -> tuple[np.ndarray, np.ndarray]:
     """Triangle index (−1 outside) and barycentric coordinates of chart points; points within
     ``tol`` of the image's boundary are snapped onto it (nodes on the curvature-line sides)."""
+    from matplotlib.tri import Triangulation
+
     tri = Triangulation(w[:, 0], w[:, 1], surf.faces)
     face = tri.get_trifinder()(points[:, 0], points[:, 1]).astype(np.int64)
     miss = np.nonzero(face < 0)[0]
