@@ -33,10 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           "matches the smooth unduloid)")
     und.add_argument("--sheet", choices=("plus", "minus"), default="plus",
                      help="which S-CMC mesh to write: M+ (synclastic, default) or M-")
-    und.add_argument("-o", "--output", required=True, metavar="MESH.json",
-                     help="output scmc-mesh file; a PNG preview is written next to it")
-    und.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
-    und.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    output_options(und)
     und.set_defaults(func=run_unduloid)
     tri = kinds.add_parser("trinoid", help="S-CMC trinoid with three planar ends (the paper's Fig. 1)",
                            description="S-CMC trinoid: a fundamental piece between two symmetry "
@@ -78,11 +75,16 @@ def _add_mesh(kinds: argparse._SubParsersAction) -> None:
                                         f"than X times its mean (default {DEFAULT_MAX_H_SPREAD:g})")
     mesh.add_argument("--units", choices=("m", "mm"), default=None,
                       help="length unit of the surface (default: from the file, else m)")
-    mesh.add_argument("-o", "--output", required=True, metavar="MESH.json",
-                      help="output scmc-mesh file; a PNG preview is written next to it")
-    mesh.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
-    mesh.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    output_options(mesh)
     mesh.set_defaults(func=run_mesh)
+
+
+def output_options(p: argparse.ArgumentParser) -> None:
+    """-o MESH.json, --no-preview, -q: the output options of every generator."""
+    p.add_argument("-o", "--output", required=True, metavar="MESH.json",
+                   help="output scmc-mesh file; a PNG preview is written next to it")
+    p.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
 
 
 def _noid_options(p: argparse.ArgumentParser) -> None:
@@ -102,10 +104,7 @@ def _noid_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--half", action="store_true",
                    help="keep the part above the equator: a dome on the plane z = 0 with one "
                         "umbilic node at its top (K must be even)")
-    p.add_argument("-o", "--output", required=True, metavar="MESH.json",
-                   help="output scmc-mesh file; a PNG preview is written next to it")
-    p.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    output_options(p)
 
 
 def run_noid(args: argparse.Namespace) -> int:

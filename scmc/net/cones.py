@@ -29,7 +29,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import SCMCError
 from .curvature import Curvature, curvature, smooth_hopf
-from .isothermic import boundary_sides
+from .isothermic import boundary_sides, comb, face_graph, principal_directions, signed_areas
 from .surface import TriSurface
 from .umbilics import Umbilic
 
@@ -191,28 +191,13 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn) ->
     Fc, original, pairs_per_path = cut_open(surf, paths)
     Vc = len(original)
     # comb e1 over the cut mesh (faces adjacent across uncut edges only)
-    theta = 0.5 * np.angle(curv.hopf)
-    b1, b2 = curv.face_frame[:, 0], curv.face_frame[:, 1]
-    e1 = np.cos(theta)[:, None] * b1 + np.sin(theta)[:, None] * b2
     he = {}
     for f, tri in enumerate(Fc.tolist()):
         for k in range(3):
             he[(tri[k], tri[(k + 1) % 3])] = f
-    sign = np.zeros(surf.n_faces, np.int8)
-    for root in range(surf.n_faces):
-        if sign[root]:
-            continue
-        sign[root] = 1
-        queue = deque([root])
-        while queue:
-            f = queue.popleft()
-            tri = Fc[f].tolist()
-            for k in range(3):
-                g = he.get((tri[(k + 1) % 3], tri[k]))
-                if g is not None and not sign[g]:
-                    sign[g] = 1 if float(sign[f] * e1[f] @ e1[g]) >= 0 else -1
-                    queue.append(g)
-    e1 = e1 * sign[:, None]
+    pairs = np.array([(f, he[(b, a)]) for (a, b), f in he.items() if (b, a) in he and a < b],
+                     np.int64).reshape(-1, 2)
+    e1 = comb(principal_directions(curv), face_graph(pairs, surf.n_faces))
     e2 = np.cross(surf.face_normals, e1)
     s = np.sqrt(np.abs(curv.hopf)) * np.sqrt(H)
     cut = TriSurface(surf.vertices[original], Fc, source=surf.source)
@@ -266,7 +251,7 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn) ->
     sides += [(sd.axis, sd.vertices) for sd in found]
     sol = [solve(a, dict(pin), {}) for a in (0, 1)]
     w = np.stack([sol[0][0], sol[1][0]], axis=1)
-    area = _area(w, Fc)
+    area = float(signed_areas(w, Fc).sum())
     eps = step_fn(area)
     # rounding: the first cone is the origin; then other cones and the sides, greedily
     origin = w[cones[0]].copy() if cones else w.min(0)
@@ -300,35 +285,5 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn) ->
                       cone_vertices=cones, orders=orders, step=eps, origin=origin,
                       info={"paths": [p.tolist() for p in paths], "sides": len(sides),
                             "transitions": [t[0] for t in trans]})
-    wf = w[Fc]
-    cross = (wf[:, 1, 0] - wf[:, 0, 0]) * (wf[:, 2, 1] - wf[:, 0, 1]) \
-        - (wf[:, 1, 1] - wf[:, 0, 1]) * (wf[:, 2, 0] - wf[:, 0, 0])
-    chart.info["flipped_faces"] = int(np.sum(cross <= 0))
+    chart.info["flipped_faces"] = int(np.sum(signed_areas(w, Fc) <= 0))
     return chart
-
-
-def _area(w: np.ndarray, F: np.ndarray) -> float:
-    t = w[F]
-    return float(0.5 * np.sum((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
-                              - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])))
-
-
-def cone_grid(surf: TriSurface, chart: ConeChart):
-    """The traced grid of a rounded cone chart as a :class:`~scmc.net.quadnet.GridNet` on
-    ``chart.surf`` (the surface with the umbilics as vertices)."""
-    from .quadnet import GridNet
-    from .trace import trace_net
-
-    if chart.info["flipped_faces"]:
-        raise SCMCError(f"{surf.source}: the isothermic chart folds over "
-                        f"({chart.info['flipped_faces']} triangles reversed) around the umbilics")
-    tn = trace_net(chart)
-    grid = GridNet(mesh=tn.mesh, ij=np.zeros((tn.mesh.n_vertices, 2), np.int64),
-                   w=np.zeros((tn.mesh.n_vertices, 2)), face=tn.face, bary=tn.bary,
-                   step=float(chart.step))
-    # rows and columns are not defined around a cone; cut cells are not counted on this route
-    grid.info.update(cells=tn.mesh.n_faces, cut_cells=None, rows=None, columns=None,
-                     uncovered_fraction=float(max(0.0, 1.0 - tn.mesh.n_faces * chart.step ** 2
-                                                  / _area(chart.w, chart.faces))),
-                     cone_paths=len(chart.info["paths"]))
-    return grid

@@ -61,21 +61,18 @@ class IsothermicChart:
     info: dict = field(default_factory=dict)
 
 
-def combed_frame(surf: TriSurface, curv: Curvature) -> tuple[np.ndarray, np.ndarray, int]:
-    """(F, 2, 3) principal frames (e1, e2 = n × e1) with e1 signs agreeing across every inner
-    edge of a breadth-first dual tree; and the scale s_f; and the number of inner edges where
-    the combing disagrees (0 unless an odd-order umbilic lies inside)."""
-    q = curv.hopf
-    theta = 0.5 * np.angle(q)
-    b1, b2 = curv.face_frame[:, 0], curv.face_frame[:, 1]
-    e1 = np.cos(theta)[:, None] * b1 + np.sin(theta)[:, None] * b2
-    pairs, _ = face_adjacency_transport(surf, curv.face_frame)
-    F = surf.n_faces
-    adj = sp.coo_matrix((np.arange(len(pairs)) + 1, (pairs[:, 0], pairs[:, 1])), shape=(F, F))
-    adj = (adj + adj.T).tocsr()
+def principal_directions(curv: Curvature) -> np.ndarray:
+    """(F, 3) unit κ1 directions, arg(q)/2 in each face frame (a line field: sign arbitrary)."""
+    theta = 0.5 * np.angle(curv.hopf)
+    return np.cos(theta)[:, None] * curv.face_frame[:, 0] + np.sin(theta)[:, None] * curv.face_frame[:, 1]
+
+
+def comb(e1: np.ndarray, adjacency: sp.csr_matrix) -> np.ndarray:
+    """e1 with signs chosen along breadth-first trees of the face ``adjacency`` (CSR) so that
+    neighbours in the trees agree."""
+    F = len(e1)
     sign = np.zeros(F, np.int8)
-    indptr, nbr = adj.indptr, adj.indices
-    e1l = e1
+    indptr, nbr = adjacency.indptr, adjacency.indices
     for root in range(F):
         if sign[root]:
             continue
@@ -83,12 +80,27 @@ def combed_frame(surf: TriSurface, curv: Curvature) -> tuple[np.ndarray, np.ndar
         queue = deque([root])
         while queue:
             f = queue.popleft()
-            ef = sign[f] * e1l[f]
+            ef = sign[f] * e1[f]
             for g in nbr[indptr[f]:indptr[f + 1]]:
                 if not sign[g]:
-                    sign[g] = 1 if float(ef @ e1l[g]) >= 0 else -1
+                    sign[g] = 1 if float(ef @ e1[g]) >= 0 else -1
                     queue.append(g)
-    e1 = e1 * sign[:, None]
+    return e1 * sign[:, None]
+
+
+def face_graph(pairs: np.ndarray, n_faces: int) -> sp.csr_matrix:
+    """Symmetric CSR adjacency of faces from (f, g) pairs."""
+    A = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n_faces, n_faces))
+    return (A + A.T).tocsr()
+
+
+def combed_frame(surf: TriSurface, curv: Curvature) -> tuple[np.ndarray, np.ndarray, int]:
+    """(F, 2, 3) principal frames (e1, e2 = n × e1) with e1 signs agreeing across every inner
+    edge of a breadth-first dual tree; and the scale s_f; and the number of inner edges where
+    the combing disagrees (0 unless an odd-order umbilic lies inside)."""
+    q = curv.hopf
+    pairs, _ = face_adjacency_transport(surf, curv.face_frame)
+    e1 = comb(principal_directions(curv), face_graph(pairs, surf.n_faces))
     d = np.einsum("ij,ij->i", e1[pairs[:, 0]], e1[pairs[:, 1]])
     bad = int(np.sum(d < 0))
     e2 = np.cross(surf.face_normals, e1)
@@ -127,6 +139,14 @@ def boundary_sides(surf: TriSurface, w: np.ndarray, skip=None) -> list[Side]:
                     sides.append(Side(int(a[i]), verts))
             i = j + 1
     return sides
+
+
+def signed_areas(w: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F,) oriented areas of the triangles in the chart w (V, 2): > 0 where it keeps the
+    surface's orientation."""
+    t = w[faces]
+    return 0.5 * ((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+                  - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
 
 
 def _straight(wv: np.ndarray, axis: int, extent: float) -> bool:
@@ -213,10 +233,7 @@ def _diagnostics(surf: TriSurface, chart: IsothermicChart) -> None:
     A = surf.face_areas
     res = np.sum(A * (np.sum(gu ** 2, 1) + np.sum(gv ** 2, 1))) / np.sum(A * 2 * target ** 2)
     chart.residual_rms = float(np.sqrt(res))
-    w = chart.w[surf.faces]
-    cross = (w[:, 1, 0] - w[:, 0, 0]) * (w[:, 2, 1] - w[:, 0, 1]) \
-        - (w[:, 1, 1] - w[:, 0, 1]) * (w[:, 2, 0] - w[:, 0, 0])
-    chart.flipped_faces = int(np.sum(cross <= 0))
+    chart.flipped_faces = int(np.sum(signed_areas(chart.w, surf.faces) <= 0))
 
 
 def round_sides(surf: TriSurface, chart: IsothermicChart, step: float) -> IsothermicChart:

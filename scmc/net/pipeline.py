@@ -20,16 +20,17 @@ from ..errors import SCMCError
 from ..model import SCMCMesh
 from ..odcp import ODCPOptions
 from ..pipeline import checked_output, solve_net, write_mesh_outputs
-from ..solution import Solution
 from ..progress import Progress
+from ..solution import Solution
 from ..surfaces.net import CurvatureNet
-from .curvature import CMCReport, Curvature, cmc_report, curvature
-from .distance import distance_to_surface
-from .isothermic import IsothermicChart, isothermic_chart, round_sides
 from . import DEFAULT_MAX_H_SPREAD
-from .cones import ConeChart, cone_chart, cone_grid
-from .quadnet import GridNet, _chart_area, grid_net
+from .curvature import CMCReport, Curvature, cmc_report, curvature
+from .cones import ConeChart, cone_chart
+from .distance import distance_to_surface
+from .isothermic import IsothermicChart, isothermic_chart, round_sides, signed_areas
+from .quadnet import GridNet, grid_net
 from .surface import TriSurface, read_surface
+from .trace import cone_grid
 from .umbilics import Umbilic, find_umbilics
 
 UMBILIC_LEVEL = 0.02           # |κ1 − κ2|/2 below this fraction of H almost everywhere: a sphere
@@ -147,7 +148,7 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
         if chart.flipped_faces:
             raise SCMCError(f"{src}: the isothermic chart folds over ({chart.flipped_faces} "
                             "triangles reversed); the curvature estimate is too noisy for this mesh")
-        eps = choose_step(surf, _chart_area(surf, chart.w), cells, edge_length, step)
+        eps = choose_step(surf, float(signed_areas(chart.w, surf.faces).sum()), cells, edge_length, step)
         chart = stage("round_s", f"grid of step {eps:.6g}", round_sides, surf, chart, eps)
         if chart.flipped_faces:
             raise SCMCError(f"no grid cell of step {eps:.4g} fits between the curvature-line "

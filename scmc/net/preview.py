@@ -4,19 +4,17 @@ coloured by its distance to the input (matplotlib, Agg)."""
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
 from ..preview import equal_axes_3d
 
-if TYPE_CHECKING:
-    from .pipeline import MeshNetSolution
-
 MAX_TRIANGLES = 30000       # the input is drawn from a subsample above this
 
 
-def write_mesh_net_preview(res: "MeshNetSolution", path: str | os.PathLike) -> None:
+def write_mesh_net_preview(res: Any, path: str | os.PathLike) -> None:
+    """Two panels from a :class:`scmc.net.pipeline.MeshNetSolution` ``res``."""
     import matplotlib
 
     matplotlib.use("Agg")

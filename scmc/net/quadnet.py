@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import SCMCError
 from ..mesh import QuadMesh
-from .isothermic import IsothermicChart
+from .isothermic import IsothermicChart, signed_areas
 from .surface import TriSurface
 
 
@@ -119,15 +119,10 @@ def grid_net(surf: TriSurface, chart: IsothermicChart) -> GridNet:
                   step=float(eps))
     # Cells cut by a boundary that is not a curvature line: how many, how much area.
     partial = (inside[:-1, :-1] | inside[1:, :-1] | inside[1:, 1:] | inside[:-1, 1:]) & ~cell
-    area_w = _chart_area(surf, w)
+    area_w = float(signed_areas(w, surf.faces).sum())
     net.info.update(cells=int(cell.sum()), cut_cells=int(partial.sum()),
                     chart_area=area_w, net_area=float(cell.sum() * eps ** 2),
                     uncovered_fraction=float(max(0.0, 1.0 - cell.sum() * eps ** 2 / area_w)),
                     rows=int(np.ptp(net.ij[:, 0])), columns=int(np.ptp(net.ij[:, 1])))
     return net
 
-
-def _chart_area(surf: TriSurface, w: np.ndarray) -> float:
-    t = w[surf.faces]
-    return float(0.5 * np.sum((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
-                              - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])))

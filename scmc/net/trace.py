@@ -20,6 +20,9 @@ from scipy.spatial import cKDTree
 from ..errors import SCMCError
 from ..mesh import QuadMesh
 from .cones import ConeChart
+from .isothermic import signed_areas
+from .quadnet import GridNet
+from .surface import TriSurface
 
 TOL = 1e-7          # barycentric tolerance: points this close to an edge are on it
 MAX_STEPS = 100_000
@@ -170,3 +173,21 @@ def trace_net(chart: ConeChart) -> TracedNet:
     bary /= bary.sum(1)[:, None]
     return TracedNet(mesh=mesh, face=face, bary=bary, valence=mesh.valence,
                      info={"cells": len(quads), "nodes": len(used)})
+
+
+def cone_grid(surf: TriSurface, chart: ConeChart):
+    """The traced grid of a rounded cone chart as a :class:`~scmc.net.quadnet.GridNet` on
+    ``chart.surf`` (the surface with the umbilics as vertices)."""
+    if chart.info["flipped_faces"]:
+        raise SCMCError(f"{surf.source}: the isothermic chart folds over "
+                        f"({chart.info['flipped_faces']} triangles reversed) around the umbilics")
+    tn = trace_net(chart)
+    grid = GridNet(mesh=tn.mesh, ij=np.zeros((tn.mesh.n_vertices, 2), np.int64),
+                   w=np.zeros((tn.mesh.n_vertices, 2)), face=tn.face, bary=tn.bary,
+                   step=float(chart.step))
+    # rows and columns are not defined around a cone; cut cells are not counted on this route
+    grid.info.update(cells=tn.mesh.n_faces, cut_cells=None, rows=None, columns=None,
+                     uncovered_fraction=float(max(0.0, 1.0 - tn.mesh.n_faces * chart.step ** 2
+                                                  / signed_areas(chart.w, chart.faces).sum())),
+                     cone_paths=len(chart.info["paths"]))
+    return grid
