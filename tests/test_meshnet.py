@@ -87,6 +87,8 @@ def test_bulge_patch_acceptance(bulge_scmc):
     assert mesh.meta["distance_to_input"]["max_over_span"] < 1e-3
     assert mesh.scale == pytest.approx(1.0, abs=2e-3)          # H = 1 input, placed at H ≈ 1
     assert res.umbilics == []
+    # the two parallels are planar curvature lines, the two meridians mirror planes
+    assert mesh.meta["net"]["planar_sides"] == 4 and mesh.meta["net"]["mirror_sides"] == 2
 
 
 def test_a_boundary_that_is_no_curvature_line_keeps_whole_cells():
@@ -311,7 +313,7 @@ def test_dome_umbilic_and_its_valence_6_node(dome):
     assert [u.order for u in umb] == [1]
     assert np.linalg.norm(umb[0].position - top) < 1e-9
     res = generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()),
-                        cells=src.n_faces, t=1.0002, max_h_spread=0.5)
+                        cells=src.n_faces, max_h_spread=0.5)
     net = res.grid.mesh
     assert net.n_faces == src.n_faces                           # the input's own combinatorics
     inner = ~net.is_boundary_vertex
@@ -327,20 +329,20 @@ def test_dome_umbilic_and_its_valence_6_node(dome):
     d, _ = cKDTree(res.net.points).query(res.net.points @ rot.T)
     assert d.max() < 1e-4 * np.ptp(res.net.points, axis=0).max()
     assert check_mesh(res.mesh, tol=1e-9).ok
-    assert res.mesh.meta["distance_to_input"]["max_over_span"] < 0.03
+    assert res.mesh.meta["net"]["planar_sides"] == 6 and res.mesh.meta["net"]["mirror_sides"] == 3
+    assert res.mesh.meta["distance_to_input"]["max_over_span"] < 0.01
 
 
 def test_four_noid_dome_gives_a_valence_8_node():
     """The 4-noid dome (an exact S-CMC of 800 quads, valence 8 at the top): an umbilic of
     order 2 there, a net with one valence-8 node, the input's t from the Hopf constant, and
-    a checked S-CMC (at a t a little below, as on the trinoid dome: the boundary angles from
-    the fitted normals of this coarse input put the Hopf t just past the feasible range)."""
+    a checked S-CMC at that t."""
     from scmc.noid import generate_noid
 
     src, _ = generate_noid(4, cells=(10, 20), half=True, end_angle=None, t=1.0003)
     Q = src.faces
     surf = surface_from_arrays(src.vertices, np.r_[Q[:, [0, 1, 2]], Q[:, [0, 2, 3]]])
-    res = generate_mesh(surf, cells=src.n_faces, t=1.0002, max_h_spread=1.0)
+    res = generate_mesh(surf, cells=src.n_faces, max_h_spread=1.0)
     top = src.vertices[np.argmax(np.bincount(src.edges.ravel()))]
     assert [u.order for u in res.umbilics] == [2]
     assert np.linalg.norm(res.umbilics[0].position - top) < 1e-9
@@ -349,7 +351,7 @@ def test_four_noid_dome_gives_a_valence_8_node():
     assert sorted(np.unique(net.valence[inner]).tolist()) == [4, 8]
     assert np.sum(inner & (net.valence == 8)) == 1
     assert abs(net.n_faces - src.n_faces) <= 0.01 * src.n_faces
-    assert np.sqrt(1 + res.grid.step ** 2) - 1 == pytest.approx(src.t - 1, rel=0.05)
+    assert res.mesh.t - 1 == pytest.approx(src.t - 1, rel=0.05)
     assert check_mesh(res.mesh, tol=1e-9).ok
     assert res.mesh.meta["distance_to_input"]["max_over_span"] < 0.02
 

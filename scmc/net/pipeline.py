@@ -28,6 +28,7 @@ from .curvature import CMCReport, Curvature, cmc_report, curvature
 from .cones import ConeChart, cone_chart
 from .distance import distance_to_surface
 from .isothermic import IsothermicChart, isothermic_chart, round_sides, signed_areas
+from .planar import snap_planar_sides
 from .quadnet import GridNet, grid_net
 from .surface import TriSurface, read_surface
 from .trace import cone_grid
@@ -161,6 +162,8 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
     points = grid.interpolate(on, on.vertices) * H
     normals = grid.interpolate(on, on_curv.normals)
     normals /= np.linalg.norm(normals, axis=1)[:, None]
+    # planar curvature-line sides (mirrors among them): their Gauss image made exact
+    normals, planar = snap_planar_sides(grid.mesh, points, normals)
     net = CurvatureNet(mesh=grid.mesh, points=points, normals=normals, step=eps, hopf=1.0,
                        params={"surface": "mesh", "source": os.path.basename(src),
                                "triangles": surf.n_faces, "step": eps,
@@ -186,6 +189,7 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
                 "uncovered_fraction": grid.info["uncovered_fraction"],
                 "valences": {str(k): int(v) for k, v in zip(*np.unique(
                     grid.mesh.valence[~grid.mesh.is_boundary_vertex], return_counts=True))},
+                "planar_sides": len(planar), "mirror_sides": sum(p["mirror"] for p in planar),
                 "umbilics": [u.as_dict() for u in umb]},
         "placement": sim,
         "distance_to_input": {"max": float(dist.max()), "rms": float(np.sqrt(np.mean(dist ** 2))),
