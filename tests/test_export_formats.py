@@ -68,8 +68,8 @@ def test_chosen_formats_only_with_types(small, tmp_path):
     out = tmp_path / "fab"
     proc = run_cli("export", str(small), "--out", str(out), "--formats", "ifc, DXF", "--no-preview")
     assert proc.returncode == 0, proc.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["gridshell.ifc", "offset-check.json", "panels",
-                                                    "schedule.csv", "types.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [".scmc-fab", "gridshell.ifc", "offset-check.json",
+                                                    "panels", "schedule.csv", "types.csv"]
     schedule = list(csv.DictReader((out / "schedule.csv").open()))
     types = list(csv.DictReader((out / "types.csv").open()))
     assert sum(int(t["count"]) for t in types) == len(schedule)
