@@ -86,36 +86,6 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
     return sol
 
 
-def _placed(net: CurvatureNet, X: np.ndarray, scale: float,
-            branch: Branch) -> tuple[np.ndarray, dict[str, Any] | None]:
-    """M moved onto its smooth counterpart, and its deviation from it where that is known.
-
-    The counterpart is the surface itself for M+, and for M− the point reflection of the
-    parallel surface f − n (M− is a translate of −(M+ − G), Prop. 3), which for an unduloid is
-    the neck region of the same surface. The centroids are matched, then the best translation
-    found by :func:`_deviation` is applied: the file is where it fits.
-    """
-    smooth = net.points if branch == "plus" else net.minus_points
-    if smooth is None:
-        smooth = -(net.points - net.normals)
-    X = X + ((smooth * scale).mean(axis=0) - X.mean(axis=0))
-    deviation = _deviation(net, X, scale) if branch == "plus" or net.minus_points is not None else None
-    if deviation is not None:
-        X += deviation["shift"]
-    return X, deviation
-
-
-def _solver_figures(odcp: ODCPResult, layout: SphereLayout, mismatch: float,
-                    polished: bool) -> dict[str, Any]:
-    """The ``solver`` entry of ``meta``: Newton history, layout and edge closure."""
-    return {"iterations": odcp.iterations, "residual": odcp.residual_history[-2]
-            if polished else odcp.residual,
-            "residual_polished": odcp.residual if polished else None,
-            "residual_history": odcp.residual_history, "line_search_steps": odcp.step_history,
-            "layout_closure": layout.closure, "layout_frame_closure": layout.frame_closure,
-            "alignment_rms": layout.alignment_rms, "edge_closure": mismatch}
-
-
 def _vertex_signs(packing: Packing, branch: Branch) -> np.ndarray:
     """curvature_sign of the file: the packing's σ (or −σ for the minus branch)."""
     sv = packing.sigma_vertex if packing.folded else np.ones(len(packing.r_vertex), np.int64)
@@ -176,6 +146,36 @@ def _refuse_coincident_rows(net: CurvatureNet, gauss: np.ndarray) -> None:
             f"a row of faces lies on the parabolic line (K = 0) at ({mid[0]:.4g}, {mid[1]:.4g}, "
             f"{mid[2]:.4g}): the vertex rows beside it coincide on the sphere (G edge "
             f"{rel.min():.1e} of the mean); move the patch by a fraction of a step or change the step")
+
+
+def _placed(net: CurvatureNet, X: np.ndarray, scale: float,
+            branch: Branch) -> tuple[np.ndarray, dict[str, Any] | None]:
+    """M moved onto its smooth counterpart, and its deviation from it where that is known.
+
+    The counterpart is the surface itself for M+, and for M− the point reflection of the
+    parallel surface f − n (M− is a translate of −(M+ − G), Prop. 3), which for an unduloid is
+    the neck region of the same surface. The centroids are matched, then the best translation
+    found by :func:`_deviation` is applied: the file is where it fits.
+    """
+    smooth = net.points if branch == "plus" else net.minus_points
+    if smooth is None:
+        smooth = -(net.points - net.normals)
+    X = X + ((smooth * scale).mean(axis=0) - X.mean(axis=0))
+    deviation = _deviation(net, X, scale) if branch == "plus" or net.minus_points is not None else None
+    if deviation is not None:
+        X += deviation["shift"]
+    return X, deviation
+
+
+def _solver_figures(odcp: ODCPResult, layout: SphereLayout, mismatch: float,
+                    polished: bool) -> dict[str, Any]:
+    """The ``solver`` entry of ``meta``: Newton history, layout and edge closure."""
+    return {"iterations": odcp.iterations, "residual": odcp.residual_history[-2]
+            if polished else odcp.residual,
+            "residual_polished": odcp.residual if polished else None,
+            "residual_history": odcp.residual_history, "line_search_steps": odcp.step_history,
+            "layout_closure": layout.closure, "layout_frame_closure": layout.frame_closure,
+            "alignment_rms": layout.alignment_rms, "edge_closure": mismatch}
 
 
 def _deviation(net: CurvatureNet, X: np.ndarray, scale: float) -> dict[str, Any] | None:
