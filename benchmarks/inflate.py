@@ -193,7 +193,8 @@ def run_evolver(exe: str):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[5000, 10000, 25000, 50000, 100000])
-    ap.add_argument("--k2-sizes", type=int, nargs="+", default=[1000, 5000])
+    ap.add_argument("--k2-sizes", type=int, nargs="*", default=[1000, 5000],
+                    help="meshes for the first-order comparison (none: skip it)")
     ap.add_argument("--k2-cap", type=float, default=600.0, help="time cap of the first-order run (s)")
     ap.add_argument("--no-evolver", action="store_true")
     args = ap.parse_args()
