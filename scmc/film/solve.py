@@ -14,16 +14,18 @@ is the flat region it bounds, so for a planar boundary ``V`` is the volume betwe
 the boundary's plane; a curve with free edges has its centre on their planes, which then bound
 the volume there.
 
-Unknowns (Surface Evolver's ``hessian_normal``): one displacement per movable vertex along a
-direction frozen for one Newton solve: the unit area-weighted normal inside (the direction of
-the volume gradient there), its projection on the plane for a vertex sliding on a plane, the
-line for a vertex sliding on two planes.  Tangential positions are set by the remeshing between
-continuation steps.  The reported residual is
+Unknowns (Surface Evolver's ``hessian_normal``): one displacement per movable vertex along its
+direction: the unit area-weighted normal inside (the direction of the volume gradient there),
+its projection on the plane for a vertex sliding on a plane, the line for a vertex sliding on
+two planes.  The directions are taken from the current geometry at every Newton iterate of the
+final solve (within one continuation step they stay fixed); tangential positions are set by the
+remeshing between continuation steps.  The reported residual is
 
     rho = || D^T (grad A - lambda grad V) ||_2 / || grad A ||_2,
 
-with ``D`` the frozen unit directions (one column per movable vertex) and the denominator over
-all vertices, wires included (their tension never vanishes, so rho is defined for minimal films).
+with ``D`` the unit directions of the film as written (one column per movable vertex) and the
+denominator over all vertices, wires included (their tension never vanishes, so rho is defined
+for minimal films).
 """
 
 from __future__ import annotations
@@ -110,8 +112,9 @@ class FilmResult:
             "flow_iterations": self.flow_iterations, "newton_iterations": self.newton_iterations,
             "residual": self.residual, "residual_history": self.residual_history,
             "residual_definition": "||D^T (grad A - lambda grad V)|| / ||grad A||, D = unit "
-                                   "normal directions of the movable vertices, frozen for the "
-                                   "final Newton solve; grad A over all vertices",
+                                   "normal directions of the movable vertices of the written film "
+                                   "(area-weighted normals, projected on their planes where "
+                                   "they slide); grad A over all vertices",
             "normals": "unit area-weighted vertex normals: the direction of the volume gradient "
                        "and of the normal part of the area gradient",
             "area_gradient_angle_max_deg": self.gradient_angle_deg,
