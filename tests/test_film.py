@@ -179,3 +179,12 @@ def test_past_the_hemisphere_the_remeshed_film_keeps_its_quality():
     assert abs(np.pi * h * h * (3 * R - h) / 3 - 3.0) <= 0.06
     assert res.flips > 0 and res.min_angle_deg >= 20.0
     assert res.residual <= 1e-10
+
+
+def test_same_input_same_film_bytes():
+    from scmc.film.io import ply_bytes
+
+    runs = [solve_film(circle_boundary(48), volume=0.5, edge_length=0.15) for _ in range(2)]
+    assert ply_bytes(runs[0].x, runs[0].faces, runs[0].normals) == \
+        ply_bytes(runs[1].x, runs[1].faces, runs[1].normals)
+    assert runs[0].figures()["residual_history"] == runs[1].figures()["residual_history"]
