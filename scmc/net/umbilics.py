@@ -29,6 +29,7 @@ from .curvature import Curvature, _tangent_basis
 from .surface import TriSurface
 
 FIT_RINGS = 3
+CLUSTER_RINGS = 3      # index-carrying vertices this many rings apart form one cluster
 
 
 @dataclass(frozen=True)
@@ -99,8 +100,11 @@ def find_umbilics(surf: TriSurface, curv: Curvature) -> list[Umbilic]:
     if len(nz) == 0:
         return []
     A = surf.adjacency
-    A2 = ((A + A @ A) > 0).astype(np.int8).tocsr()
-    sub = A2[nz][:, nz]
+    reach = sp.identity(surf.n_vertices, format="csr") + A
+    Ak = reach
+    for _ in range(CLUSTER_RINGS - 1):
+        Ak = Ak @ reach
+    sub = (Ak[nz][:, nz] > 0).astype(np.int8)
     n_comp, label = sp.csgraph.connected_components(sub, directed=False)
     out = []
     for c in range(n_comp):
