@@ -9,7 +9,8 @@ d = arg q_g − arg(e^{2iρ} q_f) ∈ (−π, π] are summed. The line field arg
 which is a multiple of ½ and sums to the Euler characteristic over a closed mesh
 (Poincaré–Hopf). On a CMC an interior umbilic of order m (a zero of the holomorphic Q)
 has index −m/2 and becomes a net node of valence 4 + 2m. Estimator noise can create
-± pairs; indices are therefore summed over clusters of neighbouring non-zero vertices
+± pairs, and an order-2 zero on an unsymmetric mesh splits into two simple ones a few edges
+apart; indices are therefore summed over clusters of non-zero vertices up to three rings apart
 (the argument principle on a larger loop), and clusters of total index 0 dropped.
 
 Position. In the tangent plane of the cluster's centre, conj(q) ≈ e^{−2ω} Q(z) is fitted by a
