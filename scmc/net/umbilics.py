@@ -9,7 +9,8 @@ d = arg q_g − arg(e^{2iρ} q_f) ∈ (−π, π] are summed. The line field arg
 which is a multiple of ½ and sums to the Euler characteristic over a closed mesh
 (Poincaré–Hopf). On a CMC an interior umbilic of order m (a zero of the holomorphic Q)
 has index −m/2 and becomes a net node of valence 4 + 2m. Estimator noise can create
-± pairs; indices are therefore summed over clusters of neighbouring non-zero vertices
+± pairs, and an order-2 zero on an unsymmetric mesh splits into two simple ones a few edges
+apart; indices are therefore summed over clusters of non-zero vertices up to three rings apart
 (the argument principle on a larger loop), and clusters of total index 0 dropped.
 
 Position. In the tangent plane of the cluster's centre, conj(q) ≈ e^{−2ω} Q(z) is fitted by a
@@ -29,6 +30,7 @@ from .curvature import Curvature, _tangent_basis
 from .surface import TriSurface
 
 FIT_RINGS = 3
+CLUSTER_RINGS = 3      # index-carrying vertices this many rings apart form one cluster
 
 
 @dataclass(frozen=True)
@@ -99,8 +101,11 @@ def find_umbilics(surf: TriSurface, curv: Curvature) -> list[Umbilic]:
     if len(nz) == 0:
         return []
     A = surf.adjacency
-    A2 = ((A + A @ A) > 0).astype(np.int8).tocsr()
-    sub = A2[nz][:, nz]
+    reach = sp.identity(surf.n_vertices, format="csr") + A
+    Ak = reach
+    for _ in range(CLUSTER_RINGS - 1):
+        Ak = Ak @ reach
+    sub = (Ak[nz][:, nz] > 0).astype(np.int8)
     n_comp, label = sp.csgraph.connected_components(sub, directed=False)
     out = []
     for c in range(n_comp):
