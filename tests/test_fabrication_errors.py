@@ -178,8 +178,8 @@ def test_cli_success_and_progress(mesh_file, tmp_path):
     proc = run_cli("export", str(mesh_file), "--out", str(tmp_path / "fab"))
     assert proc.returncode == 0, proc.stderr
     stages = [line for line in proc.stderr.splitlines() if line.startswith("[")]
-    assert len(stages) == 6 and all("done in" in s for s in stages)
-    assert "beams" in proc.stdout
+    assert len(stages) == 7 and all("done in" in s for s in stages)
+    assert "beams" in proc.stdout and "distinct parts" in proc.stdout
 
 
 def test_help_lists_every_option():
@@ -187,7 +187,8 @@ def test_help_lists_every_option():
     assert proc.returncode == 0
     text = " ".join(proc.stdout.split())
     for opt in ("--out", "--beam-height", "--beam-width", "--joint", "--glass-thickness", "--force",
-                "--step-writer", "cadquery", "--no-glb", "0.12 m", "0.06 m", "0.02 m", "0.012 m"):
+                "--step-writer", "cadquery", "--no-glb", "0.12 m", "0.06 m", "0.02 m", "0.012 m",
+                "--formats", "3dm", "ifc", "report", "--type-tol", "--nesting"):
         assert opt in text
 
 
@@ -201,7 +202,7 @@ def test_top_level_help_is_light():
 def test_failure_in_side_process_is_one_error_and_cleans_up(mesh, tmp_path, monkeypatch):
     import fabrication.writers.dxf
 
-    def broken(panels, folder):
+    def broken(panels, folder, types=None):
         raise OSError(f"no space left writing {panels[0].name}")
 
     monkeypatch.setattr(fabrication.writers.dxf, "write_panel_dxfs", broken)
