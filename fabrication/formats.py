@@ -1,10 +1,10 @@
 """The output formats of ``scmc-fab export --formats`` and the Python packages each one needs.
 
-Every format is written by its own module over the gridshell model: ``step`` (``step_direct.py``
-and the B-rep check of every solid, ``brep.py``), ``dxf`` (``dxf.py``, one cut sheet per panel),
-``glb`` (``glb.py``), ``3dm`` (``writers/rhino.py``), ``ifc`` (``writers/ifc.py``) and
-``report`` (``writers/render.py`` pictures and ``writers/report.py``). The schedule, the part
-types and the offset check are written whatever the choice.
+Every format is written by its own module of :mod:`fabrication.writers` over the gridshell
+model: ``step`` (``step_direct``, with the B-rep check of every solid, :mod:`fabrication.brep`),
+``dxf`` (``dxf``, one cut sheet per panel), ``glb`` (``glb``), ``3dm`` (``rhino``), ``ifc``
+(``ifc``) and ``report`` (``render`` pictures and ``report``). The schedule, the part types
+and the offset check are written whatever the choice.
 """
 
 from __future__ import annotations
