@@ -146,3 +146,24 @@ def test_nesting_summary(dome, tmp_path):
     assert nesting_folder(tmp_path / "fab", None, mesh.n_faces + 1) is None  # another mesh's
     with pytest.raises(SCMCError, match="no nesting.csv"):
         nesting_folder(tmp_path / "fab", str(tmp_path), mesh.n_faces)
+
+
+def test_rendered_view_frames_the_whole_gridshell(dome, tmp_path):
+    """render.png: the solids are drawn (the middle differs from the bare background) and none
+    touches the border (the outermost pixels equal those of an empty scene)."""
+    from PIL import Image
+
+    from fabrication.writers import render
+
+    mesh, shell = dome
+    size = (320, 240)
+    render.render_gridshell(mesh, shell, tmp_path / "r.png", size=size)
+    window, renderer = render._scene({}, size)
+    renderer.GetActiveCamera().SetPosition(0, 0, 1)
+    render._save(window, tmp_path / "empty.png")
+    img = np.asarray(Image.open(tmp_path / "r.png").convert("RGB")).astype(int)
+    empty = np.asarray(Image.open(tmp_path / "empty.png").convert("RGB")).astype(int)
+    border = np.ones(img.shape[:2], bool)
+    border[3:-3, 3:-3] = False
+    assert np.abs(img - empty)[border].max() <= 2
+    assert (np.abs(img - empty).sum(axis=-1) > 30).mean() > 0.2  # the gridshell covers a fifth

@@ -155,12 +155,27 @@ def render_gridshell(mesh: SCMCMesh, shell: Gridshell, path: str | os.PathLike,
     kinds = kind_triangles(mesh, shell)
     window, renderer = _scene(kinds, size)
     V = mesh.vertices
-    lo, hi = V.min(axis=0), V.max(axis=0)
-    radius = 0.5 * float(np.linalg.norm(hi - lo))
+    focal = 0.5 * (V.min(axis=0) + V.max(axis=0))
     direction = view_direction(mesh)
     up = np.array([0.0, 0.0, 1.0])
-    _look(renderer, 0.5 * (lo + hi), direction, up, 0.8 * radius / np.sin(np.radians(15.0)))
+    _look(renderer, focal, direction, up, fitting_distance(V - focal, direction, up, size))
     _save(window, path)
+
+
+def fitting_distance(points: np.ndarray, direction: np.ndarray, up: np.ndarray,
+                     size: tuple[int, int], view_angle: float = 30.0, margin: float = 1.06) -> float:
+    """Smallest camera distance along ``direction`` from the focal point (the origin of
+    ``points``) at which a perspective view of vertical angle ``view_angle`` (degrees) and
+    aspect ``size`` shows every point: a point at depth z towards the camera and x, y across
+    the view fits when |x| ≤ (d − z)·tan(h/2) and |y| ≤ (d − z)·tan(v/2)."""
+    right = np.cross(-direction, up)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, -direction)
+    tan_v = np.tan(np.radians(view_angle) / 2)
+    tan_h = tan_v * size[0] / size[1]
+    x, y, z = points @ right, points @ true_up, points @ direction
+    need = np.maximum(z + margin * np.abs(x) / tan_h, z + margin * np.abs(y) / tan_v)
+    return float(need.max())
 
 
 def closeup_node(mesh: SCMCMesh) -> int:
@@ -210,6 +225,6 @@ def render_node(mesh: SCMCMesh, shell: Gridshell, path: str | os.PathLike, v: in
     direction = np.cos(np.radians(40)) * axis + np.sin(np.radians(40)) * (along + side) / np.sqrt(2)
     reach = 2.6 * shell.sizes.clearance + 1.3 * shell.sizes.height
     focal = mesh.vertices[v] + 0.5 * shell.nodes.offset[v]
-    _look(renderer, focal, direction, -axis, reach / np.tan(np.radians(15.0)))
+    _look(renderer, focal, direction, -axis, reach / np.tan(np.radians(15.0)))  # reach fills the height
     _save(window, path)
     return v
