@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 
@@ -354,9 +355,9 @@ def test_deterministic(mesh, exported, tmp_path):
 def test_millimetre_mesh(mesh, exported, tmp_path):
     """A mesh in mm gets the defaults converted, a STEP in mm with 1000× the lengths and the
     same glTF (metres)."""
-    mm = type(mesh)(**{**mesh.__dict__, "vertices": mesh.vertices * 1000,
-                       "sphere_radius": mesh.sphere_radius * 1000, "scale": mesh.scale * 1000,
-                       "units": "mm"})
+    mm = dataclasses.replace(mesh, vertices=mesh.vertices * 1000,
+                             sphere_radius=mesh.sphere_radius * 1000, scale=mesh.scale * 1000,
+                             units="mm")
     out = tmp_path / "mm"
     res = export_gridshell(mm, out, ExportOptions(preview=False))
     assert math.isclose(res.sizes.height, 120.0) and math.isclose(res.sizes.width, 60.0)
