@@ -14,8 +14,6 @@ import json
 import math
 import sys
 
-import numpy as np
-import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -72,7 +70,13 @@ def apply(data: dict, mutation) -> None:
         j = (index // 7) % len(rows)
         rows[i], rows[j] = rows[j], rows[i]
     elif kind == "scale":
-        data[name] = [[x * factor for x in r] if isinstance(r, list) else r * factor for r in rows]
+        data[name] = [[scaled(x, factor) for x in r] if isinstance(r, list) else scaled(r, factor)
+                      for r in rows]
+
+
+def scaled(x, factor: float):
+    """``x * factor`` for a number (an edited element may be anything else: kept as it is)."""
+    return x * factor if isinstance(x, (int, float)) and not isinstance(x, bool) else x
 
 
 @st.composite
@@ -118,6 +122,12 @@ def read_and_verify(path, beam_height: float | None = None):
 
         check_offsets(mesh, beam_height)
     return report
+
+
+def fresh_file(tmp_path_factory, name: str, text: str):
+    path = tmp_path_factory.mktemp("fuzz", numbered=True) / name
+    path.write_text(text, encoding="utf-8")
+    return path
 
 
 def assert_reader_contract(call, *args, bound: float = 20.0):
@@ -174,9 +184,7 @@ def outline_csvs(draw):
 def test_outline_csv(tmp_path_factory, text):
     from fabrication.nesting.inputs import read_outline_csv
 
-    path = tmp_path_factory.mktemp("csv", numbered=True) / "o.csv"
-    path.write_text(text, encoding="utf-8")
-    assert_reader_contract(read_outline_csv, path)
+    assert_reader_contract(read_outline_csv, fresh_file(tmp_path_factory, "o.csv", text))
 
 
 # --- outline DXF --------------------------------------------------------------------------
@@ -215,6 +223,4 @@ def outline_dxfs(draw):
 def test_outline_dxf(tmp_path_factory, text):
     from fabrication.nesting.inputs import read_outline_dxf
 
-    path = tmp_path_factory.mktemp("dxf", numbered=True) / "P1.dxf"
-    path.write_text(text, encoding="utf-8")
-    assert_reader_contract(read_outline_dxf, path)
+    assert_reader_contract(read_outline_dxf, fresh_file(tmp_path_factory, "P1.dxf", text))

@@ -117,17 +117,26 @@ EXPORT_POINTS = [
 ]
 
 
-@pytest.mark.parametrize("sig, point", EXPORT_POINTS)
-def test_interrupted_export(workspace, sig, point):
+def interrupt_and_judge(workspace, out: str, argv: list[str], sig, point, settle: float = 0.0) -> None:
+    """Start ``argv``, signal it at ``point``, then judge: a clean end, the previous ``out``
+    intact, no staging left (after a SIGKILL: none after the next run), no worker alive."""
     root, before = workspace
-    started = Started("export", str(root / "mesh.json"), "--out", str(root / "fab"))
+    started = Started(*argv)
     started.wait_for(point)
+    time.sleep(settle)
     code = interrupted(started, sig, started.proc.pid)
     assert_clean_end(started, code, sig)
-    assert snapshot(root / "fab") == before["fab"]
+    assert snapshot(root / out) == before[out]
     if sig != signal.SIGKILL:
         assert hidden_entries(root) == []
     next_run_cleans(root, "fab-next")
+
+
+@pytest.mark.parametrize("sig, point", EXPORT_POINTS)
+def test_interrupted_export(workspace, sig, point):
+    root = workspace[0]
+    interrupt_and_judge(workspace, "fab", ["export", str(root / "mesh.json"), "--out", str(root / "fab")],
+                        sig, point)
 
 
 NEST_POINTS = [
@@ -139,13 +148,6 @@ NEST_POINTS = [
 
 @pytest.mark.parametrize("sig, point", NEST_POINTS)
 def test_interrupted_nest(workspace, sig, point):
-    root, before = workspace
-    started = Started("nest", str(root / "fab"), "--out", str(root / "nesting"), "--time-limit", "30")
-    started.wait_for(point)
-    time.sleep(1.0)
-    code = interrupted(started, sig, started.proc.pid)
-    assert_clean_end(started, code, sig)
-    assert snapshot(root / "nesting") == before["nesting"]
-    if sig != signal.SIGKILL:
-        assert hidden_entries(root) == []
-    next_run_cleans(root, "fab-next")
+    root = workspace[0]
+    interrupt_and_judge(workspace, "nesting", ["nest", str(root / "fab"), "--out", str(root / "nesting"),
+                                               "--time-limit", "30"], sig, point, settle=1.0)

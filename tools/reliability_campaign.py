@@ -28,6 +28,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+from reliability_support import group_members  # noqa: E402  (the one /proc process probe)
+
 HANG_S = 60.0
 COUNTS = ("runs", "tracebacks", "hangs", "multi-line", "wrong exit", "leftovers", "deleted")
 
@@ -321,16 +324,7 @@ class Campaign:
 
 
 def group_alive(pgid: int) -> bool:
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                stat = Path(f"/proc/{entry}/stat").read_text()
-            except OSError:
-                continue
-            fields = stat[stat.rindex(")") + 2:].split()
-            if fields[0] != "Z" and int(fields[2]) == pgid:
-                return True
-    return False
+    return bool(group_members(pgid))
 
 
 def snapshot(folder: Path) -> dict:

@@ -124,5 +124,8 @@ def parts_from_mesh(path: str | os.PathLike, joint: float | None = None) -> list
     except ImportError as exc:
         raise SCMCError(f"{path}: panel outlines need fabrication.panels ({exc})") from None
     mesh = read_scmc_mesh(path)
+    from fabrication.export import check_size_scale
+
+    check_size_scale(mesh, {})   # zero-length edges give no panel planes: refused, as by export
     return [make_part(p.name, p.outline_mm, where=f"{path}, face {p.face}")
             for p in panel_outlines(mesh, joint=joint)]
