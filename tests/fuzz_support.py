@@ -19,10 +19,12 @@ LONG = os.environ.get("SCMC_FUZZ", "") == "long"
 _COMMON = dict(deadline=None, database=None, print_blob=True,
                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                       HealthCheck.function_scoped_fixture])
-settings.register_profile("scmc-default", derandomize=True, **_COMMON)
-settings.register_profile("scmc-noshrink", derandomize=True, phases=[Phase.explicit, Phase.generate], **_COMMON)
+# The default run does not shrink a failure (shrinking big mesh mutants can take minutes): it
+# reports the example as generated; the long profile shrinks.
+settings.register_profile("scmc-default", derandomize=True, phases=[Phase.explicit, Phase.generate],
+                          **_COMMON)
 settings.register_profile("scmc-long", derandomize=False, **_COMMON)
-settings.load_profile(os.environ.get("SCMC_FUZZ_PROFILE") or ("scmc-long" if LONG else "scmc-default"))
+settings.load_profile("scmc-long" if LONG else "scmc-default")
 
 
 def examples(default: int, long: int) -> settings:

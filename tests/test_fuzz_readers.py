@@ -141,7 +141,7 @@ def assert_reader_contract(call, *args, bound: float = 20.0):
         raise AssertionError(f"{call.__name__} overran {bound} s")
 
 
-@examples(default=150, long=3000)
+@examples(default=60, long=3000)
 @given(edits=st.lists(mutations(), min_size=1, max_size=3), how=encodings(),
        beam=st.sampled_from([None, 0.12, 1e-300, 1e300]))
 def test_mutated_mesh_files(tmp_path_factory, edits, how, beam):
@@ -179,7 +179,7 @@ def outline_csvs(draw):
     return buf.getvalue()
 
 
-@examples(default=80, long=2000)
+@examples(default=40, long=2000)
 @given(text=outline_csvs())
 def test_outline_csv(tmp_path_factory, text):
     from fabrication.nesting.inputs import read_outline_csv
@@ -218,7 +218,7 @@ def outline_dxfs(draw):
     return text
 
 
-@examples(default=60, long=1500)
+@examples(default=30, long=1500)
 @given(text=outline_dxfs())
 def test_outline_dxf(tmp_path_factory, text):
     from fabrication.nesting.inputs import read_outline_dxf

@@ -14,6 +14,8 @@ from .model import Part, Rotations, Sheet
 
 # Relative size below which consecutive vertices count as one (outlines from CAD repeat points).
 _DUP_TOL = 1e-9
+# Largest outline coordinate (mm): 1,000 km, far beyond any sheet, with areas far from overflow.
+MAX_COORDINATE_MM = 1e9
 
 
 def make_part(name: str, points: Sequence[Sequence[float]] | np.ndarray, where: str = "") -> Part:
@@ -30,6 +32,8 @@ def make_part(name: str, points: Sequence[Sequence[float]] | np.ndarray, where: 
         raise SCMCError(f"panel {name}{at}: outline must be (x, y) points, got shape {pts.shape}")
     if not np.isfinite(pts).all():
         raise SCMCError(f"panel {name}{at}: outline has non-finite coordinates")
+    if np.abs(pts).max(initial=0) > MAX_COORDINATE_MM:   # squares and areas must stay finite
+        raise SCMCError(f"panel {name}{at}: outline coordinates beyond {MAX_COORDINATE_MM:g} mm")
     pts = _drop_repeats(pts)
     if len(pts) < 3:
         raise SCMCError(f"panel {name}{at}: outline has fewer than 3 distinct vertices")

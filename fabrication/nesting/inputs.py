@@ -17,6 +17,8 @@ from .model import Part
 
 # Chord tolerance (mm) when an outline has arcs (bulges): far below cutting accuracy.
 _ARC_TOL = 0.05
+# Largest extent (mm) of an outline with arcs: a 1 km panel, far beyond any stock sheet.
+_MAX_EXTENT_MM = 1e6
 
 
 def read_parts(source: str | os.PathLike, joint: float | None = None) -> list[Part]:
@@ -65,7 +67,10 @@ def read_outline_dxf(path: str | os.PathLike, layer: str = "CUT") -> Part:
     if len(polys) != 1:
         raise SCMCError(f"{path}: expected one LWPOLYLINE on layer {layer}, found {len(polys)}")
     poly = polys[0]
-    points = _polyline_points(poly)
+    try:
+        points = _polyline_points(poly)
+    except (ValueError, ArithmeticError) as exc:   # ezdxf refuses degenerate arcs, too
+        raise SCMCError(f"{path}: the {layer} outline cannot be used ({exc})") from None
     closed = poly.closed or (len(points) > 2 and np.allclose(points[0], points[-1]))
     if not closed:
         raise SCMCError(f"{path}: the {layer} outline is not closed")
@@ -79,9 +84,17 @@ def _polyline_points(poly) -> np.ndarray:
     from ezdxf import path as dxfpath
 
     raw = np.array([(x, y) for x, y, *_ in poly.get_points("xyb")], float)
-    bulges = [b for *_, b in poly.get_points("xyb")]
-    if not any(bulges):
+    bulges = np.array([b for *_, b in poly.get_points("xyb")], float)
+    if raw.size and not np.isfinite(raw).all():
+        raise ValueError("non-finite coordinates")
+    if not bulges.any():
         return raw
+    # An arc's sagitta is |bulge| x chord / 2: bound the extent before flattening, which would
+    # otherwise make millions of chords (a bulge of 1e9 on a 100 mm side is a 1e10 mm arc).
+    chords = np.linalg.norm(np.roll(raw, -1, axis=0) - raw, axis=1)
+    extent = np.abs(raw).max() + float((np.abs(bulges) * chords).max()) / 2
+    if not extent <= _MAX_EXTENT_MM:
+        raise ValueError(f"its arcs reach {extent:.3g} mm, beyond {_MAX_EXTENT_MM:g} mm")
     flat = dxfpath.make_path(poly).flattening(_ARC_TOL)
     return np.array([(v.x, v.y) for v in flat], float)
 
