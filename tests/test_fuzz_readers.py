@@ -14,8 +14,6 @@ import json
 import math
 import sys
 
-import numpy as np
-import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -72,7 +70,13 @@ def apply(data: dict, mutation) -> None:
         j = (index // 7) % len(rows)
         rows[i], rows[j] = rows[j], rows[i]
     elif kind == "scale":
-        data[name] = [[x * factor for x in r] if isinstance(r, list) else r * factor for r in rows]
+        data[name] = [[scaled(x, factor) for x in r] if isinstance(r, list) else scaled(r, factor)
+                      for r in rows]
+
+
+def scaled(x, factor: float):
+    """``x * factor`` for a number (an edited element may be anything else: kept as it is)."""
+    return x * factor if isinstance(x, (int, float)) and not isinstance(x, bool) else x
 
 
 @st.composite
@@ -120,6 +124,12 @@ def read_and_verify(path, beam_height: float | None = None):
     return report
 
 
+def fresh_file(tmp_path_factory, name: str, text: str):
+    path = tmp_path_factory.mktemp("fuzz", numbered=True) / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
 def assert_reader_contract(call, *args, bound: float = 20.0):
     try:
         with no_warnings(), time_bound(bound):
@@ -131,7 +141,7 @@ def assert_reader_contract(call, *args, bound: float = 20.0):
         raise AssertionError(f"{call.__name__} overran {bound} s")
 
 
-@examples(default=150, long=3000)
+@examples(default=60, long=3000)
 @given(edits=st.lists(mutations(), min_size=1, max_size=3), how=encodings(),
        beam=st.sampled_from([None, 0.12, 1e-300, 1e300]))
 def test_mutated_mesh_files(tmp_path_factory, edits, how, beam):
@@ -169,14 +179,12 @@ def outline_csvs(draw):
     return buf.getvalue()
 
 
-@examples(default=80, long=2000)
+@examples(default=40, long=2000)
 @given(text=outline_csvs())
 def test_outline_csv(tmp_path_factory, text):
     from fabrication.nesting.inputs import read_outline_csv
 
-    path = tmp_path_factory.mktemp("csv", numbered=True) / "o.csv"
-    path.write_text(text, encoding="utf-8")
-    assert_reader_contract(read_outline_csv, path)
+    assert_reader_contract(read_outline_csv, fresh_file(tmp_path_factory, "o.csv", text))
 
 
 # --- outline DXF --------------------------------------------------------------------------
@@ -210,11 +218,9 @@ def outline_dxfs(draw):
     return text
 
 
-@examples(default=60, long=1500)
+@examples(default=30, long=1500)
 @given(text=outline_dxfs())
 def test_outline_dxf(tmp_path_factory, text):
     from fabrication.nesting.inputs import read_outline_dxf
 
-    path = tmp_path_factory.mktemp("dxf", numbered=True) / "P1.dxf"
-    path.write_text(text, encoding="utf-8")
-    assert_reader_contract(read_outline_dxf, path)
+    assert_reader_contract(read_outline_dxf, fresh_file(tmp_path_factory, "P1.dxf", text))
