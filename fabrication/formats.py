@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 
 from scmc.errors import SCMCError
+from scmc.interrupts import deferred_signals
 
 # format -> (Python packages it needs, files it writes)
 FORMATS: dict[str, tuple[tuple[str, ...], str]] = {
@@ -27,12 +28,17 @@ PIP_NAMES = {"OCP": "cadquery-ocp"}
 
 
 def missing_package(name: str) -> str | None:
-    """The first package format ``name`` needs that cannot be imported, else ``None``."""
-    for package in FORMATS[name][0]:
-        try:
-            importlib.import_module(package)
-        except ImportError:
-            return package
+    """The first package format ``name`` needs that cannot be imported, else ``None``.
+
+    The imports run with SIGINT/SIGTERM deferred: an interrupt inside a C extension's
+    initialisation (OCCT, VTK) would otherwise surface as ``ImportError`` and be taken for a
+    missing package, and the command would go on without that format."""
+    with deferred_signals():
+        for package in FORMATS[name][0]:
+            try:
+                importlib.import_module(package)
+            except ImportError:
+                return package
     return None
 
 

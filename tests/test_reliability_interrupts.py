@@ -36,7 +36,7 @@ class Started:
                 self.lines = buf.splitlines()
 
     def wait_for(self, marker: str | float, timeout: float = 120) -> None:
-        """Until a stderr line starts with ``marker`` (a stage, e.g. ``"[3/6]"``) or, for a
+        """Until a stderr line starts with ``marker`` (a stage, e.g. ``"[4/7]"``) or, for a
         number, that many seconds."""
         if isinstance(marker, float):
             time.sleep(marker)
@@ -108,12 +108,12 @@ def next_run_cleans(root, out: str) -> None:
 
 EXPORT_POINTS = [
     pytest.param(signal.SIGINT, 0.6, id="SIGINT-startup"),
-    pytest.param(signal.SIGINT, "[3/6]", id="SIGINT-step-and-workers"),
-    pytest.param(signal.SIGINT, "[5/6]", id="SIGINT-validity"),
-    pytest.param(signal.SIGTERM, "[1/6]", id="SIGTERM-offset-check"),
-    pytest.param(signal.SIGTERM, "[3/6]", id="SIGTERM-step-and-workers"),
-    pytest.param(signal.SIGKILL, "[3/6]", id="SIGKILL-step-and-workers"),
-    pytest.param(signal.SIGKILL, "[5/6]", id="SIGKILL-validity"),
+    pytest.param(signal.SIGINT, "[4/7]", id="SIGINT-step-and-workers"),
+    pytest.param(signal.SIGINT, "[6/7]", id="SIGINT-validity"),
+    pytest.param(signal.SIGTERM, "[1/7]", id="SIGTERM-offset-check"),
+    pytest.param(signal.SIGTERM, "[4/7]", id="SIGTERM-step-and-workers"),
+    pytest.param(signal.SIGKILL, "[4/7]", id="SIGKILL-step-and-workers"),
+    pytest.param(signal.SIGKILL, "[6/7]", id="SIGKILL-validity"),
 ]
 
 
