@@ -51,6 +51,17 @@ def _hex_run(match: re.Match) -> str:
     return "".join(out)
 
 
+def header(description: str, schema: str) -> str:
+    """The HEADER section and the opening of DATA, with ``{name}`` left for the file's name
+    (:meth:`EntityWriter.save` fills it in); the time stamp is fixed so that the same model
+    gives the same file."""
+    schema = schema.replace("{", "{{").replace("}", "}}")
+    return ("ISO-10303-21;\nHEADER;\n"
+            f"FILE_DESCRIPTION(('{description}'),'2;1');\n"
+            "FILE_NAME({name},'2000-01-01T00:00:00',(''),(''),'scmc-fab','scmc-fab','');\n"
+            f"FILE_SCHEMA(('{schema}'));\nENDSEC;\nDATA;\n")
+
+
 class EntityWriter:
     """Numbers entities and collects their text lines; writes the file (the ``HEADER`` text,
     which opens the DATA section, with ``{name}`` for the file's name)."""

@@ -40,7 +40,7 @@ from scmc.model import METRES_PER_UNIT
 
 from ..geometry import prism_loops
 from ..gridshell import prism_items
-from ..part21 import EntityWriter as _Writer, real as _r, reals as _reals, string as _s
+from ..part21 import EntityWriter as _Writer, header, real as _r, reals as _reals, string as _s
 from ..schedule import GLASS_DENSITY, STEEL_DENSITY
 from ..style import KINDS
 
@@ -68,14 +68,7 @@ QUANTITIES = {  # kind -> (entity, quantity name, schedule column)
               ("IFCQUANTITYWEIGHT", "NetWeight", "mass_kg")),
 }
 GLASS_TRANSPARENCY = 0.65
-HEADER = """ISO-10303-21;
-HEADER;
-FILE_DESCRIPTION(('ViewDefinition [DesignTransferView]'),'2;1');
-FILE_NAME({name},'2000-01-01T00:00:00',(''),(''),'scmc-fab','scmc-fab','');
-FILE_SCHEMA(('IFC4'));
-ENDSEC;
-DATA;
-"""
+HEADER = header("ViewDefinition [DesignTransferView]", "IFC4")
 # IFC's base 64 digits in the order of the standard ones (A-Z, a-z, 0-9, +, /)
 _TO_IFC_DIGITS = bytes.maketrans(
     b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/",

@@ -17,17 +17,10 @@ from typing import Iterable, Iterator, Sequence
 import numpy as np
 
 from ..geometry import prism_loops
-from ..part21 import EntityWriter as _Writer, real as _r, reals as _reals, string as _s
+from ..part21 import EntityWriter as _Writer, header, real as _r, reals as _reals, string as _s
 from ..style import GROUPS, KINDS
 
-HEADER = """ISO-10303-21;
-HEADER;
-FILE_DESCRIPTION(('S-CMC steel-glass gridshell'),'2;1');
-FILE_NAME({name},'2000-01-01T00:00:00',(''),(''),'scmc-fab','scmc-fab','');
-FILE_SCHEMA(('AUTOMOTIVE_DESIGN {{ 1 0 10303 214 1 1 1 1 }}'));
-ENDSEC;
-DATA;
-"""
+HEADER = header("S-CMC steel-glass gridshell", "AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }")
 SI_LENGTH = {"m": "SI_UNIT($,.METRE.)", "mm": "SI_UNIT(.MILLI.,.METRE.)"}
 
 
