@@ -72,8 +72,8 @@ def curvature_signs(mesh: QuadMesh, points: np.ndarray,
 def signed_boundary_angles(mesh: QuadMesh, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """Φ_v as :func:`scmc.gauss_map.boundary_angles`, except on a mirror boundary (its Gauss
     image on a great circle through the centre), where Φ = π exactly (``docs/method.md``,
-    "Boundary angles and the Newton start"). Next to a parabolic line the image of a mirror boundary slows down and
-    folds back on itself: the measured angle is then ill-conditioned (the neighbours' normals
+    "Boundary angles and the Newton start"). Next to a parabolic line the image of a mirror
+    boundary slows down and folds back on itself: the measured angle is then ill-conditioned (the neighbours' normals
     nearly coincide) or, at the cusp, ~0 or ~2π.
 
     Mirror: the neighbours' normals lie in the plane spanned by n_v and the boundary's chord

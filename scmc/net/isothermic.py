@@ -4,7 +4,7 @@ On a CMC the Hopf differential Q dz² is holomorphic, so w = ∫√Q dz is a con
 curvature-line chart, unique up to scale and translation, and the principal coframe scaled by
 s = sqrt(|κ1 − κ2|/2) is closed: ∇u = s e1, ∇v = s e2 (e1 the κ1 direction, e2 = n × e1).
 With this normalisation the Hopf constant is 1, |dw|² = (|κ1 − κ2|/2)·g, and a grid of step ε
-needs the ODCP constant t² = 1 + ε² (METHOD.md). There is nothing to choose but ε.
+needs the ODCP constant t² = 1 + ε² (``docs/method.md``). There is nothing to choose but ε.
 
 The integration is QuadCover/MIQ-style (Kälberer, Nieser, Polthier 2007; Bommes, Zimmer,
 Kobbelt 2009) with a prescribed, non-uniform scale: comb the line field e1 into a vector field
