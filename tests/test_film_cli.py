@@ -4,6 +4,7 @@ refused in one line with the right exit code and nothing written."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -103,13 +104,30 @@ def test_tube_with_a_negative_volume_has_no_solution(tmp_path):
 def test_unreadable_inputs(tmp_path):
     bad_dxf = tmp_path / "b.dxf"
     bad_dxf.write_text("this is not a drawing\n")
-    for path, message in ((bad_dxf, "cannot read"), (tmp_path / "missing.json", "cannot read")):
+    for path, message in ((bad_dxf, "cannot read"), (tmp_path / "missing.json", "no such file")):
         proc = run_cli("inflate", str(path), "--volume", "1", "-o", str(tmp_path / "film.ply"))
         assert proc.returncode == 2 and message in proc.stderr, proc.stderr
     proc = run_cli("inflate", str(EXAMPLES / "window.json"), "--volume", "1",
                    "-o", str(tmp_path / "film.stl"))
     assert proc.returncode == 2 and ".ply or .obj" in proc.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b.dxf"]
+
+
+def test_hostile_boundary_files(tmp_path):
+    """A FIFO is refused before it is opened (no hang); an integer too long to convert and a
+    NaN are one-line input errors."""
+    fifo = tmp_path / "fifo.json"
+    os.mkfifo(fifo)
+    big = tmp_path / "big.json"
+    big.write_text('{"format": "scmc-boundary", "version": 1, "units": "m", '
+                   '"curves": [[[0, 0, ' + "9" * 5000 + ']]]}')
+    nan = tmp_path / "nan.json"
+    nan.write_text('{"format": "scmc-boundary", "version": 1, "units": "m", "curves": [[[0, 0, NaN]]]}')
+    for path, message in ((fifo, "not a regular file"), (big, "digits"), (nan, "NaN")):
+        proc = run_cli("inflate", str(path), "--volume", "1", "-o", str(tmp_path / "film.ply"))
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1 and message in lines[0], proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.json", "fifo.json", "nan.json"]
 
 
 def test_non_convergence_exits_1_and_writes_nothing(tmp_path, monkeypatch, capsys):

@@ -1,6 +1,7 @@
 """``scmc-fab generate mesh``: a triangulated CMC in, a checked scmc-mesh out; bad input refused."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -57,6 +58,12 @@ def _refused(tmp_path, surface, *options, match):
     assert "Traceback" not in r.stderr
     assert not out.exists() and not out.with_suffix(".png").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith((".out", "out"))]
+
+
+def test_refuses_a_fifo(tmp_path):
+    fifo = tmp_path / "film.ply"
+    os.mkfifo(fifo)
+    _refused(tmp_path, fifo, "--cells", "8", match="is a FIFO, not a regular file")
 
 
 def test_refuses_non_manifold(tmp_path):

@@ -12,7 +12,6 @@ stays on the wire.  Readers: :func:`read_boundary_json` (``scmc-boundary`` JSON,
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SCMCError
+from ..validation import parse_json, read_text, regular_file
 
 UNITS = ("m", "mm")
 # $INSUNITS codes read from a DXF: kept as m / mm, anything else converted to metres
@@ -165,15 +165,11 @@ def boundary_from_json_dict(data: Any, source: str = "boundary") -> Boundary:
 
 
 def read_boundary_json(path: str | os.PathLike) -> Boundary:
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BoundaryError(f"cannot read {path}: {getattr(exc, 'strerror', None) or exc}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise BoundaryError(f"{path}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    """A boundary file (``docs/boundary-format.md``), read through the shared input rules of
+    :mod:`scmc.validation`: a regular file only (a FIFO would block), UTF-8, JSON without
+    NaN, Infinity or integers too long to convert."""
+    text = read_text(path, "boundary file", BoundaryError)
+    data = parse_json(text, str(path), BoundaryError)
     return boundary_from_json_dict(data, source=str(path))
 
 
@@ -182,7 +178,7 @@ def read_boundary_dxf(path: str | os.PathLike) -> Boundary:
     drawn in Rhino or AutoCAD; units from ``$INSUNITS``.  Free edges are not expressed in DXF."""
     import ezdxf
 
-    path = Path(path)
+    path = regular_file(path, "boundary DXF", BoundaryError)
     try:
         doc = ezdxf.readfile(path)
     except (OSError, ezdxf.DXFError, UnicodeDecodeError, ValueError) as exc:

@@ -21,6 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import SCMCError
+from ..validation import regular_file
 
 SUFFIXES = (".ply", ".obj", ".stl", ".off")
 UNIT_NAMES = {"m": "m", "meter": "m", "meters": "m", "metre": "m", "metres": "m",
@@ -175,8 +176,7 @@ def read_surface(path: str | os.PathLike, units: str | None = None) -> TriSurfac
     if p.suffix.lower() not in SUFFIXES:
         raise SCMCError(f"{p}: unsupported surface format {p.suffix or '(none)'}; "
                         f"use one of {', '.join(s[1:].upper() for s in SUFFIXES)}")
-    if not p.is_file():
-        raise SCMCError(f"{p}: no such file")
+    regular_file(p, "surface")   # the shared input rule: never open a FIFO or a folder
     import trimesh
 
     try:
