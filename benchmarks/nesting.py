@@ -81,10 +81,10 @@ def nest_case(spec: list, out: str, profile: bool = False) -> dict:
     parts = gridshell_parts(*spec)
     sheet = Sheet(*SHEET)
     rounds: list | None = [] if profile else None
-    start, cpu = time.perf_counter(), time.process_time()
+    start, cpu = time.perf_counter(), process_and_children_cpu()
     res = (nest_panels(parts, sheet, NestingOptions(), workers=1, rounds=rounds) if profile
            else nest_panels(parts, sheet, NestingOptions()))
-    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    wall, cpu = time.perf_counter() - start, process_and_children_cpu() - cpu
     write_nesting(res, out, preview=False)
     timing = {}
     if rounds is not None:
@@ -98,6 +98,15 @@ def nest_case(spec: list, out: str, profile: bool = False) -> dict:
             "shelf": shelf_nest(parts, sheet).n_sheets,
             "kept": "shelf" if res.method.startswith("shelf") else "sparrow",
             "valid": not layout_problems(res), "notes": res.diagnostics}
+
+
+def process_and_children_cpu() -> float:
+    """CPU seconds of this process and of its ended children (the solves run in processes
+    of their own: a zygote's forks, counted when the zygote ends)."""
+    import resource
+
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + kids.ru_utime + kids.ru_stime
 
 
 def run_worker(tree: Path, spec: tuple, out: Path, profile: bool = False) -> dict:
@@ -217,6 +226,7 @@ def main() -> None:
         print(json.dumps(nest_case(json.loads(args.worker[0]), args.worker[1], args.profile)))
         return
     rows = []
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         base_tree = None if args.no_baseline else baseline_tree(args.baseline, tmp)
@@ -239,8 +249,8 @@ def main() -> None:
             print(f"{name}: {json.dumps(row)}", flush=True)
     print(f"sheet {SHEET[0]:g}x{SHEET[1]:g} mm, trim 20, spacing 10, free rotation, no mirror, "
           f"default options of each tree; loaded: {os.cpu_count()} CPU burners; baseline "
-          f"{'none' if args.no_baseline else args.baseline} (its default 120 s limit); "
-          f"machine shared with other work, so times are loaded")
+          f"{'none' if args.no_baseline else args.baseline}; load average before the runs "
+          f"{load_before:.2f}, after {os.getloadavg()[0]:.2f} (1 min)")
     print(table(rows))
 
 

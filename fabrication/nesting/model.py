@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -30,7 +31,7 @@ class Part:
     name: str
     outline: np.ndarray
 
-    @property
+    @cached_property  # the search sums areas of candidate sets thousands of times
     def area(self) -> float:
         """Signed polygon area in mm² (positive: counter-clockwise)."""
         return float(signed_area(self.outline))

@@ -20,14 +20,22 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 from typing import Sequence
 
 from .baseline import flat_boxes, shelf_nest
 from .congruence import congruent_classes
 from .geometry import area_lower_bound, check_parts_fit, index_parts
 from .model import NestingOptions, NestingResult, Part, Sheet
-from .search import (PARALLEL, Frame, Search, fill_sheets, plan_budget, pool_order,
+from .search import (PARALLEL, Frame, Search, Tally, fill_sheets, plan_budget, pool_order,
                      sheet_layouts)
+from .search.ahead import AheadPool, InlineExecutor
+from .search.zygote import Zygote
+
+
+# Solving ahead pays from a few rounds on; below this many sheets of part area, solves run in
+# threads (the zygote's start, about half a second, would cost more than waiting saves).
+AHEAD_MIN_SHEETS = 2.0
 
 
 def nest_panels(parts: Sequence[Part], sheet: Sheet,
@@ -37,29 +45,42 @@ def nest_panels(parts: Sequence[Part], sheet: Sheet,
 
     Deterministic for given parts, sheet and options unless the time limit cuts solves short
     (then ``diagnostics`` says so). ``workers`` solves run at once (the layout is the same
-    for any number); ``rounds``, a list, receives the CPU seconds of every solve round by
-    round (see :class:`~fabrication.nesting.search.Tally`): with ``workers=1`` they measure
-    the critical path of a run on two idle cores, even on a loaded machine.
+    for any number): with more than one, on a job of more than ``AHEAD_MIN_SHEETS`` sheets,
+    they run in forked processes and a worker that would wait solves ahead (see
+    :mod:`~fabrication.nesting.search.ahead`). ``rounds``, a
+    list, receives the CPU seconds of every solve round by round (see
+    :class:`~fabrication.nesting.search.Tally`; solves then run in threads, none ahead):
+    with ``workers=1`` they measure the critical path of a run on two idle cores without
+    solving ahead, even on a loaded machine.
     """
     start = time.perf_counter()
     sheet.check()
     options.check(sheet)
     by_name = index_parts(parts)
     check_parts_fit(by_name.values(), sheet, options.rotations)
-    frame = Frame.of(sheet, options)
-    frame.boxes = flat_boxes(list(by_name.values()), frame.along, frame.across,
-                             options.rotations)
-    # Congruent parts are one item with a demand for the solver. The pool stays in its
-    # random order: ordering it by shape, so that sheets take congruent parts together, cost
-    # the dome a sheet (21 instead of 20) and twice the time.
-    shapes = congruent_classes(sorted(by_name.values(), key=lambda p: p.name),
-                               options.rotations)
-    order = pool_order(by_name.values(), options.seed)
-    budget = plan_budget(order, sheet, options, start)
-    with ThreadPoolExecutor(max(1, workers)) as executor:
-        search = Search(frame, options, budget, executor, shapes=shapes)
-        search.tally.rounds = rounds
-        layouts = sheet_layouts(fill_sheets(order, search), search)
+    # the solves' process starts now, importing sparrow while the job is prepared
+    zygote = Zygote() if workers > 1 and rounds is None and \
+        sum(p.area for p in by_name.values()) > AHEAD_MIN_SHEETS * sheet.usable_area else None
+    try:
+        frame = Frame.of(sheet, options)
+        frame.boxes = flat_boxes(list(by_name.values()), frame.along, frame.across,
+                                 options.rotations)
+        # Congruent parts are one item with a demand for the solver. The pool stays in its
+        # random order: ordering it by shape, so that sheets take congruent parts together,
+        # cost the dome a sheet (21 instead of 20) and twice the time.
+        shapes = congruent_classes(sorted(by_name.values(), key=lambda p: p.name),
+                                   options.rotations)
+        order = pool_order(by_name.values(), options.seed)
+        budget = plan_budget(order, sheet, options, start)
+        with ThreadPoolExecutor(max(1, workers)) as executor:
+            search = Search(frame, options, budget, executor, shapes=shapes)
+            search.tally.rounds = rounds
+            if zygote is not None:
+                search.ahead = solving_ahead(search, order, workers, zygote)
+            layouts = sheet_layouts(fill_sheets(order, search), search)
+    finally:
+        if zygote is not None:
+            zygote.close()
     result = NestingResult(sheet=sheet, options=options, parts=by_name, sheets=layouts,
                            lower_bound=area_lower_bound(order, sheet),
                            elapsed=time.perf_counter() - start, method="sparrow",
@@ -78,6 +99,19 @@ def nest_panels(parts: Sequence[Part], sheet: Sheet,
     if result.cut:
         result.diagnostics.append(_cut_note(result.cut, options.time_limit))
     return result
+
+
+def solving_ahead(search: Search, order: list[Part], workers: int,
+                  zygote: Zygote | None = None) -> AheadPool:
+    """Solves of ``search`` forked by ``zygote`` (one is started if not given), a free worker
+    solving ahead what a replay of the search from ``order`` (the same job, solves looked
+    up) asks for next."""
+    def replay(solve) -> None:
+        fill_sheets(order, replace(search, executor=InlineExecutor(), tally=Tally(),
+                                   solve=solve, ahead=None))
+    job = (search.frame, search.options, search.budget, search.shapes)
+    return AheadPool(workers, job, replay, search.frame.usable_area, search.frame.limit,
+                     zygote=zygote)
 
 
 def _cut_note(cut: list[str], limit: float) -> str:

@@ -3,7 +3,8 @@
 ``frame``: the sheet as sparrow's strip; ``budget``: the work a solve may do; ``strip``: one
 solve; ``context``: what the solves of one job share; ``bracket``: one sheet by a bracket
 search on density; ``sheets``: sheets in turn, each round its largest part; ``absorb``: the
-last sheet emptied into the others; ``layout``: the whole search.
+last sheet emptied into the others; ``layout``: the whole search; ``ahead``: solving ahead
+while a round waits for its slowest solve, in processes forked by a ``zygote``.
 """
 
 from .absorb import SWAP_SHARE, Move, absorb_last, ejecta, plan_moves

@@ -16,15 +16,22 @@ EVALS_PER_PART = 40_000
 # The work a job is planned for: what one core does in NOMINAL_SECONDS at the reference
 # rate (single-thread evaluations per second, measured on quads). Constants, never the
 # clock or the time limit, so that every machine does the same work and gives one layout.
-# On the dome 90 s gives 20 sheets with 48.6 M evaluations in all; 120 s also 20 with 55.2 M.
+# With the short separations below, 76.5 s gives the dome 20 sheets with 47.0 M evaluations
+# in all (with sparrow's own, 90 s gave 20 with 48.6 M and a fifth more CPU; 90 s with this
+# patience, or 67.5 s with 50, left a 21st sheet: near 20 sheets the dome has no slack).
 EVALS_PER_SECOND = 450_000
-NOMINAL_SECONDS = 90.0
+NOMINAL_SECONDS = 76.5
 # Rounds a sheet takes on average, with some headroom (measured on the dome: 2.5).
 PLANNED_ROUNDS = 3
 # Rounds spent moving the parts of the last sheet onto the others.
 ABSORB_ROUNDS = 8
 # Those solves are few and must beat a full sheet's density: they get a larger budget.
 ABSORB_BOOST = 2.0
+# Separation iterations without improvement before sparrow counts a strike (its defaults:
+# 200 exploring, 100 compressing). Shorter separations leave more of the budget to trying
+# narrower strips: on 45 solves of the dome, 25 packed strips 35 mm shorter on average in
+# 20 % less CPU; they also overshoot the budget less.
+SEPARATION_PATIENCE = 25
 
 
 @dataclass
@@ -48,7 +55,7 @@ class Budget:
             total_computation_time=None, exploration_time=1, compression_time=1,
             max_evaluations=int(boost * self.evals_per_part * n_items),
             num_workers=1,  # one worker: the same seed and budget give the same layout
-            seed=seed)
+            seed=seed, iter_no_imprv_limit=SEPARATION_PATIENCE)
         # The constructor takes whole seconds; the properties take sub-second durations.
         # The evaluations are split between the phases in the same proportion.
         config.exploration_time = timedelta(seconds=0.8 * cap)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 from ..model import NestingOptions, Part
 from .budget import Budget
@@ -62,6 +62,7 @@ class Search:
     tally: Tally = field(default_factory=Tally)
     solve: Callable[..., StripRun] = solve_strip
     shapes: Shapes | None = None  # congruent parts, solved as one item with a demand
+    ahead: Any = None  # an AheadPool (see .ahead) solving in forked processes, or None
 
     def run(self, subsets: Sequence[list[Part]], seeds: Sequence[int],
             quarter: Sequence[bool], labels: Sequence[str], boost: float = 1.0
@@ -74,7 +75,11 @@ class Search:
                              shapes=self.shapes)
             return run, time.process_time() - began
 
-        timed = list(self.executor.map(one, subsets, seeds, quarter))
+        if self.ahead is not None:  # forked solves, a free worker solving ahead
+            timed = [(run, 0.0) for run in self.ahead.solve_all(
+                [(list(sub), sd, q, boost) for sub, sd, q in zip(subsets, seeds, quarter)])]
+        else:
+            timed = list(self.executor.map(one, subsets, seeds, quarter))
         runs = [run for run, _ in timed]
         if self.tally.rounds is not None:
             self.tally.rounds.append((labels[0] if labels else "",
