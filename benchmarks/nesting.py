@@ -212,8 +212,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--all", action="store_true",
                     help="also run the full trinoid and the ~1,000-panel jobs")
-    ap.add_argument("--baseline", default="43ff2fe", metavar="REV",
-                    help="revision run side by side (default 43ff2fe)")
+    ap.add_argument("--baseline", default="86b48dd", metavar="REV",
+                    help="revision run side by side (default 86b48dd, before solving ahead)")
     ap.add_argument("--no-baseline", action="store_true", help="skip the baseline runs")
     ap.add_argument("--no-loaded", action="store_true", help="skip the loaded runs")
     ap.add_argument("--profile", action="store_true",
