@@ -135,7 +135,9 @@ def serve(out_fd: int) -> None:
     try:
         while True:
             ready, _, _ = select.select([stdin, *children], [], [])
-            for fd in ready:
+            # results first, the parent's message last: a "stop" read first would close a
+            # child's pipe still in ``ready``, and a fork could reuse its number
+            for fd in sorted(ready, key=lambda fd: fd == stdin):
                 if fd != stdin:
                     ident, pid = children.pop(fd)
                     message = _receive(fd)
