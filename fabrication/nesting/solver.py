@@ -102,16 +102,15 @@ def nest_panels(parts: Sequence[Part], sheet: Sheet,
 
 
 def solving_ahead(search: Search, order: list[Part], workers: int,
-                  zygote: Zygote | None = None) -> AheadPool:
-    """Solves of ``search`` forked by ``zygote`` (one is started if not given), a free worker
-    solving ahead what a replay of the search from ``order`` (the same job, solves looked
-    up) asks for next."""
+                  zygote: Zygote) -> AheadPool:
+    """Solves of ``search`` forked by ``zygote`` (told the job here; the caller ends it), a
+    free worker solving ahead what a replay of the search from ``order`` (the same job,
+    solves looked up) asks for next."""
     def replay(solve) -> None:
         fill_sheets(order, replace(search, executor=InlineExecutor(), tally=Tally(),
                                    solve=solve, ahead=None))
-    job = (search.frame, search.options, search.budget, search.shapes)
-    return AheadPool(workers, job, replay, search.frame.usable_area, search.frame.limit,
-                     zygote=zygote)
+    zygote.job((search.frame, search.options, search.budget, search.shapes))
+    return AheadPool(workers, zygote, replay, search.frame.usable_area, search.frame.limit)
 
 
 def _cut_note(cut: list[str], limit: float) -> str:

@@ -78,13 +78,14 @@ class AheadPool:
     """Solves in forked processes, ``workers`` at a time; a worker that would wait solves
     ahead instead (``replay``, see :func:`next_request`, finds what).
 
-    Each solve runs in a process forked by the job's zygote (see :mod:`.zygote`; given, or
-    started at the first solve), which :meth:`close` ends. Every result is kept (a replay looks up the whole history); ``ahead``
-    counts the solves started ahead and ``wasted`` those stopped or never asked for.
+    Each solve runs in a process forked by ``zygote`` (see :mod:`.zygote`), which has been
+    told the job and which its owner ends. Every result is kept (a replay looks up the whole
+    history); ``ahead`` counts the solves started ahead and ``wasted`` those stopped or
+    never asked for.
     """
 
     workers: int
-    job: tuple  # (frame, options, budget, shapes): what every solve of the job shares
+    zygote: Zygote
     replay: Callable[[Callable[..., StripRun]], object] | None = None
     usable: float = 1.0  # the sheet's usable area and the strip length a fitting set may
     limit: float = 0.0   # reach: what a guess that a set fits assumes
@@ -92,7 +93,6 @@ class AheadPool:
     shares: dict[Key, float] = field(default_factory=dict)  # of the usable area, per solve
     running: dict[Key, int] = field(default_factory=dict)  # → its id in the zygote
     keys: dict[int, Key] = field(default_factory=dict)  # every solve started, by its id
-    zygote: Zygote | None = None
     guessed: set[Key] = field(default_factory=set)  # running or done, not asked for yet
     ahead: int = 0
     wasted: int = 0
@@ -109,35 +109,17 @@ class AheadPool:
         self.guessed -= asked
         queue = {k: r for k, r in zip(keys, requests)
                  if k not in self.done and k not in self.running}
-        try:
-            while any(k not in self.done for k in keys):
-                while queue and len(self.running) < self.workers:
-                    k, request = next(iter(queue.items()))
-                    del queue[k]
-                    self._start(k, request)
-                if not queue:
-                    self._solve_ahead()
-                self._collect()
-        except BaseException:
-            self.close()
-            raise
+        while any(k not in self.done for k in keys):
+            while queue and len(self.running) < self.workers:
+                k, request = next(iter(queue.items()))
+                del queue[k]
+                self._start(k, request)
+            if not queue:
+                self._solve_ahead()
+            self._collect()
         return [self.done[k] for k in keys]
 
-    def close(self) -> None:
-        """Stop every solve still running (a guess the search no longer needs, or all of
-        them when the job fails)."""
-        if self.zygote is not None:
-            self.zygote.close()
-            self.zygote = None
-        self.wasted += len(self.guessed)
-        self.running.clear()
-        self.guessed.clear()
-
     def _start(self, key: Key, request: Request) -> None:
-        if self.zygote is None:
-            self.zygote = Zygote()
-        if not self.keys:
-            self.zygote.job(self.job)
         self.shares[key] = sum(p.area for p in request[0]) / self.usable
         ident = len(self.keys)
         self.keys[ident] = key

@@ -26,7 +26,7 @@ import sys
 from typing import Any, BinaryIO
 
 from scmc.errors import SCMCError
-from scmc.interrupts import die_with_parent
+from scmc.interrupts import worker_setup
 
 _HEADER = struct.Struct("<Q")
 # The zygote's start (the parent's module path is its PYTHONPATH).
@@ -179,8 +179,7 @@ def _fork_solve(solve_strip, job: tuple, ident: int, request: tuple,
     read, write = os.pipe()
     pid = os.fork()
     if pid == 0:  # the child: solve, write the result, end without any clean-up
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        die_with_parent(os.getppid())   # even if the zygote is killed outright
+        worker_setup(os.getppid())   # dies with the zygote, even if it is killed outright
         os.close(read)
         for fd in inherited:
             os.close(fd)
