@@ -463,8 +463,10 @@ def test_failed_write_keeps_old_output(tmp_path, nested, monkeypatch):
 
 def test_time_limit_that_binds_is_reported(tmp_path, parts):
     """A cap far below the budget's needs: the cut solves are named, the summary and every
-    row of nesting.csv say the layout is not reproducible; the layout is still valid."""
-    few = parts[:16]
+    row of nesting.csv say the layout is not reproducible; the layout is still valid. The
+    panels are more than a sheet holds: a set that fits at sparrow's first layout is done
+    before any cap binds."""
+    few = parts[:30]
     res = nest_panels(few, SHEET, NestingOptions(time_limit=0.3, evaluations=10**6))
     assert not res.reproducible and res.cut[0] == "S01 round 1", res.cut
     assert "not reproducible" in res.diagnostics[-1] and "S01 round 1" in res.diagnostics[-1]

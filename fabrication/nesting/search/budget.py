@@ -16,9 +16,11 @@ EVALS_PER_PART = 40_000
 # The work a job is planned for: what one core does in NOMINAL_SECONDS at the reference
 # rate (single-thread evaluations per second, measured on quads). Constants, never the
 # clock or the time limit, so that every machine does the same work and gives one layout.
-# With the short separations below, 76.5 s gives the dome 20 sheets with 47.0 M evaluations
-# in all (with sparrow's own, 90 s gave 20 with 48.6 M and a fifth more CPU; 90 s with this
-# patience, or 67.5 s with 50, left a 21st sheet: near 20 sheets the dome has no slack).
+# With the short separations below, 76.5 s gives the dome 20 sheets with 50.3 M evaluations
+# given in all (with sparrow's own, 90 s gave 20 with 48.6 M and a fifth more CPU; 90 s with
+# this patience, or 67.5 s with 50, left a 21st sheet: near 20 sheets the dome has no
+# slack). A set that fits stops at its first layout inside the sheet, so the work done is
+# less than the budget given (93 CPU s for the dome).
 EVALS_PER_SECOND = 450_000
 NOMINAL_SECONDS = 76.5
 # Rounds a sheet takes on average, with some headroom (measured on the dome: 2.5).

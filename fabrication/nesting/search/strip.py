@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -43,8 +45,14 @@ class StripRun:
 
 def solve_strip(subset: list[Part], frame: Frame, options: NestingOptions, budget: Budget,
                 seed: int, quarter: bool = False, boost: float = 1.0,
-                shapes: Shapes | None = None) -> StripRun:
+                shapes: Shapes | None = None, *, abandon: bool = False) -> StripRun:
     """Pack ``subset`` into the strip; keep the parts that end inside the sheet.
+
+    The result is sparrow's first feasible layout with every part inside the sheet (the set
+    fits, and the rest of the solve would only shorten a strip that is cut at the sheet's
+    length anyway), else its final layout. ``abandon`` returns at that first layout while
+    the solver's thread runs on, which only a process that ends right after may do (a forked
+    solve); the result is the same either way.
 
     ``quarter`` restricts free rotation to quarter turns: panels cut from a quad net are
     nearly rectangular and often pack denser edge to edge than at sampled angles.
@@ -61,31 +69,100 @@ def solve_strip(subset: list[Part], frame: Frame, options: NestingOptions, budge
                           reflection_axis=0.0 if options.allow_mirror else None)
              for k, m in enumerate(kinds)]
     config = budget.config(len(subset), options, seed, boost)
+    placer = _Placer(subset, kinds, centres, _turns(subset, kinds, shapes))
+    # sparrow keeps its separation from the strip's end too: a wider strip has a part outside
+    reach = frame.limit + config.min_items_separation
+
+    def inside(solution) -> bool:
+        return solution.width <= reach and \
+            max(far for *_, far in placer.items(solution)) <= frame.limit
+
     began = time.perf_counter()
     try:
-        solution = spyrrow.StripPackingInstance("sheet", frame.height, items).solve(config)
+        solution, early = first_inside(spyrrow.StripPackingInstance("sheet", frame.height, items),
+                                       config, inside, abandon)
     except (ValueError, RuntimeError):
         return StripRun(None, math.inf, False, config.max_evaluations)
-    hit = time.perf_counter() - began >= 0.95 * (config.exploration_time +
-                                                 config.compression_time).total_seconds()
-    turn = _turns(subset, kinds, shapes)
-    queues = [list(m) for m in kinds]
+    hit = not early and time.perf_counter() - began >= 0.95 * (
+        config.exploration_time + config.compression_time).total_seconds()
     kept: list[Item] = []
     area, end = 0.0, 0.0
-    for placed in solution.placed_items:
-        i = queues[int(placed.id)].pop(0)
-        outline = subset[i].outline
-        # The item is the kind's first part; part i is it turned by turn[i] about its centre.
-        rotation = placed.rotation - turn[i] if placed.reflected else placed.rotation + turn[i]
-        lin = Placement("", 0, rotation, placed.reflected, 0.0, 0.0).matrix
-        offset = np.asarray(placed.translation) - lin @ centres[i]
-        far = float((outline @ lin.T)[:, 0].max() + offset[0])
+    for i, rotation, reflected, offset, far in placer.items(solution):
         end = max(end, far)
         if far <= frame.limit:
-            kept.append((i, rotation, placed.reflected, offset))
+            kept.append((i, rotation, reflected, offset))
             area += subset[i].area
     return StripRun(Trial(kept, area, len(kept) == len(subset)), end, hit,
                     config.max_evaluations)
+
+
+# How often (s) a solve that may be abandoned looks at the layouts sparrow reported.
+POLL_SECONDS = 0.004
+
+
+def first_inside(instance, config, inside: Callable[[object], bool], abandon: bool
+                 ) -> tuple[object, bool]:
+    """Solve ``instance``: the first feasible layout sparrow reports that is ``inside``, and
+    ``True``; else the final layout and ``False``. sparrow's reports come in the same order
+    on every run (its work is a function of the seed and the evaluation budget), so the one
+    found does not depend on when they are read. With ``abandon`` the solver's thread is
+    left running once it is found."""
+    import spyrrow
+
+    feasible = (spyrrow.ReportType.ExplFeas, spyrrow.ReportType.CmprFeas)
+    queue = spyrrow.ProgressQueue()
+    outcome: dict[str, object] = {}
+
+    def solve() -> None:
+        try:
+            outcome["final"] = instance.solve(config, progress=queue)
+        except BaseException as exc:  # re-raised in the caller's thread
+            outcome["error"] = exc
+
+    thread = threading.Thread(target=solve, name="sparrow", daemon=True)
+    thread.start()
+    while True:
+        thread.join(POLL_SECONDS if abandon else None)
+        ended = not thread.is_alive()   # before the last look, so that no report is missed
+        for report, solution in queue.drain():
+            if report in feasible and inside(solution):
+                if not ended:   # the caller's process ends soon: leave the thread
+                    return solution, True
+                outcome.setdefault("first", solution)
+        if ended:
+            break
+    if "error" in outcome:
+        raise outcome["error"]
+    if "first" in outcome:
+        return outcome["first"], True
+    return outcome["final"], False
+
+
+@dataclass
+class _Placer:
+    """Where sparrow's placed items put the parts of ``subset``: the item of a kind is its
+    first part, part ``i`` is it turned by ``turn[i]`` about its centre; congruent parts take
+    the kind's placements in their order."""
+
+    subset: list[Part]
+    kinds: list[list[int]]
+    centres: list[np.ndarray]
+    turn: list[float]
+
+    def items(self, solution) -> list[tuple[int, float, bool, np.ndarray, float]]:
+        """Per placed part: its index, rotation, reflection, offset of its outline's own
+        origin, and its far end along the strip."""
+        queues = [list(m) for m in self.kinds]
+        out = []
+        for placed in solution.placed_items:
+            i = queues[int(placed.id)].pop(0)
+            turn = self.turn[i]
+            rotation = placed.rotation - turn if placed.reflected else placed.rotation + turn
+            lin = Placement("", 0, rotation, placed.reflected, 0.0, 0.0).matrix
+            offset = np.asarray(placed.translation) - lin @ self.centres[i]
+            far = float((self.subset[i].outline @ lin.T)[:, 0].max() + offset[0])
+            out.append((i, rotation, placed.reflected, offset, far))
+        return out
 
 
 def _kinds(subset: list[Part], shapes: Shapes | None) -> list[list[int]]:

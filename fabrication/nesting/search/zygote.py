@@ -186,8 +186,9 @@ def _fork_solve(solve_strip, job: tuple, ident: int, request: tuple,
         try:
             frame, options, budget, shapes = job
             subset, seed, quarter, boost = request
+            # the child ends right after its result: it need not wait for sparrow's thread
             run = solve_strip(subset, frame, options, budget, seed, quarter, boost,
-                              shapes=shapes)
+                              shapes=shapes, abandon=True)
             message = (ident, "ok", run)
         except BaseException as exc:  # reported by the parent as one line
             message = (ident, "error", str(exc) or exc.__class__.__name__)
