@@ -347,6 +347,33 @@ def test_panel_folder_and_csv_read_back(tmp_path, parts, export_dir):
     assert all(b.area == pytest.approx(p.area) for b, p in zip(back, parts))
 
 
+def test_large_panel_folder_read_in_two_processes(tmp_path, monkeypatch):
+    """From ``SPLIT_READ_FILES`` files on a forked process reads the second half: the parts
+    come back in order, and a bad file gives the error a reading in order meets first."""
+    from fabrication.nesting import inputs
+
+    quads = convex_quads(70, seed=3)
+    folder = tmp_path / "panels"
+    folder.mkdir()
+    for i, q in enumerate(quads):
+        write_dxf_outline(folder / f"P{i}.dxf", q)
+    assert len(quads) >= inputs.SPLIT_READ_FILES
+    got = read_panel_folder(tmp_path)
+    assert [p.name for p in got] == [f"P{i}" for i in range(70)]
+    for p, q in zip(got, quads):
+        assert p.area == pytest.approx(make_part("q", q).area, rel=1e-12)
+    # one bad file in each half: the first half's is named; with the second's alone, it is
+    (folder / "P60.dxf").write_text("not a dxf")
+    with pytest.raises(SCMCError, match=r"P60\.dxf: not a readable DXF \(no DXF header\)$"):
+        read_panel_folder(tmp_path)
+    write_dxf_outline(folder / "P10.dxf", quads[10], layer="MARK")
+    with pytest.raises(SCMCError, match=r"P10\.dxf: expected one LWPOLYLINE"):
+        read_panel_folder(tmp_path)
+    monkeypatch.setattr(inputs, "SPLIT_READ_FILES", 10_000)   # one process, in order
+    with pytest.raises(SCMCError, match=r"P10\.dxf: expected one LWPOLYLINE"):
+        read_panel_folder(tmp_path)
+
+
 def test_cli_on_export_folder(export_dir):
     res = run_cli("nest", str(export_dir), "--time-limit", "10", "--evaluations", "1500", "-q")
     assert res.returncode == 0, res.stderr

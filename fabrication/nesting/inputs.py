@@ -43,7 +43,39 @@ def read_panel_folder(folder: str | os.PathLike) -> list[Part]:
     files = sorted(where.glob("P*.dxf"), key=_natural_key)
     if not files:
         raise SCMCError(f"{folder}: no panels/P*.dxf outlines found")
-    return [read_outline_dxf(f) for f in files]
+    if len(files) < SPLIT_READ_FILES:
+        return [read_outline_dxf(f) for f in files]
+    # ezdxf loads each file as a whole document (about 11 ms for a panel): a forked process
+    # reads the second half meanwhile. Each half stops at its first bad file and the first
+    # half's error is raised first, so the error is the one a reading in order meets.
+    from ..processes import fork_call
+
+    half = len(files) // 2
+    second = fork_call(_read_dxfs, files[half:])
+    try:
+        first = _read_dxfs(files[:half])
+    except BaseException:
+        second.stop()
+        raise
+    if isinstance(first, str):
+        second.stop()
+        raise SCMCError(first)
+    rest = second.result("reading the panel outlines")
+    if isinstance(rest, str):
+        raise SCMCError(rest)
+    return first + rest
+
+
+# From this many panel files on, two processes read them.
+SPLIT_READ_FILES = 64
+
+
+def _read_dxfs(files: list[Path]) -> list[Part] | str:
+    """The outlines of ``files`` in order, or the one-line error of the first bad one."""
+    try:
+        return [read_outline_dxf(f) for f in files]
+    except SCMCError as exc:
+        return str(exc)
 
 
 def _natural_key(path: Path) -> tuple:
@@ -59,6 +91,8 @@ def read_outline_dxf(path: str | os.PathLike, layer: str = "CUT") -> Part:
     try:
         doc = ezdxf.readfile(path)
     except OSError as exc:
+        if exc.strerror is None:   # ezdxf's own "is not a DXF file", not the system's
+            raise SCMCError(f"{path}: not a readable DXF (no DXF header)") from None
         raise SCMCError(f"{path}: cannot read ({exc.strerror})") from None
     except Exception as exc:  # ezdxf's parser fails on broken files with any exception type
         reason = str(exc).splitlines()[0][:120] if str(exc) else exc.__class__.__name__
