@@ -17,6 +17,8 @@ from .model import Part
 
 # Chord tolerance (mm) when an outline has arcs (bulges): far below cutting accuracy.
 _ARC_TOL = 0.05
+# From this many panel files on, two processes read them.
+SPLIT_READ_FILES = 64
 # Largest extent (mm) of an outline with arcs: a 1 km panel, far beyond any stock sheet.
 _MAX_EXTENT_MM = 1e6
 
@@ -53,21 +55,14 @@ def read_panel_folder(folder: str | os.PathLike) -> list[Part]:
     half = len(files) // 2
     second = fork_call(_read_dxfs, files[half:])
     try:
-        first = _read_dxfs(files[:half])
+        first = [read_outline_dxf(f) for f in files[:half]]
     except BaseException:
         second.stop()
         raise
-    if isinstance(first, str):
-        second.stop()
-        raise SCMCError(first)
     rest = second.result("reading the panel outlines")
-    if isinstance(rest, str):
+    if isinstance(rest, str):   # the second half's first bad file
         raise SCMCError(rest)
     return first + rest
-
-
-# From this many panel files on, two processes read them.
-SPLIT_READ_FILES = 64
 
 
 def _read_dxfs(files: list[Path]) -> list[Part] | str:
