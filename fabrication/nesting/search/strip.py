@@ -111,7 +111,7 @@ def first_inside(instance, config, inside: Callable[[object], bool], abandon: bo
 
     feasible = (spyrrow.ReportType.ExplFeas, spyrrow.ReportType.CmprFeas)
     queue = spyrrow.ProgressQueue()
-    outcome: dict[str, object] = {}
+    outcome: dict[str, object] = {}  # what the solver's thread ends with
 
     def solve() -> None:
         try:
@@ -122,19 +122,16 @@ def first_inside(instance, config, inside: Callable[[object], bool], abandon: bo
     thread = threading.Thread(target=solve, name="sparrow", daemon=True)
     thread.start()
     while True:
+        # without ``abandon`` this waits for the end; with it a thread still running is left
         thread.join(POLL_SECONDS if abandon else None)
         ended = not thread.is_alive()   # before the last look, so that no report is missed
         for report, solution in queue.drain():
             if report in feasible and inside(solution):
-                if not ended:   # the caller's process ends soon: leave the thread
-                    return solution, True
-                outcome.setdefault("first", solution)
+                return solution, True
         if ended:
             break
     if "error" in outcome:
         raise outcome["error"]
-    if "first" in outcome:
-        return outcome["first"], True
     return outcome["final"], False
 
 
