@@ -507,3 +507,106 @@ def _failure_reason(gamma: np.ndarray, t: float, res: float, it: int, options: O
                 "is beyond the feasible range for this net; use a smaller step or t closer to 1")
     return (f"ODCP Newton did not converge after {it} iterations (‖F‖∞ = {res:.2e} > {options.tol:g}): "
             "the boundary angles are inconsistent with the net or t is too large")
+
+
+def solve_odcp_fixed_boundary(mesh: QuadMesh, t: float, r_start: np.ndarray,
+                              options: ODCPOptions = ODCPOptions()) -> ODCPResult:
+    """The ODCP with the small radii of the boundary vertices held at ``r_start`` (a Dirichlet
+    condition) instead of their angle sums Φ: the interior vertex and every face sum equal 2π,
+    the boundary vertices' sums are outputs.
+
+    Still square (the boundary's V_b unknowns and V_b equations leave together), and every
+    S-CMC invariant is local to faces and interior vertices, so it holds exactly. On a net
+    traced on a measured film the boundary radii come from the fitted Hopf field, which is
+    smooth, where angles Φ read off neighbouring normals are not (near K = 0 the Gauss image
+    step across the boundary vanishes and its direction is noise).
+    """
+    check_t(t)
+    start = time.perf_counter()
+    V = mesh.n_vertices
+    free = np.r_[~mesh.is_boundary_vertex, np.ones(mesh.n_faces, bool)]
+    target = np.full(V, TWO_PI)
+    gamma0 = gamma_from_radius(np.clip(np.asarray(r_start, float), 1e-6, np.pi / 2 - 1e-6))
+
+    def full(x):
+        g = gamma0.astype(x.dtype)
+        g[free] = x
+        return g
+
+    def system(x, jac):
+        F, J = residual_and_jacobian(full(x), mesh, target.astype(x.dtype), t if x.dtype == np.float64
+                                     else np.longdouble(t), jacobian=jac)
+        return F[free], (J[free][:, free].tocsr() if jac else None)
+
+    newton = _newton(gamma0[free], system,
+                     lambda x, res, it: _failure_reason(full(x), t, res, it, options), options)
+    x, failure = newton.x, newton.failure
+    if failure is None and options.polish:
+        x = _polish(x, newton.jacobian, lambda y: system(y, False)[0], newton.history)
+    r, R, _, _ = radii_from_gamma(full(x), np.longdouble(t) if options.polish else t)
+    if failure is None and r.min() < options.min_radius:
+        failure = _failure_reason(full(np.asarray(x, float)), t, newton.history[-1], newton.iterations, options)
+    packing = Packing(r_vertex=r[:V], R_vertex=R[:V], r_face=r[V:], R_face=R[V:], t=float(t))
+    message = failure or (f"converged in {newton.iterations} iterations with the boundary radii "
+                          f"held, ‖F‖∞ = {newton.history[-1]:.2e}")
+    return ODCPResult(packing=packing, success=failure is None, iterations=newton.iterations,
+                      residual_history=newton.history, step_history=newton.steps,
+                      time_s=time.perf_counter() - start, message=message)
+
+
+def solve_signed_odcp_fixed_boundary(mesh: QuadMesh, t: float, rho_start: np.ndarray,
+                                     options: ODCPOptions = ODCPOptions()) -> ODCPResult:
+    """:func:`solve_odcp_fixed_boundary` through folds: Newton on the signed small radii ϱ of
+    the interior vertices and of every face, those of the boundary vertices held at
+    ``rho_start`` (signs included). Interior right-hand sides σ_v (2π − k π/2) take σ_v from
+    the start (they are non-zero at cones only, which are umbilics: K = H² > 0 there).
+
+    The signs of the boundary fix the orientation of each region the parabolic lines cut
+    off the boundary, so Newton cannot reach the fold-free packing of the same net (the
+    angle sums are odd in ϱ: a packing without folds and all signs reversed is a solution
+    too, and from boundary angles alone it is the nearer one).
+    """
+    check_t(t)
+    if t <= 1.0:
+        raise SCMCError("a packing through folds needs t > 1 (at t = 1 no small radius can vanish)")
+    start = time.perf_counter()
+    V = mesh.n_vertices
+    bd = mesh.is_boundary_vertex
+    free = np.r_[~bd, np.ones(mesh.n_faces, bool)]
+    x0 = np.asarray(rho_start, float)
+    x0 = np.where(x0 < 0, -1.0, 1.0) * np.clip(np.abs(x0), 1e-6, np.pi / 2 - 1e-6)
+    k = np.diff(mesh.vertex_star[0])
+    rhs = np.where(x0[:V] < 0, -1.0, 1.0) * (TWO_PI - k * np.pi / 2)
+    rhs[bd] = 0.0
+
+    def full(x):
+        y = x0.astype(x.dtype)
+        y[free] = x
+        return y
+
+    def system(x, jac):
+        ld = x.dtype != np.float64
+        F, J = signed_residual_and_jacobian(full(x), mesh, rhs.astype(x.dtype),
+                                            np.longdouble(t) if ld else t, jacobian=jac)
+        return F[free], (J[free][:, free].tocsr() if jac else None)
+
+    def bounded(x, jac):
+        if np.all(np.abs(x) < np.pi / 2):
+            return system(x, jac)
+        return np.full(int(free.sum()), np.nan), None
+
+    newton = _newton(x0[free], bounded, lambda x, res, it: _signed_failure_reason(t, res, it, options),
+                     options)
+    x, failure = newton.x, newton.failure
+    if failure is None and options.polish:
+        x = _polish(x, newton.jacobian, lambda y: system(y, False)[0], newton.history)
+    y = full(x)
+    R, _ = radii_from_signed(y, np.longdouble(t) if options.polish else t)
+    r = np.abs(y)
+    packing = Packing(r_vertex=r[:V], R_vertex=R[:V], r_face=r[V:], R_face=R[V:], t=float(t),
+                      sigma_vertex=np.where(y[:V] < 0, -1, 1), sigma_face=np.where(y[V:] < 0, -1, 1))
+    message = failure or (f"converged in {newton.iterations} iterations through the folds with "
+                          f"the boundary radii held, ‖F‖∞ = {newton.history[-1]:.2e}")
+    return ODCPResult(packing=packing, success=failure is None, iterations=newton.iterations,
+                      residual_history=newton.history, step_history=newton.steps,
+                      time_s=time.perf_counter() - start, message=message)

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from .codec import mesh_json_text
 from .discrete import Branch, discrete_gauss_map, scmc_mesh
@@ -21,7 +22,8 @@ from .folds import curvature_signs, face_type_counts, face_types, signed_boundar
 from .gauss_map import boundary_angles, initial_radii
 from .layout import SphereLayout, layout_on_sphere
 from .model import SCMCMesh
-from .odcp import ODCPOptions, ODCPResult, Packing, solve_odcp
+from .odcp import (ODCPOptions, ODCPResult, Packing, solve_odcp, solve_odcp_fixed_boundary,
+                   solve_signed_odcp_fixed_boundary)
 from .progress import Progress
 from .solution import Solution
 from .staging import output_path, staged_outputs
@@ -31,13 +33,18 @@ from .surfaces import CurvatureNet, unduloid_patch
 def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: Branch = "plus",
               t: float | None = None, options: ODCPOptions = ODCPOptions(),
               progress: Progress | None = None,
-              boundary_phi: np.ndarray | None = None) -> Solution:
+              boundary_phi: np.ndarray | None = None,
+              held_start: np.ndarray | None = None) -> Solution:
     """Run the S-CMC construction on a smooth curvature-line net.
 
     ``t`` defaults to sqrt(1 + q ε²) from the net's Hopf constant. The S-CMC mesh is
     translated so that its centroid is the centroid of the scaled smooth net.
     ``boundary_phi`` replaces the boundary angles read off the net's normals (a net on a
-    measured surface may know them better from a fitted shape operator).
+    measured surface may know them better from a fitted shape operator). ``held_start``
+    (V + F,) signed small radii ϱ = σ r to start from, whose boundary vertices' values are
+    held instead of their angles (:func:`scmc.odcp.solve_odcp_fixed_boundary`, and
+    :func:`scmc.odcp.solve_signed_odcp_fixed_boundary` where a sign is negative); its signs
+    replace those of the smooth Gauss image.
     """
     check_scale(scale)
     progress = progress or Progress(4, enabled=False)
@@ -51,21 +58,35 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
         timings[key] = time.perf_counter() - start
         return out
 
-    # Curvature signs from the smooth Gauss image: one sign everywhere keeps the unsigned
-    # solve; a patch reaching K < 0 is solved on signed radii through its folds (Sec. 6).
-    sigma_v, sigma_f, rho_start = curvature_signs(net.mesh, net.points, net.normals)
-    folded = bool((sigma_v < 0).any() or (sigma_f < 0).any())
-    if folded:
-        phi, r_start = signed_boundary_angles(net.mesh, net.points, net.normals), rho_start
+    if held_start is not None:
+        held_start = np.asarray(held_start, float)
+        V = net.mesh.n_vertices
+        sigma_v, sigma_f = np.where(held_start[:V] < 0, -1, 1), np.where(held_start[V:] < 0, -1, 1)
     else:
-        phi = boundary_angles(net.mesh, net.normals) if boundary_phi is None else boundary_phi
-        r_start = initial_radii(net.mesh, net.normals)
-    odcp = timed("odcp_s", f"ODCP Newton ({net.mesh.n_vertices + net.mesh.n_faces} unknowns, "
-                 f"t = {t:.8g}{', through folds' if folded else ''})",
-                 lambda: solve_odcp(net.mesh, t, phi, r_start, options, signed=folded).require())
+        # Curvature signs from the smooth Gauss image: one sign everywhere keeps the unsigned
+        # solve; a patch reaching K < 0 is solved on signed radii through its folds (Sec. 6).
+        sigma_v, sigma_f, rho_start = curvature_signs(net.mesh, net.points, net.normals)
+    folded = bool((sigma_v < 0).any() or (sigma_f < 0).any())
+    label = f"ODCP Newton ({net.mesh.n_vertices + net.mesh.n_faces} unknowns, t = {t:.8g}"
+    label += ", through folds" if folded else ""
+    if held_start is not None:
+        solve = solve_signed_odcp_fixed_boundary if folded else solve_odcp_fixed_boundary
+        x0 = held_start if folded else np.abs(held_start)
+        odcp = timed("odcp_s", label + ", boundary radii held)",
+                     lambda: solve(net.mesh, t, x0, options).require())
+    else:
+        if folded:
+            phi, r_start = signed_boundary_angles(net.mesh, net.points, net.normals), rho_start
+        else:
+            phi = boundary_angles(net.mesh, net.normals) if boundary_phi is None else boundary_phi
+            r_start = initial_radii(net.mesh, net.normals)
+        odcp = timed("odcp_s", label + ")",
+                     lambda: solve_odcp(net.mesh, t, phi, r_start, options, signed=folded).require())
     packing = odcp.packing
-    if folded:
+    if folded and held_start is None:
         _refuse_spurious_folds(net, packing, sigma_v, sigma_f, t)
+    elif folded:
+        _refuse_distant_sign_changes(net, packing, sigma_v, t)
     layout = timed("layout_s", "layout on the sphere", layout_on_sphere, net.mesh, packing, net.normals)
     gauss = discrete_gauss_map(layout.vertex_centres, packing.R_vertex)
     if folded:
@@ -128,6 +149,34 @@ def _refuse_spurious_folds(net: CurvatureNet, packing: Packing, sigma_v: np.ndar
             f"t = {t:.8g} makes the packing fold where the surface does not ({solved[0]} edges "
             f"with a curvature sign change instead of {smooth[0]}): t is outside the range of "
             f"this net; use t closer to sqrt(1 + q step²) = {net.t:.8g}")
+
+
+FOLD_RINGS = 2     # a measured net's fold may move by this many rows of nodes
+
+
+def _refuse_distant_sign_changes(net: CurvatureNet, packing: Packing, sigma_v: np.ndarray,
+                                 t: float) -> None:
+    """On a measured net the start's parabolic line is only known to a row or two, so the
+    packing's folds may differ from it there, and their count with them; a node whose sign
+    changed farther than FOLD_RINGS rows from every node of the other starting sign is a fold
+    where the surface has none."""
+    mesh = net.mesh
+    a, b = mesh.edges[:, 0], mesh.edges[:, 1]
+    A = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(mesh.n_vertices,) * 2)
+    A = (A + A.T + sp.identity(mesh.n_vertices)).tocsr()
+    near = (sigma_v < 0).astype(float)
+    far = (sigma_v > 0).astype(float)
+    for _ in range(FOLD_RINGS):
+        near, far = A @ near, A @ far
+    moved = packing.sigma_vertex != sigma_v
+    lone = moved & ~np.where(sigma_v > 0, near > 0, far > 0)
+    if lone.any():
+        v = int(np.argmax(lone))
+        x, y, z = net.points[v]
+        raise SCMCError(
+            f"t = {t:.8g} makes the packing fold where the surface does not (node {v} at "
+            f"({x:.4g}, {y:.4g}, {z:.4g}), {FOLD_RINGS}+ rows from the parabolic line, changed "
+            f"its curvature sign): use t closer to sqrt(1 + q step²) = {net.t:.8g}")
 
 
 # Family-2 G edges shorter than this fraction of the mean G edge make a degenerate fold:

@@ -176,16 +176,23 @@ def _constrained_lsq(K: sp.csr_matrix, b: np.ndarray, rows: list[dict[int, float
     return sol[:n]
 
 
-def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn) -> ConeChart:
-    """The rounded chart of a surface with umbilics; ``step_fn(chart_area)`` gives ε."""
-    surf, cones = insert_umbilics(surf0, umbilics)
+def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
+               field=None, inserted: list[int] | None = None) -> ConeChart:
+    """The rounded chart of a surface with umbilics; ``step_fn(chart_area)`` gives ε.
+    ``field(surf, curv)``, when given, is the Hopf field per face of the surface with the
+    umbilics inserted (a fitted holomorphic one); otherwise the measured field is smoothed.
+    ``inserted``: the umbilics are already these vertices of ``surf0``."""
+    surf, cones = (surf0, list(inserted)) if inserted is not None else insert_umbilics(surf0, umbilics)
     curv = curvature(surf)
-    # Near an umbilic the field is small and the estimator's noise is not: its direction is
-    # taken from the field smoothed by the connection-aware energy (keeps the zeros, removes
-    # folds of the chart); its magnitude, which smoothing would bias low, from the raw field.
-    raw = np.abs(curv.hopf)
-    smooth = smooth_hopf(surf, curv, HOPF_SMOOTHING)
-    curv.hopf = raw * np.exp(1j * np.angle(smooth))
+    if field is not None:
+        curv.hopf = field(surf, curv)
+    else:
+        # Near an umbilic the field is small and the estimator's noise is not: its direction is
+        # taken from the field smoothed by the connection-aware energy (keeps the zeros, removes
+        # folds of the chart); its magnitude, which smoothing would bias low, from the raw field.
+        raw = np.abs(curv.hopf)
+        smooth = smooth_hopf(surf, curv, HOPF_SMOOTHING)
+        curv.hopf = raw * np.exp(1j * np.angle(smooth))
     orders = [u.order for u in umbilics]
     paths = _cut_paths(surf, cones, [m % 2 == 1 for m in orders])
     Fc, original, pairs_per_path = cut_open(surf, paths)

@@ -145,13 +145,11 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
     if hopf_fit:
         return _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options,
                               progress, timings, stage, start)
-    if np.min(K) < -UMBILIC_LEVEL * H ** 2:
-        f = int(np.argmin(K))
-        raise SCMCError(f"{src}: the surface is anticlastic near triangle {f} (K < 0): this "
-                        "route builds M+ only where K > 0 and does not place folds on a "
-                        "measured net; for a film with rotational symmetry --hopf-fit keeps "
-                        "its synclastic core")
     check_step_choice(cells, edge_length, step)
+    if np.min(K) < -UMBILIC_LEVEL * H ** 2:
+        from .whole_route import generate_whole_film
+        return generate_whole_film(surf, curv, cmc, cells, edge_length, step, t, units, options,
+                                   progress, timings, stage, start)
     umb = stage("umbilics_s", "umbilics", find_umbilics, surf, curv)
     if umb:
         chart = stage("chart_s", f"isothermic coordinates with {len(umb)} cone points",
@@ -180,9 +178,11 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
 
 
 def _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, options, progress,
-            timings, start, net_extra, phi_fn=None) -> MeshNetSolution:
+            timings, start, net_extra, phi_fn=None, start_fn=None) -> MeshNetSolution:
     """From the traced grid on ``on`` to the placed M+ and its metadata; ``phi_fn(mesh,
-    points, normals)`` gives the boundary angles when the normals' own are not used."""
+    points, normals)`` gives the boundary angles when the normals' own are not used,
+    ``start_fn(mesh, points, normals)`` the signed small radii to start from, with the
+    boundary vertices' held instead of their angles."""
     H = cmc.H_mean
     src = surf.source
     points = grid.interpolate(on, on.vertices) * H
@@ -195,8 +195,9 @@ def _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, optio
                                "triangles": surf.n_faces, "step": eps,
                                "cells": grid.mesh.n_faces})
     phi = None if phi_fn is None else phi_fn(grid.mesh, points, normals)
+    held = None if start_fn is None else start_fn(grid.mesh, points, normals)
     sol = solve_net(net, scale=1.0, units=units or surf.units or "m", t=t, options=options,
-                    progress=progress, boundary_phi=phi)
+                    progress=progress, boundary_phi=phi, held_start=held)
     s, rot, tr = similarity_fit(sol.mesh.vertices, points / H)
     mesh = place_mesh(sol.mesh, s, rot, tr, units or surf.units or "m")
     dist, _ = distance_to_surface(surf, mesh.vertices)

@@ -1,0 +1,139 @@
+"""The mesh route for a film of either curvature sign, with no symmetry assumed.
+
+1. the Hopf differential of the whole film as one holomorphic polynomial, its zeros (the
+   umbilics) with their orders (:mod:`scmc.net.holomorphic`);
+2. the isothermic chart of the whole film with cones at the zeros and its traced integer grid,
+   curvature lines straight through the anticlastic parts (:mod:`scmc.net.wholefilm`);
+3. the S-CMC through the folds (Sec. 6): the sign of every node and face is the sign of the
+   fitted K = H² − |q|², the start the small radii of a regular isothermic grid of the fitted
+   field (:func:`grid_small_radii`), and the small radii of the boundary vertices are held
+   there (:func:`scmc.odcp.solve_signed_odcp_fixed_boundary`) instead of angles read off the
+   measured normals: where a parabolic line meets a wire the Gauss image's step across the
+   boundary vanishes and its direction is noise, and with angles alone Newton reaches the
+   packing without folds, another solution of the same equations.
+
+``core_only`` keeps only the synclastic cells (the largest connected set whose four nodes have
+fitted K ≥ CORE_K · H²), solved without folds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import SCMCError
+from .hopf import restrict_grid
+from .quadnet import GridNet
+from .trace import cone_grid
+from .wholefilm import WholeFilmChart, whole_film_chart
+
+CORE_K = 0.05            # kept cells: fitted K ≥ this × H² at their four corners (core only)
+CONE_Q = 0.3             # |q| below this × H: next to a cone, start from the measured half-arcs
+MAX_NET_CELLS = 250_000
+
+
+def node_hopf(wc: WholeFilmChart, grid: GridNet, H: float) -> np.ndarray:
+    """(V,) |q|/H of the fitted field at the net's nodes (their triangle's value)."""
+    return np.abs(wc.chart.curv.hopf[grid.face]) / H
+
+
+def largest_cell_component(grid: GridNet, keep: np.ndarray) -> np.ndarray:
+    """``keep`` reduced to its largest set of cells connected through shared sides."""
+    q = grid.mesh.faces
+    idx = np.nonzero(keep)[0]
+    if len(idx) == 0:
+        return keep
+    sides = np.sort(np.stack([q[idx], np.roll(q[idx], -1, axis=1)], axis=2).reshape(-1, 2), axis=1)
+    cell = np.repeat(np.arange(len(idx)), 4)
+    key = sides[:, 0] * grid.mesh.n_vertices + sides[:, 1]
+    order = np.argsort(key, kind="stable")
+    same = key[order][1:] == key[order][:-1]
+    a, b = cell[order][:-1][same], cell[order][1:][same]
+    A = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(len(idx), len(idx)))
+    _, lab = connected_components(A, directed=False)
+    big = np.argmax(np.bincount(lab))
+    out = np.zeros_like(keep)
+    out[idx[lab == big]] = True
+    return out
+
+
+def synclastic_cells(wc: WholeFilmChart, grid: GridNet, H: float) -> np.ndarray:
+    """(cells,) bool: the largest connected set of cells with fitted K ≥ CORE_K H² at every corner."""
+    qn = node_hopf(wc, grid, H)
+    ok = (1.0 - qn ** 2) >= CORE_K
+    return largest_cell_component(grid, ok[grid.mesh.faces].all(axis=1))
+
+
+def grid_small_radii(qn: np.ndarray, step: float) -> np.ndarray:
+    """Small radii r = |1 − |q|| ε / (2 √|q|) of a regular isothermic grid of step ε (H = 1):
+    half the Gauss image's step along the lower curvature, |κ2| · ε/√|q|."""
+    qn = np.maximum(qn, 1e-12)
+    return np.abs(1.0 - qn) * step / (2.0 * np.sqrt(qn))
+
+
+def quad_area(P: np.ndarray, quads: np.ndarray) -> float:
+    """Σ of the quads' areas (two triangles each)."""
+    a = np.linalg.norm(np.cross(P[quads[:, 1]] - P[quads[:, 0]], P[quads[:, 2]] - P[quads[:, 0]]), axis=1)
+    b = np.linalg.norm(np.cross(P[quads[:, 2]] - P[quads[:, 0]], P[quads[:, 3]] - P[quads[:, 0]]), axis=1)
+    return 0.5 * float(np.sum(a + b))
+
+
+def signed_start(wc: WholeFilmChart, grid: GridNet, H: float, measured: np.ndarray) -> np.ndarray:
+    """(V + F,) signed small radii: σ from the fitted K, |ϱ| from :func:`grid_small_radii`,
+    except where |q| < CONE_Q H (next to a cone, where the grid is far from regular), which
+    take the ``measured`` half-arcs of the normals (:func:`scmc.folds.curvature_signs`)."""
+    qv = node_hopf(wc, grid, H)
+    qf = qv[grid.mesh.faces].mean(axis=1)
+    q = np.r_[qv, qf]
+    r = np.where(q < CONE_Q, np.abs(measured), grid_small_radii(q, grid.step))
+    sign = np.where(1.0 - q ** 2 < 0, -1.0, 1.0)
+    return sign * np.maximum(r, 1e-6)
+
+
+def generate_whole_film(surf, curv, cmc, cells, edge_length, step, t, units, options, progress,
+                        timings, stage, start, core_only: bool = False):
+    """The route of :func:`scmc.net.pipeline.generate_mesh` for a film with K < 0 somewhere."""
+    from ..folds import curvature_signs
+    from .pipeline import _finish, choose_step
+
+    H = cmc.H_mean
+    wc = stage("chart_s", "Hopf differential of the whole film and its isothermic chart",
+               whole_film_chart, surf, curv, H,
+               lambda area: choose_step(surf, area, cells, edge_length, step))
+    eps = wc.step
+    estimate = wc.info["chart_area"] / eps ** 2
+    if estimate > MAX_NET_CELLS:
+        raise SCMCError(f"the net would have about {estimate:.0f} cells (at most {MAX_NET_CELLS})")
+    whole = stage("round_s", f"trace the whole film's grid of step {eps:.6g}", cone_grid,
+                  wc.chart.surf, wc.chart)
+    grid = whole
+    if core_only:
+        keep = synclastic_cells(wc, whole, H)
+        if not keep.any():
+            raise SCMCError(f"{surf.source}: no cell of step {eps:.4g} has K > 0 at its four corners")
+        grid = restrict_grid(whole, keep)
+        grid = restrict_grid(grid, largest_cell_component(grid, np.ones(grid.mesh.n_faces, bool)))
+    else:
+        grid = restrict_grid(grid, largest_cell_component(grid, np.ones(grid.mesh.n_faces, bool)))
+
+    def start_fn(mesh, points, normals):
+        return signed_start(wc, grid, H, curvature_signs(mesh, points, normals)[2])
+
+    K_node = 1.0 - node_hopf(wc, whole, H) ** 2
+    extra = {"route": "whole-film" + (" (synclastic core)" if core_only else ""),
+             "hopf_fit": {"terms": wc.hopf.info["terms"], "residual_rms": wc.hopf.info["residual_rms"],
+                          "zeros": [{"order": zr.order, "z": [zr.z.real, zr.z.imag],
+                                     "merged_roots": len(zr.roots)} for zr in wc.hopf.zeros],
+                          "winding": wc.hopf.info.get("winding", [])},
+             "whole_net": {"cells": whole.mesh.n_faces, "vertices": whole.mesh.n_vertices,
+                           "negative_K_nodes": int(np.sum(K_node < 0))}}
+    out = _finish(surf, curv, cmc, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, eps, t,
+                  units, options, progress, timings, start, extra, start_fn=start_fn)
+    net = out.mesh.meta["net"]
+    film_area = float(surf.face_areas.sum())
+    net["cut_cells"] = max(0, int(round(estimate)) - grid.mesh.n_faces)
+    net["uncovered_fraction"] = float(max(0.0, 1.0 - quad_area(out.mesh.vertices, out.mesh.faces) / film_area))
+    out.whole = whole
+    out.whole_chart = wc
+    return out
