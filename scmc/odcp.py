@@ -510,7 +510,8 @@ def _failure_reason(gamma: np.ndarray, t: float, res: float, it: int, options: O
 
 
 def solve_odcp_fixed_boundary(mesh: QuadMesh, t: float, r_start: np.ndarray,
-                              options: ODCPOptions = ODCPOptions()) -> ODCPResult:
+                              options: ODCPOptions = ODCPOptions(),
+                              boundary_angles: np.ndarray | None = None) -> ODCPResult:
     """The ODCP with the small radii of the boundary vertices held at ``r_start`` (a Dirichlet
     condition) instead of their angle sums Φ: the interior vertex and every face sum equal 2π,
     the boundary vertices' sums are outputs.
@@ -519,13 +520,16 @@ def solve_odcp_fixed_boundary(mesh: QuadMesh, t: float, r_start: np.ndarray,
     S-CMC invariant is local to faces and interior vertices, so it holds exactly. On a net
     traced on a measured film the boundary radii come from the fitted Hopf field, which is
     smooth, where angles Φ read off neighbouring normals are not (near K = 0 the Gauss image
-    step across the boundary vanishes and its direction is noise).
+    step across the boundary vanishes and its direction is noise). Boundary vertices with a
+    finite ``boundary_angles`` entry (a mirror side: Φ = π) keep their angle condition instead.
     """
     check_t(t)
     start = time.perf_counter()
     V = mesh.n_vertices
-    free = np.r_[~mesh.is_boundary_vertex, np.ones(mesh.n_faces, bool)]
+    by_angle = _angle_vertices(mesh, boundary_angles)
+    free = np.r_[~mesh.is_boundary_vertex | by_angle, np.ones(mesh.n_faces, bool)]
     target = np.full(V, TWO_PI)
+    target[by_angle] = np.asarray(boundary_angles, float)[by_angle]
     gamma0 = gamma_from_radius(np.clip(np.asarray(r_start, float), 1e-6, np.pi / 2 - 1e-6))
 
     def full(x):
@@ -555,7 +559,8 @@ def solve_odcp_fixed_boundary(mesh: QuadMesh, t: float, r_start: np.ndarray,
 
 
 def solve_signed_odcp_fixed_boundary(mesh: QuadMesh, t: float, rho_start: np.ndarray,
-                                     options: ODCPOptions = ODCPOptions()) -> ODCPResult:
+                                     options: ODCPOptions = ODCPOptions(),
+                                     boundary_angles: np.ndarray | None = None) -> ODCPResult:
     """:func:`solve_odcp_fixed_boundary` through folds: Newton on the signed small radii ϱ of
     the interior vertices and of every face, those of the boundary vertices held at
     ``rho_start`` (signs included). Interior right-hand sides σ_v (2π − k π/2) take σ_v from
@@ -564,20 +569,22 @@ def solve_signed_odcp_fixed_boundary(mesh: QuadMesh, t: float, rho_start: np.nda
     The signs of the boundary fix the orientation of each region the parabolic lines cut
     off the boundary, so Newton cannot reach the fold-free packing of the same net (the
     angle sums are odd in ϱ: a packing without folds and all signs reversed is a solution
-    too, and from boundary angles alone it is the nearer one).
+    too, and from boundary angles alone it is the nearer one). Boundary vertices with a finite
+    ``boundary_angles`` entry keep their angle condition (:func:`signed_targets`).
     """
     check_t(t)
     if t <= 1.0:
         raise SCMCError("a packing through folds needs t > 1 (at t = 1 no small radius can vanish)")
     start = time.perf_counter()
     V = mesh.n_vertices
-    bd = mesh.is_boundary_vertex
-    free = np.r_[~bd, np.ones(mesh.n_faces, bool)]
+    by_angle = _angle_vertices(mesh, boundary_angles)
+    free = np.r_[~mesh.is_boundary_vertex | by_angle, np.ones(mesh.n_faces, bool)]
     x0 = np.asarray(rho_start, float)
     x0 = np.where(x0 < 0, -1.0, 1.0) * np.clip(np.abs(x0), 1e-6, np.pi / 2 - 1e-6)
-    k = np.diff(mesh.vertex_star[0])
-    rhs = np.where(x0[:V] < 0, -1.0, 1.0) * (TWO_PI - k * np.pi / 2)
-    rhs[bd] = 0.0
+    phi = np.where(by_angle, np.nan_to_num(np.asarray(boundary_angles, float) if boundary_angles
+                                           is not None else 0.0, nan=np.pi), np.pi)
+    rhs = signed_targets(mesh, phi, np.where(x0[:V] < 0, -1, 1))
+    rhs[mesh.is_boundary_vertex & ~by_angle] = 0.0
 
     def full(x):
         y = x0.astype(x.dtype)
@@ -610,3 +617,11 @@ def solve_signed_odcp_fixed_boundary(mesh: QuadMesh, t: float, rho_start: np.nda
     return ODCPResult(packing=packing, success=failure is None, iterations=newton.iterations,
                       residual_history=newton.history, step_history=newton.steps,
                       time_s=time.perf_counter() - start, message=message)
+
+
+def _angle_vertices(mesh: QuadMesh, boundary_angles: np.ndarray | None) -> np.ndarray:
+    """(V,) bool: boundary vertices whose angle Φ is given (finite) rather than their radius."""
+    if boundary_angles is None:
+        return np.zeros(mesh.n_vertices, bool)
+    phi = np.asarray(boundary_angles, float)
+    return mesh.is_boundary_vertex & np.isfinite(phi)

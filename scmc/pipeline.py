@@ -43,8 +43,8 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
     measured surface may know them better from a fitted shape operator). ``held_start``
     (V + F,) signed small radii ϱ = σ r to start from, whose boundary vertices' values are
     held instead of their angles (:func:`scmc.odcp.solve_odcp_fixed_boundary`, and
-    :func:`scmc.odcp.solve_signed_odcp_fixed_boundary` where a sign is negative); its signs
-    replace those of the smooth Gauss image.
+    :func:`scmc.odcp.solve_signed_odcp_fixed_boundary` where a sign is negative) except
+    where ``boundary_phi`` is finite; its signs replace those of the smooth Gauss image.
     """
     check_scale(scale)
     progress = progress or Progress(4, enabled=False)
@@ -73,7 +73,7 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
         solve = solve_signed_odcp_fixed_boundary if folded else solve_odcp_fixed_boundary
         x0 = held_start if folded else np.abs(held_start)
         odcp = timed("odcp_s", label + ", boundary radii held)",
-                     lambda: solve(net.mesh, t, x0, options).require())
+                     lambda: solve(net.mesh, t, x0, options, boundary_phi).require())
     else:
         if folded:
             phi, r_start = signed_boundary_angles(net.mesh, net.points, net.normals), rho_start

@@ -176,12 +176,28 @@ def _constrained_lsq(K: sp.csr_matrix, b: np.ndarray, rows: list[dict[int, float
     return sol[:n]
 
 
+def _disc_values(w: np.ndarray, cone: int, shift: float, disc: float | None, eps: float,
+                 axis: int, n_uncut: int) -> dict[int, float]:
+    """Vertex → value on ``axis``: the cone (and with ``disc`` every vertex within disc · ε of
+    it in w) translated by ``shift``. Duplicates made by the cuts (ids from ``n_uncut`` on)
+    are left to the cut's transition rows, which would otherwise repeat the constraint."""
+    if disc is None:
+        return {int(cone): float(w[cone, axis] + shift)}
+    near = np.nonzero(np.linalg.norm(w[:n_uncut] - w[cone], axis=1) < disc * eps)[0]
+    return {int(v): float(w[v, axis] + shift) for v in near}
+
+
 def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
-               field=None, inserted: list[int] | None = None) -> ConeChart:
+               field=None, inserted: list[int] | None = None,
+               cone_disc: float | None = None) -> ConeChart:
     """The rounded chart of a surface with umbilics; ``step_fn(chart_area)`` gives ε.
     ``field(surf, curv)``, when given, is the Hopf field per face of the surface with the
     umbilics inserted (a fitted holomorphic one); otherwise the measured field is smoothed.
-    ``inserted``: the umbilics are already these vertices of ``surf0``."""
+    ``inserted``: the umbilics are already these vertices of ``surf0``. ``cone_disc``: a cone
+    is rounded by translating the whole disc |w − w_cone| < cone_disc · ε around it (so the
+    fan at the cone keeps the exact chart's shape, and the correction is spread over the
+    annulus beyond), instead of moving the cone vertex alone, whose fan is tiny in w
+    (w ~ z^{(m+2)/2}) and folds under a shift of a fraction of a cell."""
     surf, cones = (surf0, list(inserted)) if inserted is not None else insert_umbilics(surf0, umbilics)
     curv = curvature(surf)
     if field is not None:
@@ -266,7 +282,8 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
     fixed_s: list[dict[int, float]] = [{}, {}]
     if cones:
         for a in (0, 1):
-            fixed_v[a][int(cones[0])] = float(origin[a])
+            for v, val in _disc_values(w, cones[0], 0.0, cone_disc, eps, a, surf.n_vertices).items():
+                fixed_v[a][v] = val
     for a in (0, 1):
         todo_v = [c for c in cones[1:]]
         todo_s = [k for k, (ax, _) in enumerate(sides) if ax == a]
@@ -282,7 +299,11 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
             _, kind, item = min(cand)
             if kind == "v":
                 todo_v.remove(item)
-                fixed_v[a][item] = float(origin[a] + round((x[item] - origin[a]) / eps) * eps)
+                target = float(origin[a] + round((x[item] - origin[a]) / eps) * eps)
+                xw = w.copy()
+                xw[:, a] = x
+                for v, val in _disc_values(xw, item, target - x[item], cone_disc, eps, a, surf.n_vertices).items():
+                    fixed_v[a][v] = val
             else:
                 todo_s.remove(item)
                 fixed_s[a][item] = float(origin[a] + round((sv[item] - origin[a]) / eps) * eps)

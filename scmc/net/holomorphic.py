@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .curvature import Curvature
-from .hopf import HopfFit, _inside, dz_dzeta, fit_hopf
+from .hopf import HopfFit, _inside, dz_dzeta
 from .surface import TriSurface
 
 MAX_TERMS = 24
@@ -80,14 +80,33 @@ def centred_parameter(surf: TriSurface, z: np.ndarray) -> tuple[np.ndarray, comp
 def fit_whole(surf: TriSurface, curv: Curvature, z: np.ndarray, dz: np.ndarray,
               max_terms: int = MAX_TERMS, gain: float = GAIN) -> tuple[HopfFit, list[float]]:
     """The fit with every power of z, its number of terms chosen by the plateau rule of the
-    module docstring; also the residual of every number of terms tried."""
-    fits = [fit_hopf(surf, curv, z, 0, 1, k, dz=dz) for k in range(1, max_terms + 1)]
-    res = [f.residual_rms for f in fits]
-    for i in range(len(fits)):
+    module docstring; also the residual of every number of terms tried.
+
+    One QR factorisation of the weighted basis (powers in increasing order) gives every
+    nested fit: with B = QR, the first k coefficients solve R[:k, :k] c = (Qᴴ b)[:k] and the
+    residual is |b|² − |(Qᴴ b)[:k]|² (the same least squares as :func:`fit_hopf`)."""
+    from scipy.linalg import solve_triangular
+
+    zf = z[surf.faces].mean(axis=1)
+    scale = float(np.max(np.abs(zf)))
+    basis = (zf[:, None] / scale) ** np.arange(max_terms)[None, :] * (dz ** 2)[:, None] / scale ** 2
+    sw = np.sqrt(surf.face_areas)
+    target = np.conj(curv.hopf) * sw
+    Qm, R = np.linalg.qr(basis * sw[:, None])
+    qb = Qm.conj().T @ target
+    total = float(np.sum(np.abs(target) ** 2))
+    res = [float(np.sqrt(max(total - np.sum(np.abs(qb[:k]) ** 2), 0.0) / total))
+           for k in range(1, max_terms + 1)]
+
+    def fit(k: int) -> HopfFit:
+        coef = solve_triangular(R[:k, :k], qb[:k])
+        return HopfFit(m=0, n=1, coef=coef, scale=scale, residual_rms=res[k - 1])
+
+    for i in range(max_terms):
         ahead = res[i + 1:i + 1 + LOOK_AHEAD]
         if len(ahead) == LOOK_AHEAD and all(r > (1 - gain) * res[i] for r in ahead):
-            return fits[i], res
-    return fits[-1], res
+            return fit(i + 1), res
+    return fit(max_terms), res
 
 
 def relative_period(Q, a: complex, b: complex) -> float:

@@ -57,12 +57,50 @@ class _Walker:
                     self.nbr[f, k], self.nbr_edge[f, k] = g
         self.W = self.w[self.F]                          # (F, 3, 2)
         self.orig = orig
+        # per triangle the inverse of its edge matrix, as Python floats: barycentric
+        # coordinates are asked for hundreds of thousands of times, one point at a time
+        W = self.W
+        e1, e2 = W[:, 1] - W[:, 0], W[:, 2] - W[:, 0]
+        det = e1[:, 0] * e2[:, 1] - e2[:, 0] * e1[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = np.stack([e2[:, 1], -e2[:, 0], -e1[:, 1], e1[:, 0]], axis=1) / det[:, None]
+        self._inv = inv.tolist()
+        self._a = W[:, 0].tolist()
+        self._sigma, self._c = self._transitions()
+
+    def _transitions(self) -> tuple[np.ndarray, np.ndarray]:
+        """σ (F, 3) and c (F, 3, 2) of :meth:`transition` for every edge with a neighbour."""
+        F = len(self.W)
+        f, k = np.nonzero(self.nbr >= 0)
+        g, kg = self.nbr[f, k], self.nbr_edge[f, k]
+        pf0, pf1 = self.W[f, k], self.W[f, (k + 1) % 3]
+        pg1, pg0 = self.W[g, kg], self.W[g, (kg + 1) % 3]
+        sig = np.where(np.sum((pf1 - pf0) * (pg1 - pg0), axis=1) >= 0, 1.0, -1.0)
+        c = 0.5 * ((pg0 - sig[:, None] * pf0) + (pg1 - sig[:, None] * pf1))
+        sigma = np.ones((F, 3))
+        cc = np.zeros((F, 3, 2))
+        sigma[f, k] = sig
+        cc[f, k] = c
+        return sigma, cc
 
     def bary(self, f: int, p: np.ndarray) -> np.ndarray:
-        a, b, c = self.W[f]
-        T = np.array([[b[0] - a[0], c[0] - a[0]], [b[1] - a[1], c[1] - a[1]]])
-        lam = np.linalg.solve(T, p - a)
-        return np.array([1.0 - lam[0] - lam[1], lam[0], lam[1]])
+        return np.array(self.bary3(f, float(p[0]), float(p[1])))
+
+    def bary3(self, f: int, x: float, y: float) -> tuple[float, float, float]:
+        i00, i01, i10, i11 = self._inv[f]
+        ax, ay = self._a[f]
+        dx, dy = x - ax, y - ay
+        l1 = i00 * dx + i01 * dy
+        l2 = i10 * dx + i11 * dy
+        return 1.0 - l1 - l2, l1, l2
+
+    def barycentric(self, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(N, 3) barycentric coordinates of points (N, 2) in faces (N,), vectorised."""
+        inv = np.asarray(self._inv)[faces]
+        d = points - self.W[faces, 0]
+        l1 = inv[:, 0] * d[:, 0] + inv[:, 1] * d[:, 1]
+        l2 = inv[:, 2] * d[:, 0] + inv[:, 3] * d[:, 1]
+        return np.stack([1.0 - l1 - l2, l1, l2], axis=1)
 
     def transition(self, f: int, k: int, g: int, kg: int) -> tuple[float, np.ndarray]:
         """σ, c with w_g = σ w_f + c across local edge k of f (local edge kg of g)."""
@@ -75,10 +113,10 @@ class _Walker:
     def walk(self, f: int, p: np.ndarray, q: np.ndarray) -> tuple[int, np.ndarray] | None:
         """From p in face f to q (chart of f); (face, q in that face's chart) or None."""
         for _ in range(MAX_STEPS):
-            lq = self.bary(f, q)
-            if lq.min() >= -TOL:
+            lq = self.bary3(f, q[0], q[1])
+            if min(lq) >= -TOL:
                 return f, q
-            lp = self.bary(f, p)
+            lp = self.bary3(f, p[0], p[1])
             s_best, j_best = np.inf, -1
             for j in range(3):
                 if lq[j] < -TOL:
@@ -92,7 +130,7 @@ class _Walker:
             g, kg = int(self.nbr[f, k]), int(self.nbr_edge[f, k])
             if g < 0:
                 return None
-            sigma, c = self.transition(f, k, g, kg)
+            sigma, c = self._sigma[f, k], self._c[f, k]
             p, q = sigma * p + c, sigma * q + c
             f = g
         raise SCMCError("tracing the net did not terminate (a degenerate chart)")
@@ -107,18 +145,19 @@ def trace_net(chart: ConeChart) -> TracedNet:
     W = wk.W
     lo = np.floor(W.min(axis=1) - 1e-7).astype(np.int64)
     hi = np.ceil(W.max(axis=1) + 1e-7).astype(np.int64)
-    occ_f, occ_p = [], []
-    for f in range(len(W)):
-        for i in range(lo[f, 0], hi[f, 0] + 1):
-            for j in range(lo[f, 1], hi[f, 1] + 1):
-                p = np.array([i, j], float)
-                if wk.bary(f, p).min() >= -1e-7:
-                    occ_f.append(f)
-                    occ_p.append(p)
-    if not occ_f:
+    # candidate integer points of every triangle's bounding box, tested all at once
+    nx, ny = hi[:, 0] - lo[:, 0] + 1, hi[:, 1] - lo[:, 1] + 1
+    count = nx * ny
+    cf = np.repeat(np.arange(len(W)), count)
+    k = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    cand = np.stack([lo[cf, 0] + k // ny[cf], lo[cf, 1] + k % ny[cf]], axis=1).astype(float)
+    lam = wk.barycentric(cf, cand)
+    inside = np.isfinite(lam).all(axis=1) & (lam.min(axis=1) >= -1e-7)
+    occ_f = cf[inside]
+    occ_p = list(cand[inside])
+    if not len(occ_f):
         raise SCMCError(f"no grid node of step {chart.step:.4g} lies on the surface")
-    occ_f = np.array(occ_f)
-    pos = np.array([wk.bary(f, p) @ X[surf.faces[f]] for f, p in zip(occ_f, occ_p)])
+    pos = np.einsum("nk,nkc->nc", lam[inside], X[surf.faces[occ_f]])
     h = np.sqrt(np.mean(surf.face_areas))
     tree = cKDTree(pos)
     pairs = tree.query_pairs(1e-6 * h, output_type="ndarray")
@@ -131,32 +170,39 @@ def trace_net(chart: ConeChart) -> TracedNet:
     node_pos = pos[rep]
     node_tree = cKDTree(node_pos)
 
-    def node_at(f: int, p: np.ndarray) -> int:
-        x = np.clip(wk.bary(f, p), 0, 1) @ X[surf.faces[f]]
-        d, i = node_tree.query(x)
-        if d > 1e-5 * h:
-            raise SCMCError("a traced grid point is not a node (the chart's transitions are "
-                            "not grid maps)")
-        return int(i)
-
     # A cell is reached through its centre (never a cone): from each node occurrence walk
     # half a diagonal, then from the centre to the four corners, in that chart's directions.
+    # The corners reached are looked up among the nodes all at once afterwards.
     corners = [np.array(c) for c in ((-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5))]
-    cells: dict[tuple, tuple] = {}
+    reached_f: list[int] = []
+    reached_p: list[np.ndarray] = []
     for f0, p0 in zip(occ_f.tolist(), occ_p):
         for diag in corners:
             r = wk.walk(f0, p0, p0 - diag)
             if r is None:
                 continue
             fc, c = r
-            ids = []
+            found = []
             for corner in corners:
                 rc = wk.walk(fc, c, c + corner)
                 if rc is None:
                     break
-                ids.append(node_at(rc[0], np.round(rc[1])))
-            if len(ids) == 4 and len(set(ids)) == 4:
-                cells.setdefault(tuple(sorted(ids)), tuple(ids))
+                found.append(rc)
+            if len(found) == 4:
+                reached_f += [g for g, _ in found]
+                reached_p += [np.round(q) for _, q in found]
+    cells: dict[tuple, tuple] = {}
+    if reached_f:
+        rf = np.array(reached_f)
+        x = np.einsum("nk,nkc->nc", np.clip(wk.barycentric(rf, np.array(reached_p)), 0, 1),
+                      X[surf.faces[rf]])
+        d, ids = node_tree.query(x)
+        if np.max(d) > 1e-5 * h:
+            raise SCMCError("a traced grid point is not a node (the chart's transitions are "
+                            "not grid maps)")
+        for quad in ids.reshape(-1, 4).tolist():
+            if len(set(quad)) == 4:
+                cells.setdefault(tuple(sorted(quad)), tuple(quad))
     if not cells:
         raise SCMCError(f"no grid cell of step {chart.step:.4g} fits inside the surface")
     quads = np.array(list(cells.values()), np.int64)

@@ -29,13 +29,20 @@ from .trace import cone_grid
 from .wholefilm import WholeFilmChart, whole_film_chart
 
 CORE_K = 0.05            # kept cells: fitted K ≥ this × H² at their four corners (core only)
+MIRROR_NODES = 5         # a mirror side this long keeps Φ = π
 CONE_Q = 0.3             # |q| below this × H: next to a cone, start from the measured half-arcs
 MAX_NET_CELLS = 250_000
 
 
 def node_hopf(wc: WholeFilmChart, grid: GridNet, H: float) -> np.ndarray:
-    """(V,) |q|/H of the fitted field at the net's nodes (their triangle's value)."""
-    return np.abs(wc.chart.curv.hopf[grid.face]) / H
+    """(V,) |q|/H of the fitted field at the net's nodes: per vertex the area-weighted mean of
+    its triangles' values, interpolated linearly (a triangle's value alone is off by its
+    gradient times the edge length, which matters where |q| ≈ H and the small radii vanish)."""
+    surf = wc.chart.surf
+    A = surf.face_areas * np.abs(wc.chart.curv.hopf)
+    num = np.bincount(surf.faces.ravel(), np.repeat(A, 3), minlength=surf.n_vertices)
+    den = np.bincount(surf.faces.ravel(), np.repeat(surf.face_areas, 3), minlength=surf.n_vertices)
+    return grid.interpolate(surf, num / den) / H
 
 
 def largest_cell_component(grid: GridNet, keep: np.ndarray) -> np.ndarray:
@@ -91,6 +98,20 @@ def signed_start(wc: WholeFilmChart, grid: GridNet, H: float, measured: np.ndarr
     return sign * np.maximum(r, 1e-6)
 
 
+def mirror_angles(mesh, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(V,) Φ = π on the nodes of mirror sides (sliding edges: planar curvature lines whose
+    Gauss image is a great circle), NaN elsewhere: those keep their angle condition, the rest of
+    the boundary its radii. Corners and sides of fewer than MIRROR_NODES nodes are held."""
+    from .planar import snap_planar_sides
+
+    phi = np.full(mesh.n_vertices, np.nan)
+    _, sides = snap_planar_sides(mesh, points, normals)
+    for side in sides:
+        if side["mirror"] and len(side["nodes"]) >= MIRROR_NODES:
+            phi[side["nodes"][1:-1]] = np.pi
+    return phi
+
+
 def generate_whole_film(surf, curv, cmc, cells, edge_length, step, t, units, options, progress,
                         timings, stage, start, core_only: bool = False):
     """The route of :func:`scmc.net.pipeline.generate_mesh` for a film with K < 0 somewhere."""
@@ -129,7 +150,8 @@ def generate_whole_film(surf, curv, cmc, cells, edge_length, step, t, units, opt
              "whole_net": {"cells": whole.mesh.n_faces, "vertices": whole.mesh.n_vertices,
                            "negative_K_nodes": int(np.sum(K_node < 0))}}
     out = _finish(surf, curv, cmc, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, eps, t,
-                  units, options, progress, timings, start, extra, start_fn=start_fn)
+                  units, options, progress, timings, start, extra, start_fn=start_fn,
+                  phi_fn=mirror_angles)
     net = out.mesh.meta["net"]
     film_area = float(surf.face_areas.sum())
     net["cut_cells"] = max(0, int(round(estimate)) - grid.mesh.n_faces)

@@ -31,6 +31,8 @@ from .holomorphic import WholeHopf, whole_hopf
 from .surface import TriSurface, surface_from_arrays
 from .umbilics import Umbilic
 
+CONE_DISC = 1.0       # cells: the disc around a cone translated as a whole when it is rounded
+
 
 @dataclass
 class WholeFilmChart:
@@ -130,4 +132,4 @@ def cone_chart_on(surf: TriSurface, cone_ids: list[int], orders: list[int], H: f
     """:func:`cone_chart` on a surface whose cones are already vertices."""
     umb = [Umbilic(order=m, position=surf.vertices[c], vertex=c, face=int(np.nonzero(
         (surf.faces == c).any(axis=1))[0][0]), index_vertices=()) for c, m in zip(cone_ids, orders)]
-    return cone_chart(surf, umb, H, step_fn, field=field_fn, inserted=cone_ids)
+    return cone_chart(surf, umb, H, step_fn, field=field_fn, inserted=cone_ids, cone_disc=CONE_DISC)
