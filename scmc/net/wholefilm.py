@@ -5,9 +5,10 @@ w = ∫ √Q̃ dz over the whole film (:mod:`scmc.net.holomorphic`), with a cone
 alike, since the principal line field is defined on the whole film except at the zeros.
 
 1. each zero becomes a mesh vertex: its triangle is split at the zero (Lawson flips restore
-   the Delaunay fans), or the nearest vertex is used when the zero is next to one (a vertex
-   exactly on a symmetry axis); the fan around it is refined until every angle is below
-   FAN_ANGLE × 2π/(m + 2), because the chart multiplies the angles there by (m + 2)/2;
+   the Delaunay fans), or the vertex is used when the zero lies on one (a vertex exactly on a
+   symmetry axis; moving a vertex onto a zero nearby would skew its fan, whose angles the
+   chart multiplies); the fan around it is refined until every angle is below
+   CONE_FAN × 2π/(m + 2), because the chart multiplies the angles there by (m + 2)/2;
 2. z is carried along (linear on every new edge), so the fitted Q̃ is evaluated on the new
    triangles as on the old ones;
 3. :func:`scmc.net.cones.cone_chart` integrates the frame field of Q̃ on the mesh cut open
@@ -24,13 +25,17 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import SCMCError
-from .cones import SNAP_BARY, ConeChart, cone_chart
+from .cones import ConeChart, cone_chart
 from .curvature import Curvature
-from .hopf import FAN_ANGLE, conformal_map, insert_vertex, refine_fan
+from .hopf import conformal_map, insert_vertex, refine_fan
 from .holomorphic import WholeHopf, whole_hopf
 from .surface import TriSurface, surface_from_arrays
 from .umbilics import Umbilic
 
+ON_VERTEX = 1e-3      # a zero this close (barycentric) to a vertex is that vertex (an axis vertex)
+ODD_EXACT = False     # the least-squares fan of a simple zero does not fold; its exact one is not used
+CONE_FAN = 0.5        # fan angles at a cone below this × 2π/(m + 2): the discrete conformal map's
+                      # angles differ from the surface's on a coarse fan, and the chart multiplies them
 CONE_DISC = 1.0       # cells: the disc around a cone translated as a whole when it is rounded
 
 
@@ -92,14 +97,14 @@ def insert_zeros(surf: TriSurface, z: np.ndarray, hopf: WholeHopf
         umbilics.append(Umbilic(order=zero.order, position=p, face=f, index_vertices=(),
                                 vertex=int(surf.faces[f][np.argmax(bary)])))
         fc, bc = locate_z(TriSurface(X, F, source=surf.source), zz, zero.z)
-        if bc.max() > 1 - SNAP_BARY:               # next to a vertex: use it
+        if bc.max() > 1 - ON_VERTEX:               # on a vertex: use it
             v = int(F[fc][np.argmax(bc)])
             zz[v] = zero.z
         else:
             X, F, v = insert_vertex(X, F, fc, bc @ X[F[fc]])
             zz = np.r_[zz, zero.z]
         n0 = len(X)
-        X, F = refine_fan(X, F, v, FAN_ANGLE * 2 * np.pi / (zero.order + 2))
+        X, F = refine_fan(X, F, v, CONE_FAN * 2 * np.pi / (zero.order + 2))
         zz = _new_vertex_z(X, F, zz, n0)
         cones.append(X[v].copy())
     out = surface_from_arrays(X, F, units=surf.units, source=surf.source)
@@ -123,6 +128,7 @@ def whole_film_chart(surf: TriSurface, curv: Curvature, H: float, step_fn) -> Wh
         return hopf.field(s, zf)
 
     chart = cone_chart_on(full, cone_ids, [zr.order for zr in hopf.zeros], H, lambda a: step, fitted)
+    exact_cone_fans(chart, hopf, zf, H, step)
     return WholeFilmChart(chart=chart, hopf=hopf, z=z, umbilics=umbilics, step=step,
                           info={"chart_area": area_w, **hopf.info})
 
@@ -133,3 +139,110 @@ def cone_chart_on(surf: TriSurface, cone_ids: list[int], orders: list[int], H: f
     umb = [Umbilic(order=m, position=surf.vertices[c], vertex=c, face=int(np.nonzero(
         (surf.faces == c).any(axis=1))[0][0]), index_vertices=()) for c, m in zip(cone_ids, orders)]
     return cone_chart(surf, umb, H, step_fn, field=field_fn, inserted=cone_ids, cone_disc=CONE_DISC)
+
+
+def cone_factor(hopf: WholeHopf, k: int):
+    """R(ζ) with Q̃(ζ) = (ζ − z_k)^m R(ζ) for the k-th zero: the fitted polynomial deflated by
+    its merged roots (np.polydiv, so nothing is 0/0 at the zero) times the other zeros' factors."""
+    zero = hopf.zeros[k]
+    fit = hopf.fit
+    poly = fit.coef[::-1] / fit.scale ** np.arange(len(fit.coef))[::-1] / fit.scale ** 2
+    quot, _ = np.polydiv(poly, np.poly(np.array(zero.roots)))
+
+    def R(zz):
+        zz = np.asarray(zz, complex)
+        out = np.polyval(quot, zz)
+        for other in hopf.zeros:
+            if other is not zero:
+                for r in other.roots:
+                    out = out * (zz - other.z) / (zz - r)
+        return out
+    return R
+
+
+def cone_integral(hopf: WholeHopf, k: int, z: np.ndarray, H: float) -> np.ndarray:
+    """√H ∫_{z_k}^{z} √Q̃ dζ along the segments, = √H d^{(m+2)/2} ∫_0^1 t^{m/2} √R(z_k + t d) dt
+    (d = z − z_k; Gauss–Legendre, with t = s² for odd m), √R continued along each segment from
+    one value at the zero: single-valued for even m, and up to the sheet (a sign) for odd m."""
+    zero = hopf.zeros[k]
+    m = zero.order
+    R = cone_factor(hopf, k)
+    x, wt = np.polynomial.legendre.leggauss(32)
+    t = 0.5 * (x + 1)
+    wt = 0.5 * wt
+    if m % 2:
+        wt, t = 2 * t * wt, t ** 2
+    d = np.asarray(z, complex) - zero.z
+    root = np.sqrt(R(zero.z + t[None, :] * d[:, None]))
+    ref = np.sqrt(R(np.array([zero.z])))[0]
+    for c in range(len(t)):                                  # continue √R from its value at z_k
+        prev = ref if c == 0 else root[:, c - 1]
+        flip = np.abs(root[:, c] + prev) < np.abs(root[:, c] - prev)
+        root[flip, c] *= -1
+    J = np.sum(wt * t ** (m / 2) * root, axis=1)
+    return np.sqrt(H) * d ** ((m + 2) / 2) * J
+
+
+def exact_cone_fans(chart: ConeChart, hopf: WholeHopf, z: np.ndarray, H: float, step: float) -> None:
+    """Replace the least-squares chart near each cone by the exact integral of √Q̃ (in place).
+
+    Where the field vanishes its per-face directions turn fast and the least-squares
+    integral of them can fold the fan of the cone; w − w_cone = ±β √H ∫√Q̃ exactly, β ∈ {1, i}
+    (the chart's choice of axes) per cone and the sign (the branch) per vertex, each the one
+    nearest to the least-squares values. Inside half the rounding disc the exact values are
+    used, blended linearly into the least-squares chart out to the disc's edge, which the
+    rounding translated rigidly, so the cone stays on its grid node."""
+    from .isothermic import signed_areas
+
+    w = chart.w
+    for k, (c, zero) in enumerate(zip(chart.cone_vertices, hopf.zeros)):
+        if zero.order % 2 and not ODD_EXACT:
+            continue
+        rel = w - w[c]
+        dist = np.linalg.norm(rel, axis=1)
+        near = np.nonzero(dist < CONE_DISC * step)[0]
+        exact = cone_integral(hopf, k, z[chart.original[near]], H)
+        lsq = rel[near] @ np.array([1, 1j])
+        outer = dist[near] > 0.5 * CONE_DISC * step
+        best = _aligned(exact, lsq, outer, zero.order % 2 == 1, chart.faces, near)
+        phi = np.clip(2.0 - 2.0 * dist[near] / (CONE_DISC * step), 0.0, 1.0)
+        blend = phi * best + (1 - phi) * lsq
+        w[near] = w[c] + np.column_stack([blend.real, blend.imag])
+    chart.info["flipped_faces"] = int(np.sum(signed_areas(w, chart.faces) <= 0))
+
+
+def _aligned(exact: np.ndarray, lsq: np.ndarray, outer: np.ndarray, odd: bool, faces: np.ndarray,
+             near: np.ndarray) -> np.ndarray:
+    """exact · β · σ nearest to the least-squares values: β ∈ {±1, ±i} voted on the ``outer``
+    vertices (where the least squares is reliable); for odd orders the sheet σ = ±1 per vertex
+    continued over the cut mesh's edges from the outer vertices inwards (the cut separates the
+    sheets)."""
+    from collections import deque
+
+    turns = (1, -1, 1j, -1j)
+    if not odd:
+        b = turns[int(np.argmin([np.sum(np.abs(b * exact - lsq)[outer]) for b in turns]))]
+        return b * exact
+    misfit = [np.sum(np.minimum(np.abs(b * exact - lsq), np.abs(b * exact + lsq))[outer]) for b in (1, 1j)]
+    val = (1, 1j)[int(np.argmin(misfit))] * exact
+    local = {int(v): i for i, v in enumerate(near)}
+    nbrs: dict[int, set[int]] = {i: set() for i in range(len(near))}
+    for tri in faces.tolist():
+        ids = [local.get(v) for v in tri]
+        for a in range(3):
+            x, y = ids[a], ids[(a + 1) % 3]
+            if x is not None and y is not None:
+                nbrs[x].add(y)
+                nbrs[y].add(x)
+    sign = np.zeros(len(near))
+    seeds = np.nonzero(outer)[0]
+    sign[seeds] = np.where(np.abs(val[seeds] - lsq[seeds]) <= np.abs(val[seeds] + lsq[seeds]), 1, -1)
+    queue = deque(seeds.tolist())
+    while queue:
+        x = queue.popleft()
+        for y in nbrs[x]:
+            if not sign[y]:
+                sign[y] = 1 if abs(val[y] - sign[x] * val[x]) <= abs(val[y] + sign[x] * val[x]) else -1
+                queue.append(y)
+    sign[sign == 0] = 1
+    return sign * val

@@ -1,0 +1,158 @@
+"""The whole-film mesh route (scmc.net.holomorphic, scmc.net.wholefilm, scmc.net.whole_route).
+
+Answers the code does not produce: a Hopf field built from a known polynomial (its zeros
+and orders), the symmetry of the wires (the umbilic of a square or triangle window lies on its
+axis; those of a rectangle are mirror pairs) — which the route never assumes — and every
+S-CMC invariant re-verified by :func:`scmc.checks.check_mesh` at 1e-9.
+"""
+
+import numpy as np
+import pytest
+from scipy.spatial import Delaunay
+
+from scmc.checks import check_mesh
+from scmc.errors import SCMCError
+from scmc.film.boundary import boundary_from_json_dict
+from scmc.film.solve import solve_film
+from scmc.net import holomorphic
+from scmc.net.curvature import Curvature
+from scmc.net.hopf import conformal_map
+from scmc.net.pipeline import generate_mesh
+from scmc.net.surface import surface_from_arrays
+from scmc.net.wholefilm import locate_z
+
+CELL = 0.05         # net cells of the films below (m); the films are 2 m wide
+
+
+def _film(corners, volume, edge=0.04):
+    b = boundary_from_json_dict({"format": "scmc-boundary", "version": 1, "units": "m",
+                                 "curves": [corners]})
+    f = solve_film(b, volume=volume, edge_length=edge)
+    return surface_from_arrays(f.x, f.faces, units="m", source="film")
+
+
+@pytest.fixture(scope="module")
+def square():
+    return _film([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], 1.0)
+
+
+@pytest.fixture(scope="module")
+def triangle():
+    r = 2 / np.sqrt(3)
+    return _film([[r * np.cos(a), r * np.sin(a), 0] for a in np.pi / 2 + 2 * np.pi / 3 * np.arange(3)], 0.3)
+
+
+@pytest.fixture(scope="module")
+def rectangle():
+    return _film([[-1, -0.5, 0], [1, -0.5, 0], [1, 0.5, 0], [-1, 0.5, 0]], 0.3, edge=0.03)
+
+
+# --- the holomorphic fit on a field of known zeros ----------------------------------------
+
+def _flat_disc(n=40, seed=3):
+    rng = np.random.default_rng(seed)
+    ang = np.linspace(0, 2 * np.pi, 4 * n, endpoint=False)
+    rim = np.column_stack([np.cos(ang), np.sin(ang)])
+    inner = rng.uniform(-1, 1, (4000, 2))
+    inner = inner[np.linalg.norm(inner, axis=1) < 0.97]
+    P = np.r_[rim, inner]
+    X = np.column_stack([P, np.zeros(len(P))])
+    return surface_from_arrays(X, Delaunay(P).simplices)
+
+
+def test_fit_finds_the_zeros_and_orders_of_a_known_field():
+    """q = conj(Q(ξ) e^{2iα}) in each face frame (α: the frame's angle in the plane) for
+    Q(ξ) = (ξ − a)² (ξ − b)(ξ − c), c outside the disc: one double zero at a, one simple at b,
+    recovered at their positions on the surface with their orders, from the argument
+    principle too."""
+    surf = _flat_disc()
+    a, b, c = 0.3 + 0.2j, -0.4 - 0.1j, 1.6 + 0.3j
+    X, F = surf.vertices, surf.faces
+    e1 = X[F[:, 1]] - X[F[:, 0]]
+    alpha = np.arctan2(e1[:, 1], e1[:, 0])
+    assert np.all(surf.face_normals[:, 2] > 0)          # face frames (b1, n × b1) as in the xy-plane
+    xi = X[F].mean(axis=1)[:, :2] @ np.array([1, 1j])
+    q = np.conj((xi - a) ** 2 * (xi - b) * (xi - c) * np.exp(2j * alpha))
+    curv = Curvature(normals=np.tile([0, 0, 1.0], (len(X), 1)), shape=np.zeros((len(X), 3, 3)),
+                     H_vertex=np.ones(len(X)), face_frame=np.zeros((len(F), 2, 3)), hopf=q,
+                     H_face=np.ones(len(F)), flipped=False)
+    whole, z, _ = holomorphic.whole_hopf(surf, curv, conformal_map(surf), 1.0, lambda area: 0.05)
+    orders = sorted(zr.order for zr in whole.zeros)
+    assert orders == [1, 2]
+    for zr in whole.zeros:
+        f, bary = locate_z(surf, z, zr.z)
+        p = bary @ X[F[f], :2]
+        expect = a if zr.order == 2 else b
+        assert abs(complex(*p) - expect) < 2e-3
+    assert sorted(whole.info["winding"]) == [1, 2]
+
+
+def test_relative_period_of_a_monomial_is_its_closed_form():
+    """∫_0^x √(ζ²) dζ = x²/2 for Q = ζ²."""
+    assert holomorphic.relative_period(lambda z: z ** 2, 0j, 0.7 + 0j) == pytest.approx(0.245, rel=1e-12)
+
+
+# --- whole films from inflate -------------------------------------------------------------
+
+def _interior_valences(res):
+    m = res.grid.mesh
+    return m.valence[~m.is_boundary_vertex]
+
+
+def _check(res, span=2.0):
+    rep = check_mesh(res.mesh, tol=1e-9)
+    assert all(r.residual <= r.tol for r in rep.rows), [(r.name, r.residual) for r in rep.rows]
+    meta = res.mesh.meta
+    assert meta["distance_to_input"]["max"] <= 0.01 * span * 1.0 + 1e-12
+    assert 1 - meta["net"]["uncovered_fraction"] >= 0.90
+    # both signs: the corners along the wires are anticlastic, the centre synclastic
+    sign = res.mesh.curvature_sign
+    assert (sign < 0).sum() > 0.1 * len(sign) and (sign > 0).sum() > 0.1 * len(sign)
+
+
+def test_square_window_is_one_s_cmc_with_a_valence_eight_umbilic_on_its_axis(square):
+    res = generate_mesh(square, edge_length=CELL)
+    _check(res)
+    v = _interior_valences(res)
+    assert sorted(set(v.tolist())) == [4, 8] and (v == 8).sum() == 1
+    [u] = res.umbilics
+    assert u.order == 2 and np.linalg.norm(u.position[:2]) < 0.25 * CELL
+
+
+def test_triangle_window_has_a_valence_six_umbilic_on_its_axis(triangle):
+    res = generate_mesh(triangle, edge_length=CELL)
+    _check(res)
+    v = _interior_valences(res)
+    assert (v == 6).sum() == 1 and set(v.tolist()) <= {4, 6}
+    [u] = res.umbilics
+    assert u.order == 1 and np.linalg.norm(u.position[:2]) < 0.25 * CELL
+
+
+def test_rectangle_umbilics_are_a_mirror_pair_stable_under_refinement(rectangle):
+    """Two simple zeros on the long axis, symmetric under x ↦ −x, y ↦ −y (never assumed),
+    at the same place on a coarser film."""
+    res = generate_mesh(rectangle, edge_length=CELL)
+    rep = check_mesh(res.mesh, tol=1e-9)
+    assert all(r.residual <= r.tol for r in rep.rows)
+    assert 1 - res.mesh.meta["net"]["uncovered_fraction"] >= 0.90
+    p = np.array(sorted([u.position for u in res.umbilics], key=lambda x: x[0]))
+    assert [u.order for u in res.umbilics] == [1, 1]
+    assert np.abs(p[0, :2] + p[1, :2]).max() < 0.1 * CELL      # mirror images of each other
+    assert np.abs(p[:, 1]).max() < 0.1 * CELL                  # on the long axis
+    coarse = generate_mesh(_film([[-1, -0.5, 0], [1, -0.5, 0], [1, 0.5, 0], [-1, 0.5, 0]], 0.3,
+                                 edge=0.05), edge_length=2 * CELL)
+    q = np.array(sorted([u.position for u in coarse.umbilics], key=lambda x: x[0]))
+    assert np.linalg.norm(q - p, axis=1).max() < CELL
+
+
+def test_a_sphere_piece_and_a_minimal_surface_are_still_refused():
+    t = np.linspace(0, 0.6, 12)
+    P = np.array([[r * np.cos(a), r * np.sin(a)] for r in t[1:] for a in np.linspace(0, 2 * np.pi, 24, endpoint=False)])
+    P = np.r_[[[0, 0]], P]
+    X = np.column_stack([P, np.sqrt(1 - np.sum(P ** 2, axis=1))])
+    with pytest.raises(SCMCError, match="umbilic"):
+        generate_mesh(surface_from_arrays(X, Delaunay(P).simplices), edge_length=0.1)
+    u, v = P[:, 0] * 1.3, P[:, 1] * 1.3                                 # Enneper's surface: H = 0
+    Xe = np.column_stack([u - u ** 3 / 3 + u * v ** 2, v - v ** 3 / 3 + v * u ** 2, u ** 2 - v ** 2])
+    with pytest.raises(SCMCError, match="minimal"):
+        generate_mesh(surface_from_arrays(Xe, Delaunay(P).simplices), edge_length=0.1)
