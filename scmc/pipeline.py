@@ -22,8 +22,8 @@ from .folds import curvature_signs, face_type_counts, face_types, signed_boundar
 from .gauss_map import boundary_angles, initial_radii
 from .layout import SphereLayout, layout_on_sphere
 from .model import SCMCMesh
-from .odcp import (ODCPOptions, ODCPResult, Packing, solve_odcp, solve_odcp_fixed_boundary,
-                   solve_signed_odcp_fixed_boundary)
+from .dirichlet import solve_odcp_fixed_boundary, solve_signed_odcp_fixed_boundary
+from .odcp import ODCPOptions, ODCPResult, Packing, solve_odcp
 from .progress import Progress
 from .solution import Solution
 from .staging import output_path, staged_outputs
@@ -42,8 +42,8 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
     ``boundary_phi`` replaces the boundary angles read off the net's normals (a net on a
     measured surface may know them better from a fitted shape operator). ``held_start``
     (V + F,) signed small radii ϱ = σ r to start from, whose boundary vertices' values are
-    held instead of their angles (:func:`scmc.odcp.solve_odcp_fixed_boundary`, and
-    :func:`scmc.odcp.solve_signed_odcp_fixed_boundary` where a sign is negative) except
+    held instead of their angles (:func:`scmc.dirichlet.solve_odcp_fixed_boundary`, and
+    :func:`scmc.dirichlet.solve_signed_odcp_fixed_boundary` where a sign is negative) except
     where ``boundary_phi`` is finite; its signs replace those of the smooth Gauss image.
     """
     check_scale(scale)

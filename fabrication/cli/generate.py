@@ -65,7 +65,11 @@ def _add_mesh(kinds: argparse._SubParsersAction) -> None:
         "mesh", help="any triangulated CMC (PLY, OBJ, STL, OFF): its curvature-line net",
         description="The isothermic curvature-line net of a triangulated CMC (a soap film from "
                     "inflate, Kangaroo2, Surface Evolver or a modeller), with its singular nodes "
-                    "on the umbilics, then the S-CMC mesh M+ of that net, placed on the input.")
+                    "on the umbilics, then the S-CMC mesh M+ of that net, placed on the input. "
+                    "A film that is anticlastic somewhere (along straight wires, in corners) is "
+                    "netted whole: the Hopf differential is fitted as one holomorphic polynomial "
+                    "(no symmetry assumed), its zeros are the umbilics, and the S-CMC folds "
+                    "where the curvature changes sign.")
     mesh.add_argument("surface", metavar="SURFACE", help="the triangle mesh: .ply, .obj, .stl or .off")
     size = mesh.add_mutually_exclusive_group(required=True)
     size.add_argument("--cells", type=positive_int, metavar="N",
@@ -90,6 +94,9 @@ def _add_mesh(kinds: argparse._SubParsersAction) -> None:
                            "boundary's n-fold rotational symmetry (a window film): the umbilic "
                            "at the centre gets its exact order, and the net covers the "
                            "synclastic core (cells beyond it are cut away and reported)")
+    mesh.add_argument("--synclastic-core", action="store_true",
+                      help="a film that is anticlastic somewhere: keep only its synclastic cells "
+                           "(no folds) instead of the whole film")
     output_options(mesh)
     mesh.set_defaults(func=run_mesh)
 
@@ -160,5 +167,5 @@ def run_mesh(args: argparse.Namespace) -> int:
     generate_mesh_file(args.surface, args.output, cells=args.cells, edge_length=args.edge_length,
                        step=args.step, t=args.t, max_h_spread=args.max_h_spread, units=args.units,
                        preview=not args.no_preview, progress=not args.quiet,
-                       hopf_fit=args.hopf_fit)
+                       hopf_fit=args.hopf_fit, core_only=args.synclastic_core)
     return 0

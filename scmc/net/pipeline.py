@@ -54,6 +54,8 @@ class MeshNetSolution:
     distance: np.ndarray            # per-vertex distance of mesh to the input surface
     similarity: dict[str, Any] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
+    whole: GridNet | None = None            # the whole-film route: the net over the whole film
+    whole_chart: Any = None                 # and its chart (scmc.net.wholefilm.WholeFilmChart)
 
 
 def similarity_fit(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
@@ -105,13 +107,17 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
                   step: float | None = None, t: float | None = None,
                   max_h_spread: float = DEFAULT_MAX_H_SPREAD, units: str | None = None,
                   options: ODCPOptions = ODCPOptions(), hopf_fit: bool = False,
-                  progress: Progress | None = None) -> MeshNetSolution:
+                  progress: Progress | None = None, core_only: bool = False) -> MeshNetSolution:
     """The S-CMC mesh M+ of a triangulated CMC, placed on it, in its units.
 
     With ``hopf_fit`` the surface must have an n-fold rotational symmetry (n ≥ 3, read off its
     boundary): the Hopf differential is fitted as a symmetric holomorphic polynomial in a
     conformal parameter (:mod:`scmc.net.hopf`), and the net covers the synclastic core around
-    the centre (the cells beyond it are cut away and reported)."""
+    the centre (the cells beyond it are cut away and reported).
+
+    A surface that is anticlastic somewhere takes the whole-film route
+    (:mod:`scmc.net.whole_route`): no symmetry is assumed, and the S-CMC covers the whole film
+    through its folds (``core_only``: its synclastic cells alone)."""
     progress = progress or Progress(5, enabled=False)
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -149,7 +155,7 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
     if np.min(K) < -UMBILIC_LEVEL * H ** 2:
         from .whole_route import generate_whole_film
         return generate_whole_film(surf, curv, cmc, cells, edge_length, step, t, units, options,
-                                   progress, timings, stage, start)
+                                   progress, timings, stage, start, core_only=core_only)
     umb = stage("umbilics_s", "umbilics", find_umbilics, surf, curv)
     if umb:
         chart = stage("chart_s", f"isothermic coordinates with {len(umb)} cone points",
@@ -307,14 +313,14 @@ def generate_mesh_file(surface: str | os.PathLike, output: str | os.PathLike,
                        step: float | None = None, t: float | None = None,
                        max_h_spread: float = DEFAULT_MAX_H_SPREAD, units: str | None = None,
                        preview: bool = True, progress: bool = True,
-                       hopf_fit: bool = False) -> MeshNetSolution:
+                       hopf_fit: bool = False, core_only: bool = False) -> MeshNetSolution:
     """:func:`generate_mesh` on a surface file, then the scmc-mesh file and its PNG."""
     out = checked_output(output)
     prog = Progress(11 if preview else 10, enabled=progress)
     with prog.stage(f"read {surface}"):
         surf = read_surface(surface, units)
     res = generate_mesh(surf, cells, edge_length, step, t, max_h_spread, units,
-                        hopf_fit=hopf_fit, progress=prog)
+                        hopf_fit=hopf_fit, progress=prog, core_only=core_only)
     writer = None
     if preview:
         from .preview import write_mesh_net_preview

@@ -15,6 +15,8 @@ MAX_TRIANGLES = 30000       # the input is drawn from a subsample above this
 
 def write_mesh_net_preview(res: Any, path: str | os.PathLike) -> None:
     """Two panels from a :class:`scmc.net.pipeline.MeshNetSolution` ``res``."""
+    if getattr(res, "whole_chart", None) is not None:
+        return write_whole_film_preview(res, path)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -76,3 +78,82 @@ def write_mesh_net_preview(res: Any, path: str | os.PathLike) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110, format="png")   # the caller stages the file
     plt.close(fig)
+
+
+def write_whole_film_preview(res: Any, path: str | os.PathLike) -> None:
+    """The whole-film route: (left) the film in plan, coloured by the sign of the fitted
+    K = H² − |q|², with the net and its umbilics; (right) the S-CMC coloured by its distance
+    to the film, the fold faces (mixed node signs, types A–E) outlined. Equal axes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection, PolyCollection
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from ..folds import FACE_TYPES, face_types
+
+    wc, mesh = res.whole_chart, res.mesh
+    H = res.cmc.H_mean
+    units = mesh.units
+    surf = wc.chart.surf
+    K = H ** 2 - np.abs(wc.chart.curv.hopf) ** 2
+    fig = plt.figure(figsize=(14, 6.4))
+    ax = fig.add_subplot(1, 2, 1)
+    e1, e2 = _plan_axes(surf.vertices)
+    P = surf.vertices @ np.column_stack([e1, e2])
+    colours = np.where(K[:, None] > 0, [[0.98, 0.80, 0.72, 1]], [[0.72, 0.82, 0.98, 1]])
+    ax.add_collection(PolyCollection(P[surf.faces], facecolors=colours, edgecolors="none"))
+    pts = (res.net.points / H) @ np.column_stack([e1, e2])
+    qm = res.grid.mesh
+    for fam, col in ((1, "tab:red"), (2, "black")):
+        ax.add_collection(LineCollection(pts[qm.edges[qm.family == fam]], colors=col, linewidths=0.5))
+    for um in res.umbilics:
+        p = um.position @ np.column_stack([e1, e2])
+        ax.scatter(*p, color="magenta", s=140, marker="*", zorder=5)
+        ax.annotate(f"order {um.order}\n(valence {um.valence})", p, xytext=(6, 6),
+                    textcoords="offset points", fontsize=8, color="purple")
+    ax.set_aspect("equal")
+    ax.autoscale()
+    n_neg = float(np.sum(surf.face_areas[K < 0]) / surf.face_areas.sum())
+    ax.set_title(f"film in plan: fitted K > 0 (red) / K < 0 (blue: {100 * n_neg:.0f} % of the area)\n"
+                 f"net of {qm.n_faces} cells (red family 1, black family 2); umbilics: stars",
+                 fontsize=9)
+    ax.set_xlabel(f"[{units}]")
+    ax2 = fig.add_subplot(1, 2, 2, projection="3d")
+    X = mesh.vertices
+    dev = res.distance[mesh.faces].mean(axis=1)
+    norm = matplotlib.colors.Normalize(0.0, float(max(res.distance.max(), 1e-300)))
+    types = face_types(qm, mesh.curvature_sign)
+    fold = types >= 2
+    ax2.add_collection3d(Poly3DCollection(X[mesh.faces], facecolors=plt.cm.viridis(norm(dev)),
+                                          edgecolors=np.where(fold[:, None], [[1, 0.1, 0.6, 1]],
+                                                              [[0, 0, 0, 0.4]]),
+                                          linewidths=np.where(fold, 1.2, 0.15)))
+    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax2, shrink=0.6, pad=0.1,
+                 label=f"distance to the film [{units}]")
+    equal_axes_3d(ax2, X)
+    ax2.view_init(35, -60)
+    d = mesh.meta["distance_to_input"]
+    counts = ", ".join(f"{FACE_TYPES[k]} {int(n)}" for k, n in enumerate(np.bincount(types, minlength=6))
+                       if k >= 2 and n)
+    ax2.set_title(f"S-CMC (t = {mesh.t:.7g}): max distance {d['max']:.3g} {units} = "
+                  f"{100 * d['max_over_span']:.3g} % of the span\nfold faces outlined in magenta: "
+                  f"{counts or 'none'}", fontsize=9)
+    for a in ("x", "y", "z"):
+        getattr(ax2, f"set_{a}label")(f"{a} [{units}]")
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.savefig(path, dpi=110, format="png")   # the caller stages the file
+    plt.close(fig)
+
+
+def _plan_axes(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two orthonormal axes of the film's best plane (x and y when it is horizontal)."""
+    _, _, Vt = np.linalg.svd(X - X.mean(axis=0))
+    n = Vt[2] if Vt[2][2] >= 0 else -Vt[2]
+    if abs(n[2]) > 0.9:
+        e1 = np.array([1.0, 0, 0]) - n[0] * n
+    else:
+        e1 = Vt[0]
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(n, e1)

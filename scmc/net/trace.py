@@ -127,7 +127,7 @@ class _Walker:
             s_best = min(max(s_best, 0.0), 1.0)
             p = p + s_best * (q - p)
             k = (j_best + 1) % 3                         # edge opposite corner j
-            g, kg = int(self.nbr[f, k]), int(self.nbr_edge[f, k])
+            g = int(self.nbr[f, k])
             if g < 0:
                 return None
             sigma, c = self._sigma[f, k], self._c[f, k]

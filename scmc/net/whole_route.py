@@ -7,7 +7,7 @@
 3. the S-CMC through the folds (Sec. 6): the sign of every node and face is the sign of the
    fitted K = H² − |q|², the start the small radii of a regular isothermic grid of the fitted
    field (:func:`grid_small_radii`), and the small radii of the boundary vertices are held
-   there (:func:`scmc.odcp.solve_signed_odcp_fixed_boundary`) instead of angles read off the
+   there (:func:`scmc.dirichlet.solve_signed_odcp_fixed_boundary`) instead of angles read off the
    measured normals: where a parabolic line meets a wire the Gauss image's step across the
    boundary vanishes and its direction is noise, and with angles alone Newton reaches the
    packing without folds, another solution of the same equations.
