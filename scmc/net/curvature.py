@@ -47,25 +47,58 @@ def _tangent_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t1, np.cross(n, t1)
 
 
+MIN_NEIGHBOURS = 12     # a 5-term quadric fitted to at least this many points (2.4 × overdetermined)
+MAX_RINGS = 6           # grown up to this many rings (a corner vertex in a single triangle)
+FIT_CHUNK = 20_000      # vertices fitted at once: bounds the (chunk, K, 5) work arrays
+
+
 def two_ring(surf: TriSurface) -> tuple[np.ndarray, np.ndarray]:
     """Padded (V, K) neighbour indices of the 2-ring (without the vertex) and their mask."""
     A = surf.adjacency
     A2 = (A + A @ A).tocsr()
     A2.setdiag(0)
     A2.eliminate_zeros()
-    counts = np.diff(A2.indptr)
-    K = int(counts.max())
-    idx = np.zeros((surf.n_vertices, K), np.int64)
+    return _padded(A2)
+
+
+def _padded(R: sp.csr_matrix) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of a sparse pattern as padded (n, K) column indices and their mask."""
+    counts = np.diff(R.indptr)
+    K = max(int(counts.max()), 1)
+    idx = np.zeros((R.shape[0], K), np.int64)
     mask = np.arange(K)[None, :] < counts[:, None]
-    idx[mask] = A2.indices
+    idx[mask] = R.indices
     return idx, mask
 
 
-def _fit(X: np.ndarray, n0: np.ndarray, idx: np.ndarray, mask: np.ndarray
+def fit_neighbourhoods(surf: TriSurface) -> sp.csr_matrix:
+    """(V, V) pattern of every vertex's fitting neighbourhood, the vertex itself excluded: its
+    2-ring, grown ring by ring (up to MAX_RINGS) while it holds fewer than MIN_NEIGHBOURS
+    vertices. A regular mesh keeps the 2-ring but at its corners; a Delaunay mesh whose corner
+    vertex lies in a single triangle (a 2-ring of 4) gets the rings it needs. Rings, not the
+    nearest points in space: they never reach across to another sheet of a folded film."""
+    V = surf.n_vertices
+    step = (surf.adjacency + sp.identity(V, format="csr")).tocsr()
+    step.data[:] = 1.0
+    R = (step @ step).tocsr()
+    for _ in range(MAX_RINGS - 2):
+        short = np.diff(R.indptr) <= MIN_NEIGHBOURS          # the row holds v itself
+        if not short.any():
+            break
+        R = (sp.diags((~short).astype(float)) @ R
+             + sp.diags(short.astype(float)) @ R @ step).tocsr()
+        R.data[:] = 1.0
+    R.setdiag(0)
+    R.eliminate_zeros()
+    R.sort_indices()
+    return R
+
+
+def _fit(d: np.ndarray, n0: np.ndarray, mask: np.ndarray
          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One quadric fit per vertex in the frame of n0: (normal, t1, t2, Hessian (V, 2, 2))."""
+    """One quadric fit per vertex in the frame of n0, ``d`` (n, K, 3) the neighbours relative
+    to the vertex: (normal, t1, t2, Hessian (n, 2, 2))."""
     t1, t2 = _tangent_basis(n0)
-    d = X[idx] - X[:, None, :]                                  # (V, K, 3)
     x = np.einsum("vkc,vc->vk", d, t1)
     y = np.einsum("vkc,vc->vk", d, t2)
     z = np.einsum("vkc,vc->vk", d, n0)
@@ -73,7 +106,7 @@ def _fit(X: np.ndarray, n0: np.ndarray, idx: np.ndarray, mask: np.ndarray
     r2 = x ** 2 + y ** 2
     h2 = np.sum(r2 * mask, axis=1) / np.maximum(mask.sum(axis=1), 1)
     w = mask * np.exp(-r2 / (2.0 * h2[:, None]))
-    A = np.stack([x * x, x * y, y * y, x, y], axis=-1)          # (V, K, 5)
+    A = np.stack([x * x, x * y, y * y, x, y], axis=-1)          # (n, K, 5)
     Aw = A * w[..., None]
     N = np.einsum("vki,vkj->vij", Aw, A)
     rhs = np.einsum("vki,vk->vi", Aw, z)
@@ -87,21 +120,33 @@ def _fit(X: np.ndarray, n0: np.ndarray, idx: np.ndarray, mask: np.ndarray
 
 
 def vertex_curvature(surf: TriSurface) -> tuple[np.ndarray, np.ndarray]:
-    """Normals (V, 3) oriented like the faces and shape operators (V, 3, 3), S = dn."""
+    """Normals (V, 3) oriented like the faces and shape operators (V, 3, 3), S = dn.
+
+    Fitted in chunks of vertices with similar neighbourhood sizes (sorted by size, so the
+    padding stays small and memory is bounded by FIT_CHUNK rows, whatever the mesh size)."""
     if surf.n_vertices < 6:
         raise SCMCError(f"{surf.source}: too few vertices ({surf.n_vertices}) to estimate curvature")
-    idx, mask = two_ring(surf)
-    if mask.sum(axis=1).min() < 5:
-        v = int(np.argmin(mask.sum(axis=1)))
-        raise SCMCError(f"{surf.source}: vertex {v} has fewer than 5 vertices within two rings; "
-                        "the mesh is too coarse to estimate its curvature")
+    R = fit_neighbourhoods(surf)
+    counts = np.diff(R.indptr)
+    if counts.min() < 5:
+        v = int(np.argmin(counts))
+        raise SCMCError(f"{surf.source}: vertex {v} has {counts[v]} vertices within "
+                        f"{MAX_RINGS} rings (at least 5 fit its curvature); the mesh is too coarse")
     X = surf.vertices
-    n = surf.area_normals
-    for _ in range(2):                                          # refit in the fitted frame
-        n, t1, t2, hess = _fit(X, n, idx, mask)
-    # graph z = f(x, y) with ∇f ≈ 0 at the vertex: S = dn = −Hess f (normal side z > 0)
-    B = np.stack([t1, t2], axis=1)                              # (V, 2, 3)
-    S = -np.einsum("vai,vab,vbj->vij", B, hess, B)
+    n = surf.area_normals.copy()
+    S = np.zeros((surf.n_vertices, 3, 3))
+    order = np.argsort(counts, kind="stable")
+    for lo in range(0, len(order), FIT_CHUNK):
+        rows = order[lo:lo + FIT_CHUNK]
+        idx, mask = _padded(R[rows])
+        d = (X[idx] - X[rows][:, None, :]) * mask[..., None]   # relative: no absolute origin
+        m = n[rows]
+        for _ in range(2):                                      # refit in the fitted frame
+            m, t1, t2, hess = _fit(d, m, mask)
+        # graph z = f(x, y) with ∇f ≈ 0 at the vertex: S = dn = −Hess f (normal side z > 0)
+        B = np.stack([t1, t2], axis=1)                          # (n, 2, 3)
+        S[rows] = -np.einsum("vai,vab,vbj->vij", B, hess, B)
+        n[rows] = m
     return n, S
 
 
@@ -152,6 +197,8 @@ DISC_RADIUS = 0.25          # ρ ≥ this / κ̄ (κ̄² = H² + |q|², a radius
 DISC_EDGES = 4.0            # ρ ≥ this × the mean edge: the disc's sums converge like h/ρ
 SPREAD_QUANTILE = 0.9       # the spread on 90 % of the area: an isolated defect is not a shape
 MINIMAL_LEVEL = 0.05        # |H| < this × κ̄: a minimal surface (H = 0), not a CMC with H ≠ 0
+DISC_PAIRS = 20_000_000     # (centre, vertex) pairs summed at most: beyond, the centres are sampled
+DISC_CHUNK = 2_000_000      # pairs held at once
 
 
 def area_volume_gradients(X: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -185,7 +232,8 @@ def cmc_report(surf: TriSurface, curv: Curvature) -> CMCReport:
     a fixed fraction of the radius of curvature, and enough edges for the rim sums to converge.
     Only interior vertices enter the sums (a film's boundary vertices are fixed, not in
     equilibrium); discs cut by the boundary are still regions with a rim. The spread is the
-    area-weighted SPREAD_QUANTILE of |H_ρ − H̄|/H̄ over the interior vertices, H̄ their median."""
+    area-weighted SPREAD_QUANTILE of |H_ρ − H̄|/H̄ over the interior vertices, H̄ their median
+    (over a sample of them on large films: :func:`disc_centres`)."""
     X, F = surf.vertices, surf.faces
     interior = ~surf.is_boundary_vertex
     # the scale: the fitted H's median two rings inside (the one-sided fits on the boundary
@@ -201,28 +249,71 @@ def cmc_report(surf: TriSurface, curv: Curvature) -> CMCReport:
     h = float(np.mean(np.linalg.norm(X[e[:, 1]] - X[e[:, 0]], axis=1)))
     rho = max(DISC_RADIUS / kappa, DISC_EDGES * h) if kappa > 0 else DISC_EDGES * h
     gA, gV = area_volume_gradients(X, F)
-    tree = cKDTree(X)
-    D = tree.sparse_distance_matrix(tree, rho, output_type="coo_matrix")
-    keep = interior[D.col]
-    M = sp.csr_matrix((np.ones(int(keep.sum())), (D.row[keep], D.col[keep])), shape=D.shape)
-    M = M + sp.diags(interior.astype(float))          # the centre itself (distance 0 is dropped)
-    a, b = M @ gA, M @ gV
-    bb = np.einsum("ij,ij->i", b, b)
-    Hr = np.einsum("ij,ij->i", a, b) / (2.0 * np.where(bb > 0, bb, 1.0))
-    centre = interior & (bb > 0)
-    if not centre.any():
-        raise SCMCError(f"{surf.source}: no interior vertex to estimate the mean curvature at")
-    Hd = float(np.median(Hr[centre]))
-    minimal = abs(Hd) < MINIMAL_LEVEL * kappa
-    dev = np.where(centre, np.abs(Hr - Hd) / max(abs(Hd), 1e-300), 0.0)
     area_v = np.bincount(F.ravel(), np.repeat(surf.face_areas, 3), minlength=surf.n_vertices)
-    order = np.argsort(dev[centre])
-    cum = np.cumsum(area_v[centre][order])
-    q = dev[centre][order][min(int(np.searchsorted(cum, SPREAD_QUANTILE * cum[-1])), len(cum) - 1)]
+    centres, weight = disc_centres(X, interior, area_v, rho)
+    a, b = disc_sums(X, interior, centres, rho, np.hstack([gA, gV]))
+    bb = np.einsum("ij,ij->i", b, b)
+    ok = bb > 0
+    if not ok.any():
+        raise SCMCError(f"{surf.source}: no interior vertex to estimate the mean curvature at")
+    centres, weight = centres[ok], weight[ok]
+    Hr = np.einsum("ij,ij->i", a[ok], b[ok]) / (2.0 * bb[ok])
+    Hd = float(np.median(Hr))
+    minimal = abs(Hd) < MINIMAL_LEVEL * kappa
+    dev = np.abs(Hr - Hd) / max(abs(Hd), 1e-300)
+    order = np.argsort(dev)
+    cum = np.cumsum(weight[order])
+    q = dev[order][min(int(np.searchsorted(cum, SPREAD_QUANTILE * cum[-1])), len(cum) - 1)]
     worst = int(np.argmax(dev))
     return CMCReport(H_mean=H_fit, H_disc=Hd, spread=float(q), spread_max=float(dev[worst]),
-                     spread_rms=float(np.sqrt(np.mean(dev[centre] ** 2))), worst_vertex=worst,
+                     spread_rms=float(np.sqrt(np.mean(dev ** 2))), worst_vertex=int(centres[worst]),
                      radius=float(rho), minimal=bool(minimal))
+
+
+def disc_centres(X: np.ndarray, interior: np.ndarray, area_v: np.ndarray, rho: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The discs' centres and their area weights: every interior vertex while the discs hold
+    at most DISC_PAIRS (centre, vertex) pairs in all; beyond, one vertex per cube of a grid
+    (the first in the input's order) fine enough for DISC_PAIRS, weighted by the interior
+    area in its cube. H_ρ is an average over ρ, so it varies on that scale: the cubes, much
+    smaller than ρ on any film this is needed for, sample it without missing a defect (every
+    disc containing one sees it)."""
+    inner = np.nonzero(interior)[0]
+    total = float(area_v[inner].sum())
+    per_disc = len(inner) * min(1.0, np.pi * rho ** 2 / max(total, 1e-300))
+    if len(inner) * per_disc <= DISC_PAIRS:
+        return inner, area_v[inner]
+    n_centres = max(DISC_PAIRS / max(per_disc, 1.0), 1.0)
+    cube = np.sqrt(total / n_centres)
+    P = X[inner] - X[inner].min(axis=0)
+    key = np.floor(P / cube).astype(np.int64)
+    _, first, label = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    weight = np.bincount(label.ravel(), area_v[inner], minlength=len(first))
+    return inner[first], weight
+
+
+def disc_sums(X: np.ndarray, interior: np.ndarray, centres: np.ndarray, rho: float,
+              g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Σ g over the interior vertices within ρ of every centre, for g = [∇A | ∇V] (V, 6):
+    (Σ ∇A, Σ ∇V) per centre. In chunks of centres holding about DISC_CHUNK pairs, so the
+    memory does not grow with the film (one all-pairs distance matrix of a 400k-triangle
+    film is tens of GB)."""
+    tree = cKDTree(X)
+    sample = centres[:: max(1, len(centres) // 64)]
+    probe = tree.query_ball_point(X[sample], rho, return_length=True)
+    chunk = max(1, int(DISC_CHUNK / max(float(np.mean(probe)), 1.0)))
+    out = np.zeros((len(centres), g.shape[1]))
+    gi = g * interior[:, None]
+    for lo in range(0, len(centres), chunk):
+        c = centres[lo:lo + chunk]
+        D = cKDTree(X[c]).sparse_distance_matrix(tree, rho, output_type="coo_matrix")
+        # the centre itself once (distance 0 may be dropped as an implicit zero)
+        rows = np.r_[D.row, np.arange(len(c))]
+        cols = np.r_[D.col, c]
+        M = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(c), len(X)))
+        M.data[:] = 1.0
+        out[lo:lo + len(c)] = M @ gi
+    return out[:, :3], out[:, 3:]
 
 
 def face_adjacency_transport(surf: TriSurface, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
