@@ -413,8 +413,9 @@ def test_surface_files_round_trip_through_trimesh(tmp_path, ext):
     trimesh.Trimesh(X, T, process=False).export(path)
     surf = read_surface(path, units="mm")
     assert (surf.n_vertices, surf.n_faces) == (len(X), len(T))      # STL's copies merged
-    _, i = cKDTree(X).query(surf.vertices)
-    assert np.max(np.abs(surf.vertices - X[i])) < 1e-7                # float32 in PLY/STL
+    read = surf.vertices + surf.info["origin"]                        # read relative to it
+    _, i = cKDTree(X).query(read)
+    assert np.max(np.abs(read - X[i])) < 1e-7                         # float32 in PLY/STL
     assert surf.units == "mm"
 
 

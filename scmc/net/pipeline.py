@@ -130,7 +130,7 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
         raise SCMCError(f"{src}: not a CMC with H ≠ 0: its mean curvature {cmc.H_disc:.3g} is "
                         f"below {MINIMAL_LEVEL:g} × its principal curvatures (a minimal surface?)")
     if not (cmc.spread <= max_h_spread):
-        x, y, z = surf.vertices[cmc.worst_vertex]
+        x, y, z = surf.vertices[cmc.worst_vertex] + surf.info.get("origin", 0.0)
         raise SCMCError(f"{src}: not a CMC: H (averaged over discs of radius {cmc.radius:.3g}) "
                         f"varies by {100 * cmc.spread:.3g} % of its median {cmc.H_disc:.6g} on "
                         f"{100 * SPREAD_QUANTILE:g} % of the area, by {100 * cmc.spread_max:.3g} % "
@@ -200,6 +200,8 @@ def _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, optio
     s, rot, tr = similarity_fit(sol.mesh.vertices, points / H)
     mesh = place_mesh(sol.mesh, s, rot, tr, units or surf.units or "m")
     dist, _ = distance_to_surface(surf, mesh.vertices)
+    origin = np.asarray(surf.info.get("origin", np.zeros(3)), float)   # the input's local origin
+    mesh = place_mesh(mesh, 1.0, np.eye(3), origin, mesh.units)
     span = surf.span
     timings["total_s"] = time.perf_counter() - start
     sim = {"scale": s, "scale_over_input": s * H, "rotation_angle_deg":
@@ -218,7 +220,7 @@ def _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, optio
                 "valences": {str(k): int(v) for k, v in zip(*np.unique(
                     grid.mesh.valence[~grid.mesh.is_boundary_vertex], return_counts=True))},
                 "planar_sides": len(planar), "mirror_sides": sum(p["mirror"] for p in planar),
-                "umbilics": [u.as_dict() for u in umb], **net_extra},
+                "umbilics": [u.as_dict(origin) for u in umb], **net_extra},
         "placement": sim,
         "distance_to_input": {"max": float(dist.max()), "rms": float(np.sqrt(np.mean(dist ** 2))),
                               "max_over_span": float(dist.max() / span), "span": span},

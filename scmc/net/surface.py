@@ -2,8 +2,10 @@
 
 The input of the mesh route (Tellier et al., AAG 2018, Sec. 3: "triangulated inputs", e.g. a
 Kangaroo2 soap film) is any oriented manifold triangle mesh. :func:`read_surface` accepts PLY,
-OBJ, STL and OFF through trimesh, merges coincident vertices (STL stores none shared) and
-:func:`validate_surface` refuses, with one line naming the place, what the later stages cannot
+OBJ, STL and OFF through trimesh, merges coincident vertices (STL stores none shared; within
+a millionth of the median edge), drops the triangles that collapse (:func:`merge_coincident`),
+subtracts the centroid (:func:`local_origin`: site coordinates) and :func:`validate_surface`
+refuses, with one line naming the place, what the later stages cannot
 use: no faces, non-finite coordinates, degenerate triangles, non-manifold edges or vertices, a
 non-orientable or disconnected mesh. An orientable mesh with inconsistently ordered faces is
 re-oriented (breadth-first over the faces), not refused.
@@ -19,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.spatial import cKDTree
 
 from ..errors import SCMCError
 from ..validation import regular_file
@@ -27,6 +30,8 @@ SUFFIXES = (".ply", ".obj", ".stl", ".off")
 UNIT_NAMES = {"m": "m", "meter": "m", "meters": "m", "metre": "m", "metres": "m",
               "mm": "mm", "millimeter": "mm", "millimeters": "mm", "millimetre": "mm",
               "millimetres": "mm"}
+MERGE_EDGES = 1e-6          # vertices closer than this × the median edge are one vertex
+SINGLE_PRECISION_EDGES = 1e-4   # a float32 coordinate step above this × the median edge: refused
 
 
 def unit_name(name: str | None, source: str = "surface") -> str | None:
@@ -186,7 +191,33 @@ def read_surface(path: str | os.PathLike, units: str | None = None) -> TriSurfac
     X = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), float).reshape(-1, 3)
     F = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), np.int64).reshape(-1, 3)
     file_units = getattr(loaded, "units", None)
-    return surface_from_arrays(X, F, units=unit_name(units or file_units, str(p)), source=str(p))
+    origin = local_origin(X, F, str(p))
+    surf = surface_from_arrays(X - origin, F, units=unit_name(units or file_units, str(p)),
+                               source=str(p))
+    surf.info["origin"] = origin
+    return surf
+
+
+def local_origin(X: np.ndarray, F: np.ndarray, source: str) -> np.ndarray:
+    """The centroid of the used vertices, subtracted on reading and added back when the net
+    is placed: a film in site coordinates (10⁵–10⁶ m from the origin) is computed like the
+    same film at the origin. Refuses coordinates that the file kept in single precision too
+    coarsely for its edges (a binary STL, a PLY of floats): that input is already damaged."""
+    used = np.unique(F[(F >= 0) & (F < len(X))]) if F.size else np.zeros(0, np.int64)
+    P = X[used]
+    if len(P) == 0 or not np.isfinite(P).all():
+        return np.zeros(3)                      # surface_from_arrays names what is wrong
+    far = float(np.max(np.abs(P)))
+    if far > 0 and np.array_equal(P, P.astype(np.float32).astype(float)):
+        ulp = float(np.spacing(np.float32(far)))
+        e = X[F[:, [1, 2, 0]]] - X[F] if F.size else np.zeros((0, 3, 3))
+        length = np.linalg.norm(e, axis=-1)
+        h = float(np.median(length[length > 0])) if np.any(length > 0) else 0.0
+        if ulp > SINGLE_PRECISION_EDGES * h:
+            raise SCMCError(f"{source}: coordinates up to {far:.3g} are stored in single "
+                            f"precision (steps of {ulp:.2g}), too coarse for edges of {h:.2g}; "
+                            "write the mesh in double precision or nearer the origin")
+    return P.mean(axis=0)
 
 
 def surface_from_arrays(vertices: np.ndarray, faces: np.ndarray, units: str | None = None,
@@ -211,10 +242,40 @@ def surface_from_arrays(vertices: np.ndarray, faces: np.ndarray, units: str | No
     uniq, inv = np.unique(X[keep], axis=0, return_inverse=True)
     remap = np.full(len(X), -1, np.int64)
     remap[keep] = inv.ravel()
-    F = remap[F]
+    uniq, F, merged, dropped = merge_coincident(uniq, remap[F])
+    if len(F) == 0:
+        raise SCMCError(f"{source}: every triangle repeats a vertex (the mesh has no area)")
     surf = TriSurface(uniq, F, units=units, source=source)
+    if merged or dropped:
+        surf.info.update(merged_vertices=merged, collapsed_triangles=dropped)
     validate_surface(surf)
     return surf
+
+
+def merge_coincident(X: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """(vertices, triangles, merged vertices, dropped triangles): vertices closer than
+    MERGE_EDGES × the median edge are one vertex (the first of them keeps its position), and
+    the triangles that repeat a vertex, in the file or after merging, are dropped. They have
+    no area: an exporter that writes a vertex twice with rounded coordinates, or a point
+    inserted on an existing vertex (a vertex exactly on a symmetry axis) and its collapsed
+    fan. A triangle of three distinct vertices and no area is not dropped but refused."""
+    e = np.linalg.norm(X[F[:, [1, 2, 0]]] - X[F], axis=-1)
+    positive = e[e > 0]
+    merged = 0
+    if len(positive):
+        r = MERGE_EDGES * float(np.median(positive))
+        pairs = cKDTree(X).query_pairs(r, output_type="ndarray")
+        if len(pairs):
+            G = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(X),) * 2)
+            _, label = sp.csgraph.connected_components(G, directed=False)
+            first = np.full(label.max() + 1, len(X), np.int64)
+            np.minimum.at(first, label, np.arange(len(X)))
+            used, remap = np.unique(first[label], return_inverse=True)
+            X, F, merged = X[used], remap.ravel()[F], len(X) - len(used)
+    collapsed = (F == np.roll(F, 1, axis=1)).any(axis=1)
+    F = F[~collapsed]
+    used, F = np.unique(F, return_inverse=True)            # vertices only collapsed triangles used
+    return X[used], F.reshape(-1, 3), merged, int(collapsed.sum())
 
 
 def validate_surface(surf: TriSurface) -> None:
@@ -226,7 +287,10 @@ def validate_surface(surf: TriSurface) -> None:
     area = surf.face_areas
     tiny = area <= 1e-14 * max(surf.span, 1e-300) ** 2
     if np.any(tiny):
-        raise SCMCError(f"{src}: triangle {int(np.argmax(tiny))} has zero area")
+        f = int(np.argmax(tiny))
+        a, b, c = F[f].tolist()
+        raise SCMCError(f"{src}: triangle {f} (vertices {a}, {b}, {c}) has zero area: its "
+                        "corners are distinct but collinear")
     _, he_edge = surf.edges
     count = np.bincount(he_edge)
     if count.max() > 2:

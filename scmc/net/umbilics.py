@@ -31,6 +31,7 @@ from .surface import TriSurface
 
 FIT_RINGS = 3
 CLUSTER_RINGS = 3      # index-carrying vertices this many rings apart form one cluster
+GROW_RINGS = 12        # how far a cluster of positive index (estimator error) is grown
 
 
 @dataclass(frozen=True)
@@ -47,9 +48,12 @@ class Umbilic:
     def valence(self) -> int:
         return 4 + 2 * self.order
 
-    def as_dict(self) -> dict:
+    def as_dict(self, origin: np.ndarray | None = None) -> dict:
+        """The umbilic for the mesh's metadata; ``origin`` added to the position (the local
+        origin the surface was read relative to)."""
+        pos = self.position if origin is None else self.position + origin
         return {"order": self.order, "valence": self.valence,
-                "position": [float(x) for x in self.position], "face": self.face}
+                "position": [float(x) for x in pos], "face": self.face}
 
 
 def _angle_defect(surf: TriSurface) -> np.ndarray:
@@ -107,8 +111,9 @@ def find_umbilics(surf: TriSurface, curv: Curvature) -> list[Umbilic]:
         Ak = Ak @ reach
     sub = (Ak[nz][:, nz] > 0).astype(np.int8)
     n_comp, label = sp.csgraph.connected_components(sub, directed=False)
+    label = _absorb_positive(surf, ind, nz, label)
     out = []
-    for c in range(n_comp):
+    for c in np.unique(label):
         members = nz[label == c]
         total = float(np.sum(ind[members]))
         m = int(round(-2 * total))
@@ -117,6 +122,38 @@ def find_umbilics(surf: TriSurface, curv: Curvature) -> list[Umbilic]:
         out.append(_locate(surf, curv, members, m))
     out.sort(key=lambda u: tuple(np.round(u.position, 9)))
     return out
+
+
+def _absorb_positive(surf: TriSurface, ind: np.ndarray, nz: np.ndarray, label: np.ndarray
+                     ) -> np.ndarray:
+    """Cluster labels after every cluster of positive total index has been grown ring by ring
+    (up to GROW_RINGS), absorbing the clusters it meets, until the index inside is ≤ 0.
+
+    A holomorphic Q has no poles: every zero has index −m/2 ≤ 0. A positive cluster is the
+    estimator's error outweighing q where q is small, next to an umbilic (on a refined regular
+    mesh whose valence-8 vertex sits on the umbilic, the error's own pattern has index +1 and
+    a ring of simple zeros appears where it balances the true −1); the argument principle on
+    the smallest loop around that region gives the umbilic's order."""
+    A = surf.adjacency
+    where = np.full(surf.n_vertices, -1, np.int64)
+    label = label.copy()
+    done: set[int] = set()
+    while True:
+        where[nz] = label
+        totals = np.bincount(label, ind[nz])
+        pos = [c for c in np.nonzero(totals > 0)[0].tolist() if c not in done]
+        if not pos:
+            return label
+        c = pos[0]
+        done.add(c)
+        region = where == c
+        hit = np.array([c])
+        for _ in range(GROW_RINGS):
+            region |= (A @ region.astype(float)) > 0
+            hit = np.unique(where[region & (where >= 0)])
+            if totals[hit].sum() <= 0:
+                break
+        label[np.isin(label, hit)] = c
 
 
 def _locate(surf: TriSurface, curv: Curvature, members: np.ndarray, m: int) -> Umbilic:
