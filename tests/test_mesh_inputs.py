@@ -2,6 +2,7 @@
 coincident vertices, site coordinates, millimetres and large films, against closed forms and
 an independent solver."""
 
+import json
 import subprocess
 import sys
 
@@ -252,3 +253,19 @@ def test_a_400k_triangle_film_through_curvature_and_the_cmc_test_in_bounded_memo
     assert int(faces) > 390_000
     assert float(H) == pytest.approx(1.0, abs=1e-4) and float(spread) < 1e-3
     assert int(rss_kb) < 2_000_000                                  # measured 0.7 GB
+
+
+def test_evolver_film_through_the_symmetric_route_with_its_axis_vertex(evolver_film, tmp_path):
+    """The symmetric route inserts the axis point as a cone vertex; on the Evolver film a
+    vertex is already there (1e-17 off), and its collapsed fan used to stop the command with
+    'triangle 32766 has zero area'. Now: one valence-8 node on the axis, and check passes."""
+    out = tmp_path / "evolver-mesh.json"
+    proc = run_cli("generate", "mesh", str(evolver_film.obj), "--edge-length", "0.1",
+                   "--hopf-fit", "-o", str(out), "--no-preview", "-q")
+    assert proc.returncode == 0, proc.stderr
+    net = json.loads(out.read_text())["meta"]["net"]
+    assert net["valences"]["8"] == 1 and set(net["valences"]) == {"4", "8"}
+    assert [u["order"] for u in net["umbilics"]] == [2]
+    assert np.hypot(*net["umbilics"][0]["position"][:2]) < 1e-9
+    proc = run_cli("check", str(out))
+    assert proc.returncode == 0 and "FAIL" not in proc.stdout, proc.stdout + proc.stderr
