@@ -14,7 +14,6 @@ re-oriented (breadth-first over the faces), not refused.
 from __future__ import annotations
 
 import os
-from collections import deque
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -316,34 +315,36 @@ def _orient(surf: TriSurface) -> None:
     h0, h1 = order[start], order[start + 1]
     a = F.ravel()
     same = a[h0] == a[h1]
-    f_of, g_of = (h0 // 3).tolist(), (h1 // 3).tolist()
-    nbrs: list[list[tuple[int, bool]]] = [[] for _ in range(len(F))]
-    for f, g, s in zip(f_of, g_of, same.tolist()):
-        nbrs[f].append((g, s))
-        nbrs[g].append((f, s))
-    flip = np.full(len(F), -1, np.int8)
-    for root in range(len(F)):
-        if flip[root] >= 0:
-            continue
-        flip[root] = 0
-        queue = deque([root])
-        while queue:
-            f = queue.popleft()
-            for g, same in nbrs[f]:
-                want = flip[f] ^ int(same)
-                if flip[g] < 0:
-                    flip[g] = want
-                    queue.append(g)
-                elif flip[g] != want:
-                    raise SCMCError(f"{surf.source}: the mesh is not orientable "
-                                    f"(triangles {f} and {g} cannot agree)")
+    flip = _orientation_flips(len(F), h0 // 3, h1 // 3, same, surf.source)
     if flip.any():
-        F[flip == 1] = F[flip == 1][:, ::-1]
+        F[flip] = F[flip][:, ::-1]
         surf.info["reoriented_faces"] = int(flip.sum())
         for key in ("edges", "edge_faces", "boundary_edges", "boundary_loops",
                     "is_boundary_vertex", "face_normals_unnormalised", "face_normals",
                     "area_normals"):
             surf.__dict__.pop(key, None)
+
+
+def _orientation_flips(n: int, f: np.ndarray, g: np.ndarray, same: np.ndarray, source: str
+                       ) -> np.ndarray:
+    """(n,) bool: the faces to reverse so that every neighbour pair (f, g) agrees; ``same``
+    marks the pairs that disagree now. On the double cover (every face twice, once per
+    orientation; f⁺ joined to g⁺ where they agree, to g⁻ where not) the mesh is orientable
+    iff no face meets its own reverse; the lowest face of each piece keeps its orientation."""
+    s = same.astype(np.int64)
+    rows = np.r_[f, f + n]
+    cols = np.r_[g + n * s, g + n * (1 - s)]
+    G = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(2 * n, 2 * n))
+    _, label = sp.csgraph.connected_components(G, directed=False)
+    plus, minus = label[:n], label[n:]
+    twisted = np.nonzero(plus == minus)[0]
+    if len(twisted):
+        raise SCMCError(f"{source}: the mesh is not orientable (triangle {int(twisted[0])} "
+                        "meets itself reversed around a loop of triangles)")
+    piece = np.minimum(plus, minus)             # one id per connected piece of the mesh
+    root = np.full(piece.max() + 1, n, np.int64)
+    np.minimum.at(root, piece, np.arange(n))
+    return plus != plus[root[piece]]
 
 
 def _check_vertex_fans(surf: TriSurface) -> None:
