@@ -2,7 +2,8 @@
 
 Per vertex, a height function z = a x² + b xy + c y² + d x + e y over the tangent plane is
 fitted by least squares to the 2-ring (Panozzo, Puppo, Rocca 2010; refitted once in the frame
-of the fitted normal, so the linear terms vanish to second order). It gives a normal accurate to
+of the fitted normal, so the linear terms vanish to second order), grown by rings where it
+holds fewer than MIN_NEIGHBOURS vertices (a Delaunay corner in a single triangle). It gives a normal accurate to
 O(h²) also on boundary vertices, where the area-weighted normal is one-sided and only O(h), and
 the shape operator S = dn (positive on the convex side). Per face, the three vertex operators
 are projected into the face frame and averaged; the traceless part written as a complex number,

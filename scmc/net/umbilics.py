@@ -11,7 +11,9 @@ which is a multiple of ½ and sums to the Euler characteristic over a closed mes
 has index −m/2 and becomes a net node of valence 4 + 2m. Estimator noise can create
 ± pairs, and an order-2 zero on an unsymmetric mesh splits into two simple ones a few edges
 apart; indices are therefore summed over clusters of non-zero vertices up to three rings apart
-(the argument principle on a larger loop), and clusters of total index 0 dropped.
+(the argument principle on a larger loop), and clusters of total index 0 dropped. A cluster of
+positive index (no zero of a holomorphic Q has one: the estimator's error outweighs q there)
+is grown until the index it encloses is ≤ 0.
 
 Position. In the tangent plane of the cluster's centre, conj(q) ≈ e^{−2ω} Q(z) is fitted by a
 polynomial of degree m over the faces within three rings; its roots (m near-coincident ones
