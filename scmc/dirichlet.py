@@ -17,9 +17,9 @@ import numpy as np
 
 from .errors import SCMCError
 from .mesh import QuadMesh
-from .odcp import (TWO_PI, ODCPOptions, ODCPResult, Packing, _failure_reason, _newton, _polish,
-                   _signed_failure_reason, check_t, gamma_from_radius, radii_from_gamma,
-                   radii_from_signed, residual_and_jacobian, signed_residual_and_jacobian,
+from .odcp import (TWO_PI, ODCPOptions, ODCPResult, Packing, newton_result, _failure_reason, _newton, _polish,
+                   _signed_failure_reason, check_t, gamma_from_radius, packing_from_signed,
+                   radii_from_gamma, residual_and_jacobian, signed_residual_and_jacobian,
                    signed_targets)
 
 
@@ -65,11 +65,7 @@ def solve_odcp_fixed_boundary(mesh: QuadMesh, t: float, r_start: np.ndarray,
     if failure is None and r.min() < options.min_radius:
         failure = _failure_reason(full(np.asarray(x, float)), t, newton.history[-1], newton.iterations, options)
     packing = Packing(r_vertex=r[:V], R_vertex=R[:V], r_face=r[V:], R_face=R[V:], t=float(t))
-    message = failure or (f"converged in {newton.iterations} iterations with the boundary radii "
-                          f"held, ‖F‖∞ = {newton.history[-1]:.2e}")
-    return ODCPResult(packing=packing, success=failure is None, iterations=newton.iterations,
-                      residual_history=newton.history, step_history=newton.steps,
-                      time_s=time.perf_counter() - start, message=message)
+    return newton_result(packing, newton, failure, start, " with the boundary radii held")
 
 
 def solve_signed_odcp_fixed_boundary(mesh: QuadMesh, t: float, rho_start: np.ndarray,
@@ -121,16 +117,9 @@ def solve_signed_odcp_fixed_boundary(mesh: QuadMesh, t: float, rho_start: np.nda
     x, failure = newton.x, newton.failure
     if failure is None and options.polish:
         x = _polish(x, newton.jacobian, lambda y: system(y, False)[0], newton.history)
-    y = full(x)
-    R, _ = radii_from_signed(y, np.longdouble(t) if options.polish else t)
-    r = np.abs(y)
-    packing = Packing(r_vertex=r[:V], R_vertex=R[:V], r_face=r[V:], R_face=R[V:], t=float(t),
-                      sigma_vertex=np.where(y[:V] < 0, -1, 1), sigma_face=np.where(y[V:] < 0, -1, 1))
-    message = failure or (f"converged in {newton.iterations} iterations through the folds with "
-                          f"the boundary radii held, ‖F‖∞ = {newton.history[-1]:.2e}")
-    return ODCPResult(packing=packing, success=failure is None, iterations=newton.iterations,
-                      residual_history=newton.history, step_history=newton.steps,
-                      time_s=time.perf_counter() - start, message=message)
+    packing = packing_from_signed(full(x), V, t, options.polish)
+    return newton_result(packing, newton, failure, start,
+                         " through the folds with the boundary radii held")
 
 
 def _angle_vertices(mesh: QuadMesh, boundary_angles: np.ndarray | None) -> np.ndarray:

@@ -353,11 +353,7 @@ def solve_odcp(mesh: QuadMesh, t: float, boundary_angles: np.ndarray | None,
         failure = _failure_reason(gamma, t, newton.history[-1], newton.iterations, options)
     V = mesh.n_vertices
     packing = Packing(r_vertex=r[:V], R_vertex=R[:V], r_face=r[V:], R_face=R[V:], t=float(t))
-    message = failure or (f"converged in {newton.iterations} iterations, "
-                          f"‖F‖∞ = {newton.history[-1]:.2e}")
-    return ODCPResult(packing=packing, success=failure is None, iterations=newton.iterations,
-                      residual_history=newton.history, step_history=newton.steps,
-                      time_s=time.perf_counter() - start, message=message)
+    return newton_result(packing, newton, failure, start, "")
 
 
 def _solve_signed(mesh: QuadMesh, t: float, boundary_angles: np.ndarray | None,
@@ -403,15 +399,28 @@ def solve_signed_odcp(mesh: QuadMesh, t: float, rhs: np.ndarray, rho_start: np.n
         ld = np.longdouble
         x = _polish(x, newton.jacobian, lambda y: signed_residual_and_jacobian(
             y, mesh, np.asarray(rhs).astype(ld), ld(t), jacobian=False)[0], newton.history)
-    R, _ = radii_from_signed(x, np.longdouble(t) if options.polish else t)
-    r = np.abs(x)
-    packing = Packing(r_vertex=r[:V], R_vertex=R[:V], r_face=r[V:], R_face=R[V:], t=float(t),
-                      sigma_vertex=np.where(x[:V] < 0, -1, 1), sigma_face=np.where(x[V:] < 0, -1, 1))
-    message = failure or (f"converged in {newton.iterations} iterations through the folds, "
+    packing = packing_from_signed(x, V, t, options.polish)
+    return newton_result(packing, newton, failure, start, " through the folds")
+
+
+def newton_result(packing: Packing, newton: "_Newton", failure: str | None, start: float,
+                  how: str) -> ODCPResult:
+    """The :class:`ODCPResult` of a Newton solve that reached ``packing``; ``how`` completes the
+    success message ("converged in N iterations{how}, ‖F‖∞ = …")."""
+    message = failure or (f"converged in {newton.iterations} iterations{how}, "
                           f"‖F‖∞ = {newton.history[-1]:.2e}")
     return ODCPResult(packing=packing, success=failure is None, iterations=newton.iterations,
                       residual_history=newton.history, step_history=newton.steps,
                       time_s=time.perf_counter() - start, message=message)
+
+
+def packing_from_signed(x: np.ndarray, V: int, t: float, polished: bool) -> Packing:
+    """The packing of signed small radii ϱ (V vertices then the faces); R in long double
+    after a polish."""
+    R, _ = radii_from_signed(x, np.longdouble(t) if polished else t)
+    r = np.abs(x)
+    return Packing(r_vertex=r[:V], R_vertex=R[:V], r_face=r[V:], R_face=R[V:], t=float(t),
+                   sigma_vertex=np.where(x[:V] < 0, -1, 1), sigma_face=np.where(x[V:] < 0, -1, 1))
 
 
 def angles_from_signed_targets(mesh: QuadMesh, rhs: np.ndarray, sigma_vertex: np.ndarray) -> np.ndarray:

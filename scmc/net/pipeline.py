@@ -154,8 +154,10 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
     check_step_choice(cells, edge_length, step)
     if np.min(K) < -UMBILIC_LEVEL * H ** 2:
         from .whole_route import generate_whole_film
-        return generate_whole_film(surf, curv, cmc, cells, edge_length, step, t, units, options,
-                                   progress, timings, stage, start, core_only=core_only)
+        return generate_whole_film(surf, curv, cmc,
+                                   lambda area: choose_step(surf, area, cells, edge_length, step),
+                                   t, units, options, progress, timings, stage, start, _finish,
+                                   core_only=core_only)
     umb = stage("umbilics_s", "umbilics", find_umbilics, surf, curv)
     if umb:
         chart = stage("chart_s", f"isothermic coordinates with {len(umb)} cone points",

@@ -112,16 +112,16 @@ def mirror_angles(mesh, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return phi
 
 
-def generate_whole_film(surf, curv, cmc, cells, edge_length, step, t, units, options, progress,
-                        timings, stage, start, core_only: bool = False):
-    """The route of :func:`scmc.net.pipeline.generate_mesh` for a film with K < 0 somewhere."""
+def generate_whole_film(surf, curv, cmc, step_fn, t, units, options, progress, timings, stage,
+                        start, finish, core_only: bool = False):
+    """The route of :func:`scmc.net.pipeline.generate_mesh` for a film with K < 0 somewhere;
+    ``step_fn(chart area)`` gives ε and ``finish`` is the pipeline's last stage (passed in, so
+    that this module does not import the pipeline that calls it)."""
     from ..folds import curvature_signs
-    from .pipeline import _finish, choose_step
 
     H = cmc.H_mean
     wc = stage("chart_s", "Hopf differential of the whole film and its isothermic chart",
-               whole_film_chart, surf, curv, H,
-               lambda area: choose_step(surf, area, cells, edge_length, step))
+               whole_film_chart, surf, curv, H, step_fn)
     eps = wc.step
     estimate = wc.info["chart_area"] / eps ** 2
     if estimate > MAX_NET_CELLS:
@@ -149,7 +149,7 @@ def generate_whole_film(surf, curv, cmc, cells, edge_length, step, t, units, opt
                           "winding": wc.hopf.info.get("winding", [])},
              "whole_net": {"cells": whole.mesh.n_faces, "vertices": whole.mesh.n_vertices,
                            "negative_K_nodes": int(np.sum(K_node < 0))}}
-    out = _finish(surf, curv, cmc, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, eps, t,
+    out = finish(surf, curv, cmc, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, eps, t,
                   units, options, progress, timings, start, extra, start_fn=start_fn,
                   phi_fn=mirror_angles)
     net = out.mesh.meta["net"]
