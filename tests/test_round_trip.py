@@ -8,8 +8,8 @@ splits into two nearby simple zeros a few edges apart; they are one umbilic by t
 principle on a loop around both.
 
 Straight fixed wires lie in the film, so its normal curvature along them is 0 and
-K = κ1 κ2 ≤ 0 there: a window film is anticlastic in a band along its wires, which the M+
-route refuses in one line (it builds M+ only where K > 0). With ``--hopf-fit`` the Hopf
+K = κ1 κ2 ≤ 0 there: a window film is anticlastic in a band along its wires, and by default
+it takes the whole-film route (one S-CMC through the folds). With ``--hopf-fit`` the Hopf
 differential is fitted as a symmetric holomorphic polynomial and the net covers the film's
 synclastic core: it must carry the singular node the symmetry prescribes, have the symmetry,
 pass ``check``, and go through ``export`` and ``nest``.
@@ -76,16 +76,33 @@ def test_inflate_films_are_cmcs_to_the_default_spread(tmp_path, boundary, option
     assert rep.H_disc == pytest.approx(H, rel=1e-3)
 
 
-def test_square_window_film_is_refused_as_anticlastic_along_its_wires(tmp_path):
-    film = inflate(tmp_path, "window.json", 1.0, 0.1)
+def test_square_window_film_by_default_is_one_folded_scmc_that_exports_and_nests(tmp_path):
+    """Anticlastic along its wires, the film takes the whole-film route: one valence-8 node (the
+    square's symmetry, not assumed by the route), both curvature signs, check passes, and the
+    S-CMC goes through export and nest with the fold panels."""
+    film = inflate(tmp_path, "window.json", 1.0, 0.07)
     out = tmp_path / "mesh.json"
-    proc = run_cli("generate", "mesh", str(film), "--edge-length", "0.25",
-                   "-o", str(out), "--no-preview", "-q")
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "anticlastic" in lines[0] and lines[0].startswith("scmc-fab: error:")
-    assert "--hopf-fit" in lines[0] and "not supported" not in lines[0]
-    assert not out.exists()
+    proc = run_cli("generate", "mesh", str(film), "--edge-length", "0.12", "-o", str(out),
+                   "--no-preview", "-q")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(out.read_text())
+    net = doc["meta"]["net"]
+    assert net["route"] == "whole-film"
+    assert net["valences"] == {"4": net["valences"]["4"], "8": 1}
+    sign = np.array(doc["curvature_sign"])
+    assert (sign < 0).any() and (sign > 0).any()
+    assert 1 - net["uncovered_fraction"] > 0.9
+    proc = run_cli("check", str(out))
+    assert proc.returncode == 0 and "FAIL" not in proc.stdout
+    exp = tmp_path / "export"
+    proc = run_cli("export", str(out), "--out", str(exp), "--beam-height", "0.02",
+                   "--beam-width", "0.008", "--formats", "step,dxf", "--no-preview", "-q")
+    assert proc.returncode == 0, proc.stderr
+    assert len(list((exp / "panels").glob("P*.dxf"))) == len(doc["faces"])
+    nest = tmp_path / "nest"
+    proc = run_cli("nest", str(exp), "--out", str(nest), "--no-preview", "-q")
+    assert proc.returncode == 0, proc.stderr
+    assert len((nest / "nesting.csv").read_text().strip().splitlines()) == len(doc["faces"]) + 1
 
 
 def hopf_mesh(tmp_path: Path, film: Path, edge: float) -> tuple[Path, dict]:
