@@ -177,13 +177,16 @@ def _constrained_lsq(K: sp.csr_matrix, b: np.ndarray, rows: list[dict[int, float
 
 
 def _disc_values(w: np.ndarray, cone: int, shift: float, disc: float | None, eps: float,
-                 axis: int, n_uncut: int) -> dict[int, float]:
+                 axis: int, n_uncut: int, cones: list[int]) -> dict[int, float]:
     """Vertex → value on ``axis``: the cone (and with ``disc`` every vertex within disc · ε of
-    it in w) translated by ``shift``. Duplicates made by the cuts (ids from ``n_uncut`` on)
-    are left to the cut's transition rows, which would otherwise repeat the constraint."""
+    it in w, and within a third of the way to the nearest other cone, so that two discs never
+    meet) translated by ``shift``. Duplicates made by the cuts (ids from ``n_uncut`` on) are
+    left to the cut's transition rows, which would otherwise repeat the constraint."""
     if disc is None:
         return {int(cone): float(w[cone, axis] + shift)}
-    near = np.nonzero(np.linalg.norm(w[:n_uncut] - w[cone], axis=1) < disc * eps)[0]
+    others = [np.linalg.norm(w[c] - w[cone]) for c in cones if c != cone]
+    radius = min([disc * eps] + [d / 3 for d in others])
+    near = np.nonzero(np.linalg.norm(w[:n_uncut] - w[cone], axis=1) < radius)[0]
     return {int(v): float(w[v, axis] + shift) for v in near}
 
 
@@ -282,7 +285,7 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
     fixed_s: list[dict[int, float]] = [{}, {}]
     if cones:
         for a in (0, 1):
-            for v, val in _disc_values(w, cones[0], 0.0, cone_disc, eps, a, surf.n_vertices).items():
+            for v, val in _disc_values(w, cones[0], 0.0, cone_disc, eps, a, surf.n_vertices, cones).items():
                 fixed_v[a][v] = val
     for a in (0, 1):
         todo_v = [c for c in cones[1:]]
@@ -302,7 +305,7 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
                 target = float(origin[a] + round((x[item] - origin[a]) / eps) * eps)
                 xw = w.copy()
                 xw[:, a] = x
-                for v, val in _disc_values(xw, item, target - x[item], cone_disc, eps, a, surf.n_vertices).items():
+                for v, val in _disc_values(xw, item, target - x[item], cone_disc, eps, a, surf.n_vertices, cones).items():
                     fixed_v[a][v] = val
             else:
                 todo_s.remove(item)

@@ -33,7 +33,6 @@ from .surface import TriSurface, surface_from_arrays
 from .umbilics import Umbilic
 
 ON_VERTEX = 1e-3      # a zero this close (barycentric) to a vertex is that vertex (an axis vertex)
-ODD_EXACT = False     # the least-squares fan of a simple zero does not fold; its exact one is not used
 CONE_FAN = 0.5        # fan angles at a cone below this × 2π/(m + 2): the discrete conformal map's
                       # angles differ from the surface's on a coarse fan, and the chart multiplies them
 CONE_DISC = 1.0       # cells: the disc around a cone translated as a whole when it is rounded
@@ -196,53 +195,56 @@ def exact_cone_fans(chart: ConeChart, hopf: WholeHopf, z: np.ndarray, H: float, 
 
     w = chart.w
     for k, (c, zero) in enumerate(zip(chart.cone_vertices, hopf.zeros)):
-        if zero.order % 2 and not ODD_EXACT:
-            continue
         rel = w - w[c]
         dist = np.linalg.norm(rel, axis=1)
-        near = np.nonzero(dist < CONE_DISC * step)[0]
+        radius = min([CONE_DISC * step] + [np.linalg.norm(w[o] - w[c]) / 3
+                                           for o in chart.cone_vertices if o != c])
+        near = np.nonzero(dist < radius)[0]
         exact = cone_integral(hopf, k, z[chart.original[near]], H)
         lsq = rel[near] @ np.array([1, 1j])
-        outer = dist[near] > 0.5 * CONE_DISC * step
-        best = _aligned(exact, lsq, outer, zero.order % 2 == 1, chart.faces, near)
-        phi = np.clip(2.0 - 2.0 * dist[near] / (CONE_DISC * step), 0.0, 1.0)
+        outer = dist[near] > 0.5 * radius
+        best = _aligned(exact, lsq, outer, zero.order % 2 == 1, chart.faces, near,
+                        np.sqrt(z[chart.original[near]] - zero.z))
+        phi = np.clip(2.0 - 2.0 * dist[near] / radius, 0.0, 1.0)
         blend = phi * best + (1 - phi) * lsq
         w[near] = w[c] + np.column_stack([blend.real, blend.imag])
     chart.info["flipped_faces"] = int(np.sum(signed_areas(w, chart.faces) <= 0))
 
 
 def _aligned(exact: np.ndarray, lsq: np.ndarray, outer: np.ndarray, odd: bool, faces: np.ndarray,
-             near: np.ndarray) -> np.ndarray:
-    """exact · β · σ nearest to the least-squares values: β ∈ {±1, ±i} voted on the ``outer``
-    vertices (where the least squares is reliable); for odd orders the sheet σ = ±1 per vertex
-    continued over the cut mesh's edges from the outer vertices inwards (the cut separates the
-    sheets)."""
+             near: np.ndarray, root: np.ndarray) -> np.ndarray:
+    """α · σ · exact nearest to the least-squares values. For odd orders the sheet σ = ±1 is
+    that of σ √(z − z_k) (``root``, principal) continued over the cut mesh's edges (the cut
+    separates the sheets, the cone is skipped): √ halves the angle a fan triangle spans, so
+    neighbours' roots are always less than a right angle apart and the nearer sign is the
+    continuous one. Then α ∈ {±1, ±i} (the chart's axes and the branch's sign) is the one
+    nearest to the least-squares values on the ``outer`` vertices, where those are reliable."""
     from collections import deque
 
+    val = exact.copy()
+    if odd:
+        local = {int(v): i for i, v in enumerate(near)}
+        nbrs: dict[int, set[int]] = {i: set() for i in range(len(near))}
+        for tri in faces.tolist():
+            ids = [local.get(v) for v in tri]
+            for a in range(3):
+                x, y = ids[a], ids[(a + 1) % 3]
+                if x is not None and y is not None:
+                    nbrs[x].add(y)
+                    nbrs[y].add(x)
+        cone = np.abs(root) == 0              # the cone's own value carries no sheet
+        sign = np.zeros(len(near))
+        for seed in np.argsort(-np.abs(exact)):  # every piece of the disc, farthest first
+            if sign[seed] or cone[seed]:
+                continue
+            sign[seed] = 1
+            queue = deque([int(seed)])
+            while queue:
+                x = queue.popleft()
+                for y in nbrs[x]:
+                    if not sign[y] and not cone[y]:
+                        sign[y] = 1 if abs(root[y] - sign[x] * root[x]) <= abs(root[y] + sign[x] * root[x]) else -1
+                        queue.append(y)
+        val = np.where(sign == 0, 1, sign) * exact
     turns = (1, -1, 1j, -1j)
-    if not odd:
-        b = turns[int(np.argmin([np.sum(np.abs(b * exact - lsq)[outer]) for b in turns]))]
-        return b * exact
-    misfit = [np.sum(np.minimum(np.abs(b * exact - lsq), np.abs(b * exact + lsq))[outer]) for b in (1, 1j)]
-    val = (1, 1j)[int(np.argmin(misfit))] * exact
-    local = {int(v): i for i, v in enumerate(near)}
-    nbrs: dict[int, set[int]] = {i: set() for i in range(len(near))}
-    for tri in faces.tolist():
-        ids = [local.get(v) for v in tri]
-        for a in range(3):
-            x, y = ids[a], ids[(a + 1) % 3]
-            if x is not None and y is not None:
-                nbrs[x].add(y)
-                nbrs[y].add(x)
-    sign = np.zeros(len(near))
-    seeds = np.nonzero(outer)[0]
-    sign[seeds] = np.where(np.abs(val[seeds] - lsq[seeds]) <= np.abs(val[seeds] + lsq[seeds]), 1, -1)
-    queue = deque(seeds.tolist())
-    while queue:
-        x = queue.popleft()
-        for y in nbrs[x]:
-            if not sign[y]:
-                sign[y] = 1 if abs(val[y] - sign[x] * val[x]) <= abs(val[y] + sign[x] * val[x]) else -1
-                queue.append(y)
-    sign[sign == 0] = 1
-    return sign * val
+    return turns[int(np.argmin([np.sum(np.abs(b * val - lsq)[outer]) for b in turns]))] * val
