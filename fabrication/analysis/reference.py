@@ -151,7 +151,7 @@ class ReferenceSolver:
         KGr = (self.T.T @ with_load_stiffness(self.geometric(u), load_stiffness) @ self.T).tocsc()
         k = min(k, self.Kr.shape[0] - 2)
         Kinv = spla.LinearOperator(self.Kr.shape, matvec=self.lu.solve, dtype=float)
-        mu, vec = spla.eigsh(-KGr, k=k, M=self.Kr, Minv=Kinv, which="LA", tol=0,
+        mu, vec = spla.eigsh(-KGr, k=k, M=self.Kr, Minv=Kinv, which="LA", tol=1e-10,
                              v0=np.ones(self.Kr.shape[0]))   # deterministic start
         keep = mu > 1e-12 * max(np.abs(mu).max(initial=0.0), 1e-300)
         order = np.argsort(-mu[keep])

@@ -1,0 +1,168 @@
+"""The frame of an S-CMC gridshell: its beams, its supports and its loads, in SI units.
+
+Geometry after ``docs/method.md``, "Orthotropic edge offset": the beam of edge (v, w) fills the
+planar quad between M and M − hG, its edge lines at distance H = h (family 1) or t·h (family 2).
+The offset M − (h/2)G is parallel to M and its edge lines lie at H/2 from those of M, so its
+edges are the beams' centroidal axes: the frame's nodes are the mid-points of the node axes,
+M_v − (h/2)G_v, and every element's x-y plane is its beam plane (it contains G_v + G_w).
+
+Loads, as nodal forces (N): steel self-weight ρ g A L, half to each end; glass ρ_g g d A_p per
+panel (set-back outline area A_p, :func:`fabrication.panels.panel_outlines`), a quarter to each
+corner; snow s per square metre of plan, a quarter of each face's plan area to each corner.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from scmc.errors import SCMCError
+from scmc.model import METRES_PER_UNIT, SCMCMesh
+
+from ..geometry import polygon_area_vector
+from ..panels import panel_outlines
+from ..schedule import GLASS_DENSITY
+from .model import DOF, FrameModel, Restraint
+from .sections import GRAVITY, RHO_STEEL, rectangles
+
+SUPPORT_KINDS = ("wires", "planes")
+PINNED = Restraint(np.eye(3), np.zeros((0, 3)))
+
+
+@dataclass(frozen=True)
+class GridshellSizes:
+    """Member and glass sizes in metres."""
+
+    height: float = 0.12          # h: family-1 beams; family 2 gets t·h
+    width: float = 0.06           # b
+    glass_thickness: float = 0.012
+    joint: float = 0.02
+
+
+def gridshell_frame(mesh: SCMCMesh, sizes: GridshellSizes, supports: str = "wires") -> FrameModel:
+    """The frame model of ``mesh`` (any units) in metres, with the named supports."""
+    m = METRES_PER_UNIT[mesh.units]
+    h = sizes.height
+    H = np.where(mesh.family == 1, h, mesh.t * h)
+    nodes = mesh.vertices * m - 0.5 * h * mesh.gauss
+    a, b = mesh.edges[:, 0], mesh.edges[:, 1]
+    restraints = support_restraints(mesh, supports)
+    restraints = mirror_restraints(mesh, restraints)
+    return FrameModel(nodes=nodes, members=np.asarray(mesh.edges), vxy=mesh.gauss[a] + mesh.gauss[b],
+                      sections=rectangles(H, sizes.width), restraints=restraints)
+
+
+def _on_plane(X: np.ndarray, normal: np.ndarray, offset: float, tol: float) -> np.ndarray:
+    return np.abs(X @ normal - offset) <= tol
+
+
+def support_restraints(mesh: SCMCMesh, supports: str) -> dict[int, Restraint]:
+    """``wires``: every boundary node pinned. ``planes``: boundary nodes on the lowest horizontal
+    plane (the ground) pinned, those on an end plane of the mesh (``meta.end_planes``) sliding in
+    it. ``nodes:FILE``: the nodes and directions a CSV file lists (see :func:`read_support_file`)."""
+    if supports.startswith("nodes:"):
+        return read_support_file(Path(supports[6:]), mesh.n_vertices)
+    if supports not in SUPPORT_KINDS:
+        raise SCMCError(f"unknown supports {supports!r}: expected wires, planes or nodes:FILE")
+    boundary = np.flatnonzero(mesh.combinatorics.is_boundary_vertex)
+    if boundary.size == 0:
+        raise SCMCError("the mesh has no boundary: give the supports with --supports nodes:FILE")
+    if supports == "wires":
+        return {int(v): PINNED for v in boundary}
+    X = mesh.vertices
+    tol = 1e-6 * float(np.ptp(X, axis=0).max())
+    ground = boundary[np.abs(X[boundary, 2] - X[boundary, 2].min()) <= tol]
+    out = {int(v): PINNED for v in ground}
+    for plane in mesh.meta.get("end_planes", []):
+        n = np.asarray(plane["normal"], float)
+        n /= np.linalg.norm(n)
+        for v in boundary[_on_plane(X[boundary], n, float(plane["offset"]), tol)]:
+            out.setdefault(int(v), Restraint(n[None, :], np.zeros((0, 3))))
+    return out
+
+
+def mirror_restraints(mesh: SCMCMesh, restraints: dict[int, Restraint]) -> dict[int, Restraint]:
+    """Symmetry about each plane of ``meta.mirror_planes`` ({normal, offset}): a node on it
+    keeps u·n = 0 and turns only about n (a polar vector's normal part and an axial vector's
+    tangential part vanish under the reflection)."""
+    X = mesh.vertices
+    tol = 1e-6 * float(np.ptp(X, axis=0).max())
+    out = dict(restraints)
+    for plane in mesh.meta.get("mirror_planes", []):
+        n = np.asarray(plane["normal"], float)
+        n /= np.linalg.norm(n)
+        tangent = np.linalg.svd(n[None, :])[2][1:]
+        for v in np.flatnonzero(_on_plane(X, n, float(plane["offset"]), tol)):
+            old = out.get(int(v), Restraint(np.zeros((0, 3)), np.zeros((0, 3))))
+            out[int(v)] = Restraint(np.vstack([old.translations, n]), np.vstack([old.rotations, tangent]))
+    return out
+
+
+def read_support_file(path: Path, n_nodes: int) -> dict[int, Restraint]:
+    """CSV lines ``node,DIRS`` (a header line ``node,...`` is skipped); DIRS is ``pinned``
+    (translations), ``fixed`` (all six) or letters among ``xyz`` (translations) and ``XYZ``
+    (rotations), e.g. ``12,xyz`` or ``40,zXY``."""
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SCMCError(f"cannot read supports file {path}: {getattr(exc, 'strerror', exc)}") from None
+    eye, out = np.eye(3), {}
+    for k, line in enumerate(lines, 1):
+        cells = [c.strip() for c in line.split(",")]
+        if not line.strip() or (k == 1 and cells[0].lower() == "node"):
+            continue
+        dirs = {"pinned": "xyz", "fixed": "xyzXYZ"}.get(cells[-1].lower(), cells[-1])
+        if len(cells) != 2 or not cells[0].isdigit() or not dirs or set(dirs) - set("xyzXYZ"):
+            raise SCMCError(f"{path}:{k}: expected 'node,DIRS' (DIRS: pinned, fixed or letters "
+                            f"of xyzXYZ), got {line.strip()!r}")
+        node = int(cells[0])
+        if node >= n_nodes:
+            raise SCMCError(f"{path}:{k}: node {node} is not in the mesh ({n_nodes} nodes)")
+        out[node] = Restraint(eye[["xyz".index(c) for c in dirs if c in "xyz"]],
+                              eye[["XYZ".index(c) for c in dirs if c in "XYZ"]])
+    if not out:
+        raise SCMCError(f"supports file {path} names no node")
+    return out
+
+
+def steel_weight(model: FrameModel) -> np.ndarray:
+    """Nodal loads (6N,) of the beams' own weight, half of each beam to each end."""
+    w = RHO_STEEL * GRAVITY * model.sections.area * model.lengths()
+    f = np.zeros((model.n_nodes, DOF))
+    np.add.at(f[:, 2], model.members[:, 0], -w / 2)
+    np.add.at(f[:, 2], model.members[:, 1], -w / 2)
+    return f.ravel()
+
+
+def _to_corners(mesh: SCMCMesh, per_face: np.ndarray) -> np.ndarray:
+    """Vertical nodal loads (6N,): a quarter of each face's downward force to each corner."""
+    f = np.zeros((mesh.n_vertices, DOF))
+    np.add.at(f[:, 2], mesh.faces.ravel(), -np.repeat(per_face / 4, 4))
+    return f.ravel()
+
+
+def glass_weight(mesh: SCMCMesh, sizes: GridshellSizes) -> np.ndarray:
+    """Nodal loads (6N,) of the glass panels' weight."""
+    m = METRES_PER_UNIT[mesh.units]
+    outlines = panel_outlines(mesh, sizes.joint / m)
+    area = np.array([p.area_mm2 for p in outlines]) * 1e-6
+    return _to_corners(mesh, GLASS_DENSITY * GRAVITY * sizes.glass_thickness * area)
+
+
+def plan_areas(mesh: SCMCMesh) -> np.ndarray:
+    """Plan (horizontal projection) area of every face in m²."""
+    m = METRES_PER_UNIT[mesh.units]
+    return np.abs(polygon_area_vector(mesh.vertices[mesh.faces] * m)[:, 2])
+
+
+def snow_load(mesh: SCMCMesh, s_kn: float, half: bool = False) -> np.ndarray:
+    """Nodal loads (6N,) of snow s (kN/m² of plan) on every face, or, with ``half``, on the
+    faces whose centroid lies on the side x ≥ x̄ of the plan (x̄ the middle of its extent)."""
+    area = plan_areas(mesh)
+    if half:
+        cx = mesh.vertices[mesh.faces][:, :, 0].mean(axis=1)
+        x = mesh.vertices[:, 0]
+        area = np.where(cx >= 0.5 * (x.min() + x.max()), area, 0.0)
+    return _to_corners(mesh, 1e3 * s_kn * area)

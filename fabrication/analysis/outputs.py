@@ -1,0 +1,159 @@
+"""What ``scmc-fab analyse`` writes: ``analysis.json``, ``members.csv``, three pictures and
+``report.html`` (deformed shape, utilisation colours, first buckling mode).
+
+Figures carry no time stamps and the JSON no wall-clock field outside ``timings_s``, so the
+same input gives the same files apart from those times.
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..style import beam_name
+from ..writers.report import CSP, STYLE, _image, _table
+from .model import DOF, FrameModel
+from .run import Result
+
+KN = 1e-3
+
+
+def summary(r: Result, family: np.ndarray) -> dict:
+    """The figures of one result that the report and the JSON give."""
+    d = r.deflection
+    out = {"name": r.name, "kind": r.kind, "factors": r.factors,
+           "max_displacement_m": float(d.max()), "max_displacement_node": int(np.argmax(d)),
+           "max_vertical_m": float(np.abs(r.u.reshape(-1, DOF)[:, 2]).max()),
+           "max_utilisation": float(r.utilisation.max()),
+           "max_utilisation_member": beam_name(int(np.argmax(r.utilisation)),
+                                               int(family[np.argmax(r.utilisation)])),
+           "load_kN": (r.load.reshape(-1, DOF)[:, :3].sum(axis=0) * KN).tolist(),
+           "reactions_kN": (r.reactions[:, :3].sum(axis=0) * KN).tolist(),
+           "equilibrium": r.equilibrium()}
+    if r.kind != "SLS":
+        out["buckling_factors"] = [float(x) for x in r.buckling]
+    return out
+
+
+def member_rows(model: FrameModel, family: np.ndarray, results: list[Result]) -> list[dict]:
+    """One row per member: its section, every result's utilisation, the forces of the
+    governing ULS combination at the worse end."""
+    uls = [r for r in results if r.kind == "ULS"] or results
+    util = np.stack([r.utilisation for r in uls])
+    gov = np.argmax(util, axis=0)
+    L, s = model.lengths(), model.sections
+    rows = []
+    for e in range(len(model.members)):
+        r = uls[gov[e]]
+        f = r.forces[e]
+        end = 0 if abs(f[5]) + abs(f[4]) >= abs(f[11]) + abs(f[10]) else 1
+        row = {"member": beam_name(e, int(family[e])), "node_a": int(model.members[e, 0]),
+               "node_b": int(model.members[e, 1]), "length_m": float(L[e]),
+               "height_m": float(s.height[e]), "width_m": float(s.width[e])}
+        row.update({f"U {x.name}": float(x.utilisation[e]) for x in results})
+        row.update({"governing": r.name, "N_kN": float(f[6] if end else -f[0]) * KN,
+                    "Vy_kN": float(f[6 * end + 1]) * KN, "Vz_kN": float(f[6 * end + 2]) * KN,
+                    "T_kNm": float(f[6 * end + 3]) * KN, "My_kNm": float(f[6 * end + 4]) * KN,
+                    "Mz_kNm": float(f[6 * end + 5]) * KN})
+        rows.append(row)
+    return rows
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        for row in rows:
+            w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in row.items()})
+
+
+def _axes(title: str):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(8, 6.4), dpi=120)
+    ax = fig.add_subplot(projection="3d")
+    ax.set_title(title)
+    return fig, ax
+
+
+def _finish(fig, ax, X: np.ndarray, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    from scmc.preview import equal_axes_3d
+
+    equal_axes_3d(ax, X)
+    ax.view_init(elev=28, azim=-60)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    fig.savefig(path, format="png", metadata={"Software": None})
+    plt.close(fig)
+
+
+def scale_for(model: FrameModel, u: np.ndarray, fraction: float = 0.08) -> float:
+    """Scale that draws the largest translation as ``fraction`` of the frame's extent."""
+    d = np.linalg.norm(u.reshape(-1, DOF)[:, :3], axis=1).max()
+    return fraction * float(np.ptp(model.nodes, axis=0).max()) / d if d > 0 else 0.0
+
+
+def plot_shape(model: FrameModel, u: np.ndarray, title: str, path, unit: float = 1e3,
+               label: str = "displacement [mm]") -> None:
+    """Undeformed frame in grey, the shape ``X + k u`` coloured by the members' mean
+    translation times ``unit``."""
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+    X = model.nodes
+    k = scale_for(model, u)
+    Y = X + k * u.reshape(-1, DOF)[:, :3]
+    fig, ax = _axes(f"{title} (×{k:.3g})")
+    ax.add_collection3d(Line3DCollection(X[model.members], colors="#b8bec6", linewidths=0.6))
+    d = np.linalg.norm(u.reshape(-1, DOF)[:, :3], axis=1)
+    lines = Line3DCollection(Y[model.members], array=unit * d[model.members].mean(axis=1),
+                             cmap="viridis", linewidths=1.4)
+    ax.add_collection3d(lines)
+    fig.colorbar(lines, ax=ax, shrink=0.6, label=label)
+    _finish(fig, ax, np.vstack([X, Y]), path)
+
+
+def plot_utilisation(model: FrameModel, util: np.ndarray, title: str, path) -> None:
+    """Members coloured by utilisation, 0 to max(1, U_max), red above 1."""
+    from matplotlib.colors import LinearSegmentedColormap
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+    cmap = LinearSegmentedColormap.from_list("u", ["#2c7bb6", "#abd9e9", "#fdae61", "#d7191c"])
+    fig, ax = _axes(title)
+    lines = Line3DCollection(model.nodes[model.members], array=util, cmap=cmap, linewidths=1.6)
+    lines.set_clim(0.0, max(float(util.max()), 1e-12))
+    ax.add_collection3d(lines)
+    fig.colorbar(lines, ax=ax, shrink=0.6, label="utilisation U")
+    _finish(fig, ax, model.nodes, path)
+
+
+def report_page(meta: dict, results: list[dict], pictures: list[tuple[bytes, str]]) -> str:
+    """``report.html``: inputs, the stated checks, the result table and the pictures."""
+    rows = [(r["name"], r["max_displacement_m"] * 1e3, r["max_vertical_m"] * 1e3,
+             r["max_utilisation"], r["max_utilisation_member"],
+             r["buckling_factors"][0] if r.get("buckling_factors") else "-", r["equilibrium"])
+            for r in results]
+    table = _table(("load", "max |u| [mm]", "max |u_z| [mm]", "max U", "member", "λ₁",
+                    "equilibrium"), rows)
+    inputs = "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(str(v))}</td></tr>"
+                     for k, v in meta["inputs"].items())
+    figs = "".join(_image(png, cap) for png, cap in pictures)
+    return (f"<!doctype html><html><head><meta charset=utf-8>"
+            f'<meta http-equiv="Content-Security-Policy" content="{CSP}">'
+            f"<title>Structural analysis</title><style>{STYLE}</style></head><body>"
+            f"<h1>Structural analysis</h1><p class=muted>{html.escape(meta['method'])}</p>"
+            f"<h2>Inputs</h2><table>{inputs}</table><h2>Results</h2>{table}"
+            f"<p class=muted>{html.escape(meta['code'])}</p><h2>Pictures</h2>{figs}</body></html>")
+
+
+def write_json(data: dict, path: Path) -> None:
+    path.write_text(json.dumps(data, indent=1, sort_keys=False) + "\n", encoding="utf-8")
