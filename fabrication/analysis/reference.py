@@ -166,12 +166,11 @@ def factorise(model: FrameModel, Kr: sp.csc_matrix, T: sp.csc_matrix):
     zero = np.flatnonzero(diag <= 1e-300)
     if zero.size:
         raise SCMCError(f"supports leave a mechanism: no stiffness at {dof_name(model, _dof_of(T, int(zero[0])))}")
-    try:
-        # symmetric mode: pivots on the diagonal, so a pivot measures the stiffness left there
-        lu = spla.splu(Kr, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                       options={"SymmetricMode": True})
-    except RuntimeError:
-        raise SCMCError("supports leave a mechanism: the stiffness matrix is singular") from None
+    lu = _splu(Kr)
+    if lu is None:   # exactly singular: a slightly shifted matrix shows where
+        lu = _splu(Kr + sp.diags(1e-13 * diag).tocsc())
+        if lu is None:
+            raise SCMCError("supports leave a mechanism: the stiffness matrix is singular")
     original = np.argsort(lu.perm_c)   # column perm_c[i] of the factors is column i of Kr
     piv = np.abs(lu.U.diagonal()) / diag[original]
     if piv.min() < 1e-10:
@@ -179,6 +178,16 @@ def factorise(model: FrameModel, Kr: sp.csc_matrix, T: sp.csc_matrix):
         raise SCMCError(f"supports leave a mechanism (free motion at {dof_name(model, _dof_of(T, j))}, "
                         f"pivot {piv.min():.1e}): restrain more nodes")
     return lu
+
+
+def _splu(A: sp.csc_matrix):
+    """LU in symmetric mode (pivots on the diagonal, so a pivot measures the stiffness left
+    there), or None when SuperLU finds the matrix exactly singular."""
+    try:
+        return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                         options={"SymmetricMode": True})
+    except RuntimeError:
+        return None
 
 
 def _dof_of(T: sp.csc_matrix, col: int) -> int:

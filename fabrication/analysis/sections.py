@@ -47,11 +47,14 @@ class Sections:
 
     @property
     def torsion(self) -> np.ndarray:
-        """Saint-Venant torsion constant of a solid rectangle a ≥ c (Roark, Table 10.7):
-        J = a c³ (1/3 − 0.21 (c/a)(1 − c⁴/(12 a⁴)))."""
-        a = np.maximum(self.height, self.width)
-        c = np.minimum(self.height, self.width)
-        return a * c ** 3 * (1 / 3 - 0.21 * (c / a) * (1 - c ** 4 / (12 * a ** 4)))
+        """Saint-Venant torsion constant of a solid rectangle a ≥ c (Timoshenko & Goodier,
+        *Theory of Elasticity*, §109): J = a c³/3 [1 − (192/π⁵)(c/a) Σ_{n odd} tanh(nπa/2c)/n⁵],
+        the series summed to n = 19 (its terms fall as n⁻⁵)."""
+        a = np.maximum(self.height, self.width)[:, None]
+        c = np.minimum(self.height, self.width)[:, None]
+        n = np.arange(1, 20, 2)[None, :]
+        series = (np.tanh(n * np.pi * a / (2 * c)) / n ** 5).sum(axis=1, keepdims=True)
+        return (a * c ** 3 / 3 * (1 - 192 / np.pi ** 5 * (c / a) * series))[:, 0]
 
     @property
     def wz(self) -> np.ndarray:
