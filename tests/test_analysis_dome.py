@@ -1,0 +1,163 @@
+"""``scmc-fab analyse`` on the demo dome (half trinoid, scale 8 m): equilibrium, the two
+solvers' agreement, the frame's geometry against the beam solids, the command's files and its
+one-line refusals."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+from fabrication.analysis.engine import Pyfe3dSolver
+from fabrication.analysis.gridshell import GridshellSizes, glass_weight, gridshell_frame, steel_weight
+from fabrication.analysis.model import element_axes
+from fabrication.analysis.reference import ReferenceSolver
+from fabrication.analysis.run import analyse
+from fabrication.analysis.sections import GRAVITY
+from fabrication.analysis.study import AnalysisOptions, build
+from scmc.codec import read_scmc_mesh
+
+LOADS = {"self": 1.0, "snow": 0.8, "snow-half": 0.8}
+
+
+@pytest.fixture(scope="module")
+def dome_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("dome") / "d.json"
+    done = run_cli("generate", "trinoid", "--half", "--scale", "8", "-o", str(path), "--no-preview")
+    assert done.returncode == 0, done.stderr
+    return path
+
+
+@pytest.fixture(scope="module")
+def solved(dome_file):
+    mesh = read_scmc_mesh(dome_file)
+    model, loads = build(mesh, AnalysisOptions(loads=LOADS))
+    return mesh, model, {S.name: analyse(model, loads, 355e6, S(model))[0] for S in (Pyfe3dSolver, ReferenceSolver)}
+
+
+def test_equilibrium(solved):
+    """Reactions balance the applied load (1e-9 relative) and appear at supports only."""
+    mesh, model, results = solved
+    supported = np.zeros(model.n_nodes, bool)
+    supported[list(model.restraints)] = True
+    for r in results["pyfe3d"]:
+        assert r.equilibrium() < 1e-9, r.name
+        scale = np.abs(r.load).max()
+        assert np.abs(r.reactions[~supported]).max() < 1e-9 * scale, r.name
+
+
+def test_engines_agree(solved):
+    """pyfe3d and the independent assembly: displacements and λ₁ within 1e-4."""
+    _, _, results = solved
+    for a, b in zip(results["pyfe3d"], results["scipy"]):
+        assert np.abs(a.u - b.u).max() < 1e-4 * np.abs(b.u).max(), a.name
+        if b.kind != "SLS":
+            assert a.buckling[0] == pytest.approx(b.buckling[0], rel=1e-4), a.name
+            assert a.buckling[0] > 1
+
+
+def test_frame_is_the_beams_centroid_lines(solved, dome):
+    """Each member lies H/2 from its M edge, parallel to it, in the beam plane of the solid
+    (``fabrication.geometry.beam_prisms``): its y axis is normal to the beam-plane normal."""
+    mesh, model, _ = solved
+    d_mesh, shell = dome
+    assert np.array_equal(d_mesh.edges, mesh.edges)
+    V, X = mesh.vertices, model.nodes
+    a, b = mesh.edges[:, 0], mesh.edges[:, 1]
+    u = (V[b] - V[a]) / np.linalg.norm(V[b] - V[a], axis=1)[:, None]
+    off = X[a] - V[a]
+    dist = np.linalg.norm(off - (off * u).sum(1)[:, None] * u, axis=1)
+    assert dist == pytest.approx(model.sections.height / 2, rel=1e-9)
+    R = element_axes(model)
+    assert np.abs(np.cross(R[:, :, 0], u)).max() < 1e-9
+    n = shell.beams.normal
+    assert np.abs((R[:, :, 1] * n).sum(1)).max() < 1e-9
+    assert np.abs(np.abs((R[:, :, 2] * n).sum(1)) - 1).max() < 1e-9
+
+
+def test_self_weight_totals(solved, dome):
+    """Steel ρ g Σ A L of the members; glass as the schedule's panel masses (2500 kg/m³)."""
+    mesh, model, _ = solved
+    _, shell = dome
+    steel = -steel_weight(model).reshape(-1, 6)[:, 2].sum()
+    s = model.sections
+    assert steel == pytest.approx(7850 * GRAVITY * float((s.area * model.lengths()).sum()), rel=1e-12)
+    glass = -glass_weight(mesh, GridshellSizes()).reshape(-1, 6)[:, 2].sum()
+    areas = sum(p.area_mm2 for p in shell.outlines) * 1e-6
+    assert glass == pytest.approx(2500 * GRAVITY * 0.012 * areas, rel=1e-12)
+
+
+def test_command_writes_its_files(dome_file, tmp_path):
+    out = tmp_path / "ana"
+    done = run_cli("analyse", str(dome_file), "-o", str(out), "-q")
+    assert done.returncode == 0, done.stderr
+    data = json.loads((out / "analysis.json").read_text())
+    assert data["check"]["displacement"] < 1e-4 and data["check"]["buckling"] < 1e-4
+    names = [r["name"] for r in data["results"]]
+    assert "ULS 1.35 G + 1.5 snow-half" in names and "SLS G + snow" in names
+    for r in data["results"]:
+        assert r["equilibrium"] < 1e-9
+        assert np.sum(r["load_kN"]) == pytest.approx(-np.sum(r["reactions_kN"]), rel=1e-9)
+    with open(out / "members.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 816 and rows[0]["member"] == "B0-F2"
+    worst = max(float(row["U ULS 1.35 G + 1.5 snow"]) for row in rows)
+    uls = next(r for r in data["results"] if r["name"] == "ULS 1.35 G + 1.5 snow")
+    assert worst == pytest.approx(uls["max_utilisation"], rel=1e-9)
+    for name in ("deformed.png", "utilisation.png", "buckling.png", "report.html"):
+        assert (out / name).stat().st_size > 10_000
+    again = tmp_path / "again"
+    assert run_cli("analyse", str(dome_file), "-o", str(again), "-q", "--no-pictures").returncode == 0
+    assert (again / "members.csv").read_bytes() == (out / "members.csv").read_bytes()
+    second = json.loads((again / "analysis.json").read_text())
+    assert second["results"] == data["results"]
+
+
+def test_export_folder_gives_the_same_frame(dome_file, tmp_path):
+    """Sizes and glass masses read from the export's schedule give the mesh route's answer."""
+    fab = tmp_path / "fab"
+    assert run_cli("export", str(dome_file), "--out", str(fab), "--formats", "dxf", "-q",
+                   "--no-preview").returncode == 0
+    runs = {}
+    for label, extra in (("mesh", ()), ("export", ("--export", str(fab)))):
+        out = tmp_path / label
+        done = run_cli("analyse", str(dome_file), "-o", str(out), "-q", "--no-pictures",
+                       "--no-check", "--loads", "self", *extra)
+        assert done.returncode == 0, done.stderr
+        runs[label] = json.loads((out / "analysis.json").read_text())["results"][0]
+    assert runs["export"]["max_displacement_m"] == pytest.approx(runs["mesh"]["max_displacement_m"], rel=1e-6)
+    assert runs["export"]["load_kN"][2] == pytest.approx(runs["mesh"]["load_kN"][2], rel=1e-6)
+
+
+def one_line_error(done, pattern: str) -> None:
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("scmc-fab: error: "), done.stderr
+    assert pattern in lines[0], lines[0]
+
+
+def test_refusals(dome_file, tmp_path):
+    one = tmp_path / "one.csv"
+    one.write_text("node,dirs\n0,pinned\n")
+    one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "a"), "--supports",
+                           f"nodes:{one}"), "supports leave a mechanism")
+    every = tmp_path / "every.csv"
+    every.write_text("".join(f"{v},xyz\n" for v in range(433)))
+    one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "b"), "--supports",
+                           f"nodes:{every}", "--loads", "self"), "load case self loads nothing")
+    one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "c"), "--loads",
+                           "snow:0"), "puts no load")
+    fab = tmp_path / "fab"
+    assert run_cli("export", str(dome_file), "--out", str(fab), "--formats", "dxf", "-q",
+                   "--no-preview").returncode == 0
+    text = (fab / "schedule.csv").read_text().splitlines()
+    head = text[0].split(",")
+    row = text[1].split(",")
+    row[head.index("height_m")] = "0"
+    (fab / "schedule.csv").write_text("\n".join([text[0], ",".join(row), *text[2:]]) + "\n")
+    one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "d"), "--export",
+                           str(fab)), "member 0 has a zero section")
+    assert not any((tmp_path / x).exists() for x in "abcd")
