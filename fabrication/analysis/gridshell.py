@@ -20,6 +20,7 @@ import numpy as np
 
 from scmc.errors import SCMCError
 from scmc.model import METRES_PER_UNIT, SCMCMesh
+from scmc.validation import length_for_mesh, read_text
 
 from ..geometry import polygon_area_vector
 from ..panels import panel_outlines
@@ -41,8 +42,17 @@ class GridshellSizes:
     joint: float = 0.02
 
 
+def check_sizes(mesh: SCMCMesh, sizes: GridshellSizes) -> None:
+    """Sizes the mesh can carry (:func:`scmc.validation.length_for_mesh`, as for the export)."""
+    m = METRES_PER_UNIT[mesh.units]
+    for name in ("height", "width", "glass_thickness"):
+        option = "--beam-" + name if name != "glass_thickness" else "--glass-thickness"
+        length_for_mesh(getattr(sizes, name) / m, option, mesh.vertices, mesh.edges, mesh.units)
+
+
 def gridshell_frame(mesh: SCMCMesh, sizes: GridshellSizes, supports: str = "wires") -> FrameModel:
     """The frame model of ``mesh`` (any units) in metres, with the named supports."""
+    check_sizes(mesh, sizes)
     m = METRES_PER_UNIT[mesh.units]
     h = sizes.height
     H = np.where(mesh.family == 1, h, mesh.t * h)
@@ -104,10 +114,7 @@ def read_support_file(path: Path, n_nodes: int) -> dict[int, Restraint]:
     """CSV lines ``node,DIRS`` (a header line ``node,...`` is skipped); DIRS is ``pinned``
     (translations), ``fixed`` (all six) or letters among ``xyz`` (translations) and ``XYZ``
     (rotations), e.g. ``12,xyz`` or ``40,zXY``."""
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SCMCError(f"cannot read supports file {path}: {getattr(exc, 'strerror', exc)}") from None
+    lines = read_text(path, "supports file").splitlines()
     eye, out = np.eye(3), {}
     for k, line in enumerate(lines, 1):
         cells = [c.strip() for c in line.split(",")]

@@ -176,7 +176,7 @@ def factorise(model: FrameModel, Kr: sp.csc_matrix, T: sp.csc_matrix):
     if piv.min() < 1e-8:   # a mechanism leaves round-off (1e-11 here), a real frame 1e-4 or more
         j = int(original[np.argmin(piv)])
         raise SCMCError(f"supports leave a mechanism (free motion at {dof_name(model, _dof_of(T, j))}, "
-                        f"pivot {piv.min():.1e}): restrain more nodes")
+                        f"pivot {piv.min():.1e}): restrain more nodes (or use less slender sections)")
     return lu
 
 

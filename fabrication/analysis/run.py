@@ -24,6 +24,12 @@ from .model import DOF, FrameModel
 from .reference import end_forces
 
 GAMMA_G, GAMMA_Q = 1.35, 1.5
+
+
+class AnalysisFailed(SCMCError):
+    """A solver gave no answer for a valid model (exit code 1, as a failed check)."""
+
+    exit_code = 1
 CASES = ("self", "snow", "snow-half")
 
 
@@ -146,7 +152,11 @@ def analyse(model: FrameModel, loads: dict[str, np.ndarray], fy: float, solver,
     t0 = time.perf_counter()
     for r in results:
         if r.kind != "SLS":
-            lam, vec = solver.buckling(r.u, k=modes)
+            try:
+                lam, vec = solver.buckling(r.u, k=modes)
+            except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                raise AnalysisFailed(f"linear buckling of {r.name} failed ({solver.name}: "
+                                     f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
             r.buckling, r.mode = lam, (_signed(vec[:, 0]) if lam.size else None)
     times["buckling"] = time.perf_counter() - t0
     return results, times

@@ -5,6 +5,7 @@ results: the frame, its loads, the engine's solution, the independent check, the
 from __future__ import annotations
 
 import csv
+import io
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -12,8 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.model import SCMCMesh
+from scmc.model import METRES_PER_UNIT, SCMCMesh
 from scmc.staging import staged_folder
+from scmc.validation import length_for_mesh, read_text
 
 from . import outputs
 from .engine import Pyfe3dSolver
@@ -51,12 +53,9 @@ def export_sizes(folder: Path, mesh: SCMCMesh) -> tuple[np.ndarray, np.ndarray, 
     """Beam heights and widths (E,) and glass masses (F,) in SI units from an export's
     ``schedule.csv``, which must list every beam and panel of ``mesh``."""
     path = folder / "schedule.csv"
-    try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            rows = list(csv.DictReader(fh))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SCMCError(f"{folder} is not an export folder: cannot read {path.name} "
-                        f"({getattr(exc, 'strerror', exc)})") from None
+    if not folder.is_dir():
+        raise SCMCError(f"{folder}: not an export folder (no such folder)")
+    rows = list(csv.DictReader(io.StringIO(read_text(path, "schedule"))))
     beams = {r["id"]: r for r in rows if r.get("kind") == "beam"}
     panels = {r["id"]: r for r in rows if r.get("kind") == "panel"}
     if len(beams) != mesh.n_edges or len(panels) != mesh.n_faces:
@@ -66,8 +65,20 @@ def export_sizes(folder: Path, mesh: SCMCMesh) -> tuple[np.ndarray, np.ndarray, 
         H = np.array([float(beams[f"B{e}-F{mesh.family[e]}"]["height_m"]) for e in range(mesh.n_edges)])
         b = np.array([float(beams[f"B{e}-F{mesh.family[e]}"]["width_m"]) for e in range(mesh.n_edges)])
         glass = np.array([float(panels[f"P{f}"]["mass_kg"]) for f in range(mesh.n_faces)])
-    except (KeyError, ValueError) as exc:
+    except (KeyError, ValueError, TypeError) as exc:
         raise SCMCError(f"{path}: unreadable beam or panel row ({exc})") from None
+    m = METRES_PER_UNIT[mesh.units]
+    for name, values in (("height_m", H), ("width_m", b)):
+        bad = np.flatnonzero(~(values > 0))
+        if bad.size:   # named as the member it is, with the schedule as the culprit
+            e = int(bad[0])
+            raise SCMCError(f"member {e} has a zero section in {path} ({name} {values[e]:g})")
+        for e in (int(np.argmin(values)), int(np.argmax(values))):
+            length_for_mesh(float(values[e]) / m, f"{path.name} {name} of B{e}", mesh.vertices,
+                            mesh.edges, mesh.units)
+    if not np.all(np.isfinite(glass) & (glass >= 0)):
+        f = int(np.flatnonzero(~(np.isfinite(glass) & (glass >= 0)))[0])
+        raise SCMCError(f"{path}: panel P{f} has mass {glass[f]:g} kg")
     return H, b, glass
 
 

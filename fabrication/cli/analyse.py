@@ -7,6 +7,16 @@ from pathlib import Path
 
 from .args import output_folder_name, positive_float, positive_int
 
+MAX_MODES = 12
+
+
+def mode_count(text: str) -> int:
+    """A whole number of buckling modes, 1 … MAX_MODES."""
+    value = positive_int(text)
+    if value > MAX_MODES:
+        raise argparse.ArgumentTypeError(f"at most {MAX_MODES} modes, got {value}")
+    return value
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``analyse`` sub-command."""
@@ -41,8 +51,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="beam width in metres (default 0.06)")
     ana.add_argument("--glass-thickness", type=positive_float, default=0.012, metavar="T",
                      help="glass thickness in metres (default 0.012)")
-    ana.add_argument("--modes", type=positive_int, default=2, metavar="K",
-                     help="buckling load factors computed per case and ULS combination (default 2)")
+    ana.add_argument("--modes", type=mode_count, default=2, metavar="K",
+                     help="buckling load factors computed per case and ULS combination, 1 to "
+                          f"{MAX_MODES} (default 2)")
     ana.add_argument("--no-check", action="store_true",
                      help="skip the independent scipy assembly that checks the engine")
     ana.add_argument("--no-pictures", action="store_true", help="no PNG pictures")
