@@ -161,3 +161,58 @@ def test_refusals(dome_file, tmp_path):
     one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "d"), "--export",
                            str(fab)), "member 0 has a zero section")
     assert not any((tmp_path / x).exists() for x in "abcd")
+
+
+def half_with_mirror(mesh):
+    """The part y ≥ 0 of the dome (symmetric about y = 0), its cut declared a mirror plane."""
+    from scmc.model import SCMCMesh
+
+    keep = mesh.vertices[:, 1] >= -1e-9
+    index = np.cumsum(keep) - 1
+    faces, edges = keep[mesh.faces].all(1), keep[mesh.edges].all(1)
+    half = SCMCMesh(vertices=mesh.vertices[keep], faces=index[mesh.faces[faces]],
+                    edges=index[mesh.edges[edges]], family=mesh.family[edges],
+                    gauss=mesh.gauss[keep], sphere_radius=mesh.sphere_radius[keep],
+                    curvature_sign=mesh.curvature_sign[keep], t=mesh.t, scale=mesh.scale,
+                    units=mesh.units,
+                    meta={**mesh.meta, "mirror_planes": [{"normal": [0, 1, 0], "offset": 0.0}]})
+    return half, keep
+
+
+@pytest.mark.parametrize("supports", ["wires", "planes"])
+def test_mirror_plane_gives_the_whole(dome_file, supports):
+    """Half the dome with its cut as a mirror plane (members in the plane at half section)
+    answers as the whole dome under the symmetric loads: same displacements, half the load,
+    and λ₁ of the half is a buckling factor of the whole (its first symmetric mode)."""
+    mesh = read_scmc_mesh(dome_file)
+    half, keep = half_with_mirror(mesh)
+    whole, loads = build(mesh, AnalysisOptions(loads=LOADS, supports=supports))
+    part, part_loads = build(half, AnalysisOptions(loads=LOADS, supports=supports))
+    full = analyse(whole, loads, 355e6, ReferenceSolver(whole), modes=6)[0]
+    for S in (Pyfe3dSolver, ReferenceSolver):
+        for a, b in zip(full, analyse(part, part_loads, 355e6, S(part))[0]):
+            u = a.u.reshape(-1, 6)[keep].ravel()
+            assert np.abs(u - b.u).max() < 1e-9 * np.abs(u).max(), (S.name, a.name)
+            assert b.load.sum() == pytest.approx(a.load.sum() / 2, rel=1e-12)
+            if b.kind != "SLS":
+                assert np.min(np.abs(a.buckling / b.buckling[0] - 1)) < 1e-6, (S.name, a.name)
+
+
+def test_planes_supports_slide_in_the_end_planes(dome_file):
+    """``planes``: ground nodes pinned; a node on an end plane is held normal to it only, so
+    its reaction is along the plane's normal."""
+    mesh = read_scmc_mesh(dome_file)
+    model, loads = build(mesh, AnalysisOptions(loads={"self": 1.0}, supports="planes"))
+    r = analyse(model, loads, 355e6, ReferenceSolver(model), modes=1)[0][0]
+    ends = [(np.array(p["normal"]), p["offset"]) for p in mesh.meta["end_planes"]]
+    sliding = 0
+    for v, restraint in model.restraints.items():
+        if len(restraint.translations) == 1:
+            n = restraint.translations[0]
+            assert any(abs(n @ e - 1) < 1e-12 and abs(mesh.vertices[v] @ e - d) < 1e-6 for e, d in ends)
+            R = r.reactions[v, :3]
+            assert np.linalg.norm(np.cross(R, n)) < 1e-9 * np.abs(r.reactions).max()
+            sliding += 1
+        else:
+            assert abs(mesh.vertices[v, 2] - mesh.vertices[:, 2].min()) < 1e-6
+    assert sliding > 0

@@ -18,14 +18,14 @@ from .reference import factorise, with_load_stiffness
 
 
 def _properties(model: FrameModel) -> tuple[list, np.ndarray]:
-    """One BeamProp per distinct (height, width), and each member's index into them."""
+    """One BeamProp per distinct (height, width, share), and each member's index into them."""
     from pyfe3d.beamprop import BeamProp
 
     s = model.sections
-    keys, index = np.unique(np.stack([s.height, s.width], 1), axis=0, return_inverse=True)
+    keys, index = np.unique(np.stack([s.height, s.width, s.share], 1), axis=0, return_inverse=True)
     props = []
-    for h, b in keys:
-        one = type(s)(height=np.array([h]), width=np.array([b]))
+    for h, b, share in keys:
+        one = type(s)(height=np.array([h]), width=np.array([b]), share=np.array([share]))
         p = BeamProp()
         p.A, p.E, p.G = float(one.area[0]), model.E, model.G
         p.Izz, p.Iyy, p.J = float(one.izz[0]), float(one.iyy[0]), float(one.torsion[0])

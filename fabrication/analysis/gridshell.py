@@ -58,31 +58,67 @@ def gridshell_frame(mesh: SCMCMesh, sizes: GridshellSizes, supports: str = "wire
     H = np.where(mesh.family == 1, h, mesh.t * h)
     nodes = mesh.vertices * m - 0.5 * h * mesh.gauss
     a, b = mesh.edges[:, 0], mesh.edges[:, 1]
-    restraints = support_restraints(mesh, supports)
-    restraints = mirror_restraints(mesh, restraints)
+    planes = mirror_planes(mesh)
+    on = [_on_plane(mesh.vertices, n, d, _tol(mesh)) for n, d in planes]
+    share = np.prod([np.where(o[a] & o[b], 0.5, 1.0) for o in on], axis=0) if on else 1.0
+    restraints = support_restraints(mesh, supports, cut_nodes(mesh, on))
+    restraints = mirror_restraints(restraints, planes, on)
     return FrameModel(nodes=nodes, members=np.asarray(mesh.edges), vxy=mesh.gauss[a] + mesh.gauss[b],
-                      sections=rectangles(H, sizes.width), restraints=restraints)
+                      sections=rectangles(H, sizes.width, share), restraints=restraints)
+
+
+def _tol(mesh: SCMCMesh) -> float:
+    return 1e-6 * float(np.ptp(mesh.vertices, axis=0).max())
+
+
+def mirror_planes(mesh: SCMCMesh) -> list[tuple[np.ndarray, float]]:
+    """Unit normal and offset of each plane in ``meta.mirror_planes`` ({normal, offset})."""
+    out = []
+    for k, plane in enumerate(mesh.meta.get("mirror_planes", [])):
+        try:
+            n = np.asarray(plane["normal"], float).reshape(3)
+            d = float(plane["offset"])
+        except (KeyError, TypeError, ValueError):
+            raise SCMCError(f"meta.mirror_planes[{k}] is not {{normal: [x, y, z], offset: d}}") from None
+        if not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0 and np.isfinite(d)):
+            raise SCMCError(f"meta.mirror_planes[{k}] has no direction")
+        out.append((n / np.linalg.norm(n), d))
+    return out
+
+
+def cut_nodes(mesh: SCMCMesh, on: list[np.ndarray]) -> np.ndarray:
+    """Boundary nodes that lie on a mirror plane where the mesh was cut: all their boundary
+    edges run in that plane, so they continue into the mirrored part and carry no support."""
+    cut = np.zeros(mesh.n_vertices, bool)
+    q = mesh.combinatorics
+    e = mesh.edges[np.asarray(q.is_boundary_edge)]
+    for o in on:
+        leaves = np.zeros(mesh.n_vertices, bool)
+        out = ~(o[e[:, 0]] & o[e[:, 1]])
+        leaves[e[out].ravel()] = True
+        cut |= o & np.asarray(q.is_boundary_vertex) & ~leaves
+    return cut
 
 
 def _on_plane(X: np.ndarray, normal: np.ndarray, offset: float, tol: float) -> np.ndarray:
     return np.abs(X @ normal - offset) <= tol
 
 
-def support_restraints(mesh: SCMCMesh, supports: str) -> dict[int, Restraint]:
+def support_restraints(mesh: SCMCMesh, supports: str, cut: np.ndarray) -> dict[int, Restraint]:
     """``wires``: every boundary node pinned. ``planes``: boundary nodes on the lowest horizontal
     plane (the ground) pinned, those on an end plane of the mesh (``meta.end_planes``) sliding in
-    it. ``nodes:FILE``: the nodes and directions a CSV file lists (see :func:`read_support_file`)."""
+    it. ``nodes:FILE``: the nodes and directions a CSV file lists (see :func:`read_support_file`).
+    Nodes of a mirror cut (``cut``) are left to the symmetry conditions."""
     if supports.startswith("nodes:"):
         return read_support_file(Path(supports[6:]), mesh.n_vertices)
     if supports not in SUPPORT_KINDS:
         raise SCMCError(f"unknown supports {supports!r}: expected wires, planes or nodes:FILE")
-    boundary = np.flatnonzero(mesh.combinatorics.is_boundary_vertex)
+    boundary = np.flatnonzero(np.asarray(mesh.combinatorics.is_boundary_vertex) & ~cut)
     if boundary.size == 0:
         raise SCMCError("the mesh has no boundary: give the supports with --supports nodes:FILE")
     if supports == "wires":
         return {int(v): PINNED for v in boundary}
-    X = mesh.vertices
-    tol = 1e-6 * float(np.ptp(X, axis=0).max())
+    X, tol = mesh.vertices, _tol(mesh)
     ground = boundary[np.abs(X[boundary, 2] - X[boundary, 2].min()) <= tol]
     out = {int(v): PINNED for v in ground}
     for plane in mesh.meta.get("end_planes", []):
@@ -93,18 +129,15 @@ def support_restraints(mesh: SCMCMesh, supports: str) -> dict[int, Restraint]:
     return out
 
 
-def mirror_restraints(mesh: SCMCMesh, restraints: dict[int, Restraint]) -> dict[int, Restraint]:
-    """Symmetry about each plane of ``meta.mirror_planes`` ({normal, offset}): a node on it
-    keeps u·n = 0 and turns only about n (a polar vector's normal part and an axial vector's
-    tangential part vanish under the reflection)."""
-    X = mesh.vertices
-    tol = 1e-6 * float(np.ptp(X, axis=0).max())
+def mirror_restraints(restraints: dict[int, Restraint], planes: list[tuple[np.ndarray, float]],
+                      on: list[np.ndarray]) -> dict[int, Restraint]:
+    """Symmetry about each mirror plane: a node on it keeps u·n = 0 and turns only about n
+    (under the reflection a displacement's normal part and a rotation's tangential part change
+    sign, so in a symmetric state they vanish on the plane)."""
     out = dict(restraints)
-    for plane in mesh.meta.get("mirror_planes", []):
-        n = np.asarray(plane["normal"], float)
-        n /= np.linalg.norm(n)
+    for (n, _), o in zip(planes, on):
         tangent = np.linalg.svd(n[None, :])[2][1:]
-        for v in np.flatnonzero(_on_plane(X, n, float(plane["offset"]), tol)):
+        for v in np.flatnonzero(o):
             old = out.get(int(v), Restraint(np.zeros((0, 3)), np.zeros((0, 3))))
             out[int(v)] = Restraint(np.vstack([old.translations, n]), np.vstack([old.rotations, tangent]))
     return out

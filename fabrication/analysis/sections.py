@@ -30,20 +30,23 @@ class Sections:
 
     height: np.ndarray   # H (m), along local y
     width: np.ndarray    # b (m), along local z
+    # the share of the member in the model: ½ for a member lying in a mirror plane, whose
+    # other half belongs to the mirrored part; every property below is scaled by it
+    share: np.ndarray | float = 1.0
 
     @property
     def area(self) -> np.ndarray:
-        return self.height * self.width
+        return self.share * self.height * self.width
 
     @property
     def izz(self) -> np.ndarray:
         """Strong-axis second moment ∫y² dA = b H³/12."""
-        return self.width * self.height ** 3 / 12
+        return self.share * self.width * self.height ** 3 / 12
 
     @property
     def iyy(self) -> np.ndarray:
         """Weak-axis second moment ∫z² dA = H b³/12."""
-        return self.height * self.width ** 3 / 12
+        return self.share * self.height * self.width ** 3 / 12
 
     @property
     def torsion(self) -> np.ndarray:
@@ -54,20 +57,20 @@ class Sections:
         c = np.minimum(self.height, self.width)[:, None]
         n = np.arange(1, 20, 2)[None, :]
         series = (np.tanh(n * np.pi * a / (2 * c)) / n ** 5).sum(axis=1, keepdims=True)
-        return (a * c ** 3 / 3 * (1 - 192 / np.pi ** 5 * (c / a) * series))[:, 0]
+        return self.share * (a * c ** 3 / 3 * (1 - 192 / np.pi ** 5 * (c / a) * series))[:, 0]
 
     @property
     def wz(self) -> np.ndarray:
         """Elastic section modulus about z (strong): b H²/6."""
-        return self.width * self.height ** 2 / 6
+        return self.share * self.width * self.height ** 2 / 6
 
     @property
     def wy(self) -> np.ndarray:
         """Elastic section modulus about y (weak): H b²/6."""
-        return self.height * self.width ** 2 / 6
+        return self.share * self.height * self.width ** 2 / 6
 
 
-def rectangles(height: np.ndarray, width: np.ndarray) -> Sections:
+def rectangles(height: np.ndarray, width: np.ndarray, share: np.ndarray | float = 1.0) -> Sections:
     """Sections of the given heights and widths (m); a zero or negative size is refused."""
     height = np.asarray(height, float)
     width = np.broadcast_to(np.asarray(width, float), height.shape).copy()
@@ -76,7 +79,7 @@ def rectangles(height: np.ndarray, width: np.ndarray) -> Sections:
         m = int(bad[0])
         raise SCMCError(f"member {m} has a zero section ({height[m]:g} x {width[m]:g} m): "
                         "every beam needs a positive height and width")
-    return Sections(height=height, width=width)
+    return Sections(height=height, width=width, share=np.broadcast_to(share, height.shape).copy())
 
 
 def yield_strength(grade: str) -> float:

@@ -88,7 +88,7 @@ def build(mesh: SCMCMesh, options: AnalysisOptions) -> tuple[FrameModel, dict[st
     glass = None
     if options.export is not None:
         H, b, mass = export_sizes(Path(options.export), mesh)
-        model = replace(model, sections=rectangles(H, b))
+        model = replace(model, sections=rectangles(H, b, model.sections.share))
         f = np.zeros((mesh.n_vertices, DOF))
         np.add.at(f[:, 2], mesh.faces.ravel(), -np.repeat(mass * GRAVITY / 4, 4))
         glass = f.ravel()
