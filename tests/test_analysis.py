@@ -9,8 +9,8 @@ import pytest
 import scipy.sparse as sp
 
 from fabrication.analysis.engine import Pyfe3dSolver
-from fabrication.analysis.model import FrameModel, Restraint
-from fabrication.analysis.reference import ReferenceSolver, axial_forces
+from fabrication.analysis.model import FrameModel, Restraint, uniform_member_load
+from fabrication.analysis.reference import ReferenceSolver, axial_forces, end_forces
 from fabrication.analysis.run import check_loaded
 from fabrication.analysis.sections import rectangles
 from scmc.errors import SCMCError
@@ -43,6 +43,24 @@ def test_cantilever_tip_deflection(solver, axis):
     # the tip rotation P L²/(2 E I) about the other axis (shear adds none)
     rot = u[6 * 12 + (5 if axis == 1 else 4)]
     assert abs(rot) == pytest.approx(P * L ** 2 / (2 * model.E * inertia), rel=1e-3)
+
+
+@pytest.mark.parametrize("solver", SOLVERS, ids=lambda s: s.name)
+def test_cantilever_under_its_own_weight(solver):
+    """Uniform load w along the members (its fixed-end forces at the nodes): tip deflection
+    w L⁴/(8 E I) + w L²/(2 k G A), root moment w L²/2 and shear w L from the end forces."""
+    model, w, L = cantilever(n=6), 550.0, 3.0
+    load = np.zeros((6, 3))
+    load[:, 1] = -w
+    f, member = uniform_member_load(model, load)
+    u = solver(model).solve(f)
+    s = model.sections
+    exact = w * L ** 4 / (8 * model.E * s.izz[0]) + w * L ** 2 / (2 * model.shear_factor * model.G * s.area[0])
+    assert -u[6 * 6 + 1] == pytest.approx(exact, rel=1e-3)
+    ends = end_forces(model, u) - member
+    assert abs(ends[0, 5]) == pytest.approx(w * L ** 2 / 2, rel=1e-3)
+    assert abs(ends[0, 1]) == pytest.approx(w * L, rel=1e-3)
+    assert np.abs(ends[-1, 6:]).max() < 1e-6 * w * L   # the free end carries nothing
 
 
 @pytest.mark.parametrize("solver", SOLVERS, ids=lambda s: s.name)

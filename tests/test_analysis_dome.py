@@ -82,7 +82,7 @@ def test_self_weight_totals(solved, dome):
     """Steel ρ g Σ A L of the members; glass as the schedule's panel masses (2500 kg/m³)."""
     mesh, model, _ = solved
     _, shell = dome
-    steel = -steel_weight(model).reshape(-1, 6)[:, 2].sum()
+    steel = -steel_weight(model)[0].reshape(-1, 6)[:, 2].sum()
     s = model.sections
     assert steel == pytest.approx(7850 * GRAVITY * float((s.area * model.lengths()).sum()), rel=1e-12)
     glass = -glass_weight(mesh, GridshellSizes()).reshape(-1, 6)[:, 2].sum()
@@ -147,7 +147,7 @@ def test_refusals(dome_file, tmp_path):
     every = tmp_path / "every.csv"
     every.write_text("".join(f"{v},xyz\n" for v in range(433)))
     one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "b"), "--supports",
-                           f"nodes:{every}", "--loads", "self"), "load case self loads nothing")
+                           f"nodes:{every}", "--loads", "snow:0.8"), "load case snow loads nothing")
     one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "c"), "--loads",
                            "snow:0"), "puts no load")
     fab = tmp_path / "fab"

@@ -92,6 +92,8 @@ class Pyfe3dSolver:
         from pyfe3d.solver import linear_buckling
 
         KGr = (self.T.T @ with_load_stiffness(self.geometric(u), load_stiffness) @ self.T).tocsc()
+        if not np.any(KGr.data):   # no axial force anywhere: nothing to buckle
+            return np.zeros(0), np.zeros((self.model.n_dof, 0))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")   # a dense fallback is still a verified answer
             lam, vec = linear_buckling(self.Kr, KGr, num_eigvalues=k, symmetric=True)

@@ -6,7 +6,8 @@ The offset M − (h/2)G is parallel to M and its edge lines lie at H/2 from thos
 edges are the beams' centroidal axes: the frame's nodes are the mid-points of the node axes,
 M_v − (h/2)G_v, and every element's x-y plane is its beam plane (it contains G_v + G_w).
 
-Loads, as nodal forces (N): steel self-weight ρ g A L, half to each end; glass ρ_g g d A_p per
+Loads (N): steel self-weight ρ g A per metre along every member (its fixed-end forces at the
+nodes, its span bending in the members' end forces); as nodal forces, glass ρ_g g d A_p per
 panel (set-back outline area A_p, :func:`fabrication.panels.panel_outlines`), a quarter to each
 corner; snow s per square metre of plan, a quarter of each face's plan area to each corner.
 """
@@ -25,7 +26,7 @@ from scmc.validation import length_for_mesh, read_text
 from ..geometry import polygon_area_vector
 from ..panels import panel_outlines
 from ..schedule import GLASS_DENSITY
-from .model import DOF, FrameModel, Restraint
+from .model import DOF, FrameModel, Restraint, uniform_member_load
 from .sections import GRAVITY, RHO_STEEL, rectangles
 
 SUPPORT_KINDS = ("wires", "planes")
@@ -167,13 +168,12 @@ def read_support_file(path: Path, n_nodes: int) -> dict[int, Restraint]:
     return out
 
 
-def steel_weight(model: FrameModel) -> np.ndarray:
-    """Nodal loads (6N,) of the beams' own weight, half of each beam to each end."""
-    w = RHO_STEEL * GRAVITY * model.sections.area * model.lengths()
-    f = np.zeros((model.n_nodes, DOF))
-    np.add.at(f[:, 2], model.members[:, 0], -w / 2)
-    np.add.at(f[:, 2], model.members[:, 1], -w / 2)
-    return f.ravel()
+def steel_weight(model: FrameModel) -> tuple[np.ndarray, np.ndarray]:
+    """The beams' own weight ρ g A per metre along each member: nodal loads (6N,) and the
+    members' fixed-end forces (M, 12) (:func:`.model.uniform_member_load`)."""
+    w = np.zeros((len(model.members), 3))
+    w[:, 2] = -RHO_STEEL * GRAVITY * model.sections.area
+    return uniform_member_load(model, w)
 
 
 def _to_corners(mesh: SCMCMesh, per_face: np.ndarray) -> np.ndarray:

@@ -132,3 +132,24 @@ def constraint_basis(model: FrameModel) -> sp.csc_matrix:
 def dof_name(model: FrameModel, dof: int) -> str:
     """'node 12 uz' for a global degree of freedom."""
     return f"node {dof // DOF} {AXES[dof % DOF]}"
+
+
+def uniform_member_load(model: FrameModel, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nodal loads (6N,) equivalent to a uniform load w (M, 3) N/m along every member, and the
+    same per member (M, 12) in element axes: the fixed-end forces of a fixed-fixed beam, w L/2
+    and ± w L²/12 (exact for the Timoshenko element, whose nodal displacements are then
+    exact); the element's end forces are k u − these."""
+    R = element_axes(model)
+    L = model.lengths()
+    wl = np.einsum("mji,mj->mi", R, w)   # local components
+    m = wl * L[:, None] ** 2 / 12
+    half = wl * L[:, None] / 2
+    zero = np.zeros_like(L)
+    end1 = np.stack([*half.T, zero, -m[:, 2], m[:, 1]], 1)
+    end2 = np.stack([*half.T, zero, m[:, 2], -m[:, 1]], 1)
+    local = np.hstack([end1, end2])
+    glob = np.einsum("mij,mkj->mki", R, local.reshape(-1, 4, 3)).reshape(-1, 2, DOF)
+    f = np.zeros((model.n_nodes, DOF))
+    np.add.at(f, model.members[:, 0], glob[:, 0])
+    np.add.at(f, model.members[:, 1], glob[:, 1])
+    return f.ravel(), local

@@ -149,6 +149,8 @@ class ReferenceSolver:
         """The k smallest positive load factors λ of the load giving ``u``, and their modes;
         ``load_stiffness`` (6N, 6N), scaled with the load, is added to K_G (a follower load) (6N, k)."""
         KGr = (self.T.T @ with_load_stiffness(self.geometric(u), load_stiffness) @ self.T).tocsc()
+        if not np.any(KGr.data):   # no axial force anywhere: nothing to buckle
+            return np.zeros(0), np.zeros((self.model.n_dof, 0))
         k = min(k, self.Kr.shape[0] - 2)
         Kinv = spla.LinearOperator(self.Kr.shape, matvec=self.lu.solve, dtype=float)
         mu, vec = spla.eigsh(-KGr, k=k, M=self.Kr, Minv=Kinv, which="LA", tol=1e-10,

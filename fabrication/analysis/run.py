@@ -34,6 +34,15 @@ CASES = ("self", "snow", "snow-half")
 
 
 @dataclass(frozen=True)
+class Load:
+    """A load case: nodal loads (6N,) and, for loads along the members, their fixed-end
+    forces (M, 12) in element axes."""
+
+    nodal: np.ndarray
+    member: np.ndarray | float = 0.0
+
+
+@dataclass(frozen=True)
 class Combination:
     """A named linear combination of load cases; ``kind`` is ``ULS`` or ``SLS``."""
 
@@ -126,28 +135,31 @@ def check_loaded(model: FrameModel, solver, name: str, f: np.ndarray) -> None:
 
 
 def respond(model: FrameModel, solver, name: str, kind: str, factors: dict[str, float],
-            u: np.ndarray, f: np.ndarray, fy: float) -> Result:
+            u: np.ndarray, load: Load, fy: float) -> Result:
     """Reactions, forces and utilisation of a solved load."""
+    f = load.nodal
     reactions = (solver.K @ u - f).reshape(-1, DOF)
-    forces = end_forces(model, u)
+    forces = end_forces(model, u) - load.member
     return Result(name=name, kind=kind, factors=factors, u=u, load=f, reactions=reactions,
                   forces=forces, utilisation=utilisation(model, forces, fy))
 
 
-def analyse(model: FrameModel, loads: dict[str, np.ndarray], fy: float, solver,
+def analyse(model: FrameModel, loads: dict[str, Load | np.ndarray], fy: float, solver,
             modes: int = 2) -> tuple[list[Result], dict[str, float]]:
     """Every case and combination solved by ``solver``; the first buckling factor of every
     case and ULS combination. Returns the results and the times (s) of the stages."""
     times: dict[str, float] = {}
     t0 = time.perf_counter()
-    for name, f in loads.items():
-        check_loaded(model, solver, name, f)
-    base = {name: solver.solve(f) for name, f in loads.items()}
+    loads = {n: x if isinstance(x, Load) else Load(x) for n, x in loads.items()}
+    for name, x in loads.items():
+        check_loaded(model, solver, name, x.nodal)
+    base = {name: solver.solve(x.nodal) for name, x in loads.items()}
     times["statics"] = time.perf_counter() - t0
     results = [respond(model, solver, n, "case", {n: 1.0}, base[n], loads[n], fy) for n in loads]
     for c in combinations(list(loads)):
         u = sum(k * base[n] for n, k in c.factors.items())
-        f = sum(k * loads[n] for n, k in c.factors.items())
+        f = Load(sum(k * loads[n].nodal for n, k in c.factors.items()),
+                 sum(k * loads[n].member for n, k in c.factors.items()))
         results.append(respond(model, solver, c.name, c.kind, c.factors, u, f, fy))
     t0 = time.perf_counter()
     for r in results:

@@ -22,7 +22,7 @@ from .engine import Pyfe3dSolver
 from .gridshell import GridshellSizes, glass_weight, gridshell_frame, snow_load, steel_weight
 from .model import DOF, FrameModel, check_model
 from .reference import ReferenceSolver
-from .run import GAMMA_G, GAMMA_Q, Result, analyse
+from .run import GAMMA_G, GAMMA_Q, Load, Result, analyse
 from .sections import E_STEEL, G_STEEL, GRAVITY, rectangles, yield_strength
 
 STAGES = 5
@@ -82,7 +82,7 @@ def export_sizes(folder: Path, mesh: SCMCMesh) -> tuple[np.ndarray, np.ndarray, 
     return H, b, glass
 
 
-def build(mesh: SCMCMesh, options: AnalysisOptions) -> tuple[FrameModel, dict[str, np.ndarray]]:
+def build(mesh: SCMCMesh, options: AnalysisOptions) -> tuple[FrameModel, dict[str, Load]]:
     """The frame and the nodal load vector of every case."""
     model = gridshell_frame(mesh, options.sizes, options.supports)
     glass = None
@@ -96,9 +96,11 @@ def build(mesh: SCMCMesh, options: AnalysisOptions) -> tuple[FrameModel, dict[st
     loads = {}
     for name, value in options.loads.items():
         if name == "self":
-            loads[name] = steel_weight(model) + (glass_weight(mesh, options.sizes) if glass is None else glass)
+            nodal, member = steel_weight(model)
+            glass = glass_weight(mesh, options.sizes) if glass is None else glass
+            loads[name] = Load(nodal + glass, member)
         else:
-            loads[name] = snow_load(mesh, value, half=name == "snow-half")
+            loads[name] = Load(snow_load(mesh, value, half=name == "snow-half"))
     return model, loads
 
 

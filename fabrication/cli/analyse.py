@@ -85,9 +85,10 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         uls = [r for r in data["results"] if r["kind"] == "ULS"]
         worst = max(uls, key=lambda r: r["max_utilisation"]) if uls else data["results"][0]
-        lam = min((r["buckling_factors"][0] for r in uls if r["buckling_factors"]), default=float("nan"))
+        lam = min((r["buckling_factors"][0] for r in uls if r["buckling_factors"]), default=None)
         d = max(r["max_displacement_m"] for r in data["results"] if r["kind"] != "ULS")
         print(f"wrote {Path(args.out)}: {data['model']['members']} beams; max deflection "
               f"{d * 1e3:.2f} mm, utilisation {worst['max_utilisation']:.3f} ({worst['name']}), "
-              f"lowest buckling factor {lam:.3g}")
+              + (f"lowest buckling factor {lam:.3g}" if lam is not None
+                 else "no buckling (no member in compression)"))
     return 0
