@@ -12,7 +12,7 @@ import pytest
 
 from conftest import run_cli
 from fabrication.analysis.engine import Pyfe3dSolver
-from fabrication.analysis.gridshell import GridshellSizes, glass_weight, gridshell_frame, steel_weight
+from fabrication.analysis.gridshell import GridshellSizes, glass_weight, steel_weight
 from fabrication.analysis.model import element_axes
 from fabrication.analysis.reference import ReferenceSolver
 from fabrication.analysis.run import analyse
@@ -107,6 +107,14 @@ def test_command_writes_its_files(dome_file, tmp_path):
     worst = max(float(row["U ULS 1.35 G + 1.5 snow"]) for row in rows)
     uls = next(r for r in data["results"] if r["name"] == "ULS 1.35 G + 1.5 snow")
     assert worst == pytest.approx(uls["max_utilisation"], rel=1e-9)
+    with open(out / "nodes.csv", newline="") as fh:
+        nodes = [row for row in csv.DictReader(fh) if row["result"] == "SLS G + snow-half"]
+    assert len(nodes) == 433
+    sls = next(r for r in data["results"] if r["name"] == "SLS G + snow-half")
+    d = [np.linalg.norm([float(row[k]) for k in ("ux_mm", "uy_mm", "uz_mm")]) for row in nodes]
+    assert max(d) == pytest.approx(sls["max_displacement_m"] * 1e3, rel=1e-9)
+    assert sum(float(row["Rz_kN"]) for row in nodes) == pytest.approx(-sls["load_kN"][2], rel=1e-9)
+    assert all(float(row["Rz_kN"]) == 0 for row in nodes if row["supported"] == "0")
     for name in ("deformed.png", "utilisation.png", "buckling.png", "report.html"):
         assert (out / name).stat().st_size > 10_000
     again = tmp_path / "again"

@@ -1,5 +1,5 @@
-"""What ``scmc-fab analyse`` writes: ``analysis.json``, ``members.csv``, three pictures and
-``report.html`` (deformed shape, utilisation colours, first buckling mode).
+"""What ``scmc-fab analyse`` writes: ``analysis.json``, ``members.csv``, ``nodes.csv``, three
+pictures and ``report.html`` (deformed shape, utilisation colours, first buckling mode).
 
 Figures carry no time stamps and the JSON no wall-clock field outside ``timings_s``, so the
 same input gives the same files apart from those times.
@@ -60,6 +60,31 @@ def member_rows(model: FrameModel, family: np.ndarray, results: list[Result]) ->
                     "T_kNm": float(f[6 * end + 3]) * KN, "My_kNm": float(f[6 * end + 4]) * KN,
                     "Mz_kNm": float(f[6 * end + 5]) * KN})
         rows.append(row)
+    return rows
+
+
+def node_rows(model: FrameModel, results: list[Result]) -> list[dict]:
+    """One row per result and node: displacements (mm, mrad), reactions (kN, kN·m; zero off
+    the supports) and the first buckling mode, scaled to a largest translation of 1."""
+    rows = []
+    for r in results:
+        u = r.u.reshape(-1, DOF)
+        R = np.zeros_like(r.reactions)   # off the supports K u − f is the solve's round-off
+        held = list(model.restraints)
+        R[held] = r.reactions[held] * KN
+        mode = None
+        if r.mode is not None:
+            mode = r.mode.reshape(-1, DOF)[:, :3]
+            mode = mode / np.linalg.norm(mode, axis=1).max()
+        for v in range(model.n_nodes):
+            row = {"result": r.name, "node": v, "supported": int(v in model.restraints)}
+            row.update({f"{k}_mm": 1e3 * float(u[v, i]) for i, k in enumerate(("ux", "uy", "uz"))})
+            row.update({f"{k}_mrad": 1e3 * float(u[v, 3 + i]) for i, k in enumerate(("rx", "ry", "rz"))})
+            row.update({f"R{k}_kN": float(R[v, i]) for i, k in enumerate("xyz")})
+            row.update({f"M{k}_kNm": float(R[v, 3 + i]) for i, k in enumerate("xyz")})
+            row.update({f"mode_{k}": (float(mode[v, i]) if mode is not None else "")
+                        for i, k in enumerate("xyz")})
+            rows.append(row)
     return rows
 
 

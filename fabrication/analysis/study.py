@@ -140,6 +140,7 @@ def analyse_gridshell(mesh: SCMCMesh, out_dir: str, options: AnalysisOptions, pr
     with progress.stage("write"), staged_folder(out_dir, "analysis", options.force, inputs) as tmp:
         outputs.write_json(data, tmp / "analysis.json")
         outputs.write_csv(outputs.member_rows(model, mesh.family, results), tmp / "members.csv")
+        outputs.write_csv(outputs.node_rows(model, results), tmp / "nodes.csv")
         for png, caption, name in pictures:
             (tmp / name).write_bytes(png)
         page = outputs.report_page(data, data["results"], [(p, c) for p, c, _ in pictures])
