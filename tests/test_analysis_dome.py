@@ -158,6 +158,12 @@ def test_refusals(dome_file, tmp_path):
                            f"nodes:{every}", "--loads", "snow:0.8"), "load case snow loads nothing")
     one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "c"), "--loads",
                            "snow:0"), "puts no load")
+    for args, words in ((("--loads", "snow:1e308"), "is not a snow load"),
+                        (("--supports", "nodes:"), "needs the supports file"),
+                        (("--supports", f"nodes:{tmp_path}"), "is a folder, not a regular file"),
+                        (("--export", str(tmp_path)), "not an export folder (no schedule.csv"),
+                        (("--steel", "S999"), "unknown steel grade")):
+        one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "e"), *args), words)
     fab = tmp_path / "fab"
     assert run_cli("export", str(dome_file), "--out", str(fab), "--formats", "dxf", "-q",
                    "--no-preview").returncode == 0
@@ -168,7 +174,7 @@ def test_refusals(dome_file, tmp_path):
     (fab / "schedule.csv").write_text("\n".join([text[0], ",".join(row), *text[2:]]) + "\n")
     one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "d"), "--export",
                            str(fab)), "member 0 has a zero section")
-    assert not any((tmp_path / x).exists() for x in "abcd")
+    assert not any((tmp_path / x).exists() for x in "abcde")
 
 
 def half_with_mirror(mesh):

@@ -111,6 +111,8 @@ def support_restraints(mesh: SCMCMesh, supports: str, cut: np.ndarray) -> dict[i
     it. ``nodes:FILE``: the nodes and directions a CSV file lists (see :func:`read_support_file`).
     Nodes of a mirror cut (``cut``) are left to the symmetry conditions."""
     if supports.startswith("nodes:"):
+        if not supports[6:]:
+            raise SCMCError("--supports nodes:FILE needs the supports file after 'nodes:'")
         return read_support_file(Path(supports[6:]), mesh.n_vertices)
     if supports not in SUPPORT_KINDS:
         raise SCMCError(f"unknown supports {supports!r}: expected wires, planes or nodes:FILE")

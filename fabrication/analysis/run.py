@@ -31,6 +31,7 @@ class AnalysisFailed(SCMCError):
 
     exit_code = 1
 CASES = ("self", "snow", "snow-half")
+SNOW_RANGE = (1e-6, 1e3)   # kN/m²: beyond it the value is a typing error, not a roof load
 
 
 @dataclass(frozen=True)
@@ -98,6 +99,9 @@ def parse_loads(text: str) -> dict[str, float]:
                             f"got {value!r}") from None
         if not (np.isfinite(s) and s > 0):
             raise SCMCError(f"load case {name}: {value} kN/m² puts no load on the gridshell")
+        if not SNOW_RANGE[0] <= s <= SNOW_RANGE[1]:
+            raise SCMCError(f"load case {name}: {value} kN/m² is not a snow load (expected "
+                            f"{SNOW_RANGE[0]:g} to {SNOW_RANGE[1]:g} kN/m²)")
         out[name] = s
     return out
 
@@ -164,8 +168,11 @@ def analyse(model: FrameModel, loads: dict[str, Load | np.ndarray], fy: float, s
     t0 = time.perf_counter()
     for r in results:
         if r.kind != "SLS":
+            # K_G is linear in u: solved for u scaled to 1, λ scales back (any load size works)
+            scale = float(np.abs(r.u).max())
             try:
-                lam, vec = solver.buckling(r.u, k=modes)
+                lam, vec = solver.buckling(r.u / scale, k=modes)
+                lam = lam / scale
             except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:
                 raise AnalysisFailed(f"linear buckling of {r.name} failed ({solver.name}: "
                                      f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None

@@ -54,7 +54,9 @@ def export_sizes(folder: Path, mesh: SCMCMesh) -> tuple[np.ndarray, np.ndarray, 
     ``schedule.csv``, which must list every beam and panel of ``mesh``."""
     path = folder / "schedule.csv"
     if not folder.is_dir():
-        raise SCMCError(f"{folder}: not an export folder (no such folder)")
+        raise SCMCError(f"--export {str(folder)!r}: not an export folder (no such folder)")
+    if not path.exists():
+        raise SCMCError(f"--export {str(folder)!r}: not an export folder (no schedule.csv in it)")
     rows = list(csv.DictReader(io.StringIO(read_text(path, "schedule"))))
     beams = {r["id"]: r for r in rows if r.get("kind") == "beam"}
     panels = {r["id"]: r for r in rows if r.get("kind") == "panel"}
@@ -87,6 +89,8 @@ def build(mesh: SCMCMesh, options: AnalysisOptions) -> tuple[FrameModel, dict[st
     model = gridshell_frame(mesh, options.sizes, options.supports)
     glass = None
     if options.export is not None:
+        if not options.export:
+            raise SCMCError("--export needs the export folder (empty path given)")
         H, b, mass = export_sizes(Path(options.export), mesh)
         model = replace(model, sections=rectangles(H, b, model.sections.share))
         f = np.zeros((mesh.n_vertices, DOF))
