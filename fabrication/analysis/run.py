@@ -14,6 +14,7 @@ the linear buckling analysis (LBA) of each combination, λ_1 its first load fact
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -149,36 +150,46 @@ def respond(model: FrameModel, solver, name: str, kind: str, factors: dict[str, 
 
 
 def analyse(model: FrameModel, loads: dict[str, Load | np.ndarray], fy: float, solver,
-            modes: int = 2) -> tuple[list[Result], dict[str, float]]:
-    """Every case and combination solved by ``solver``; the first buckling factor of every
-    case and ULS combination. Returns the results and the times (s) of the stages."""
+            modes: int = 2, stage=None) -> tuple[list[Result], dict[str, float]]:
+    """Every case and combination solved by ``solver``; the first buckling factors of every
+    case and ULS combination. ``stage(label)``, a context manager (e.g. a progress stage),
+    wraps the statics and the buckling. Returns the results and the times (s) of both."""
+    stage = stage or (lambda label: nullcontext())
     times: dict[str, float] = {}
-    t0 = time.perf_counter()
     loads = {n: x if isinstance(x, Load) else Load(x) for n, x in loads.items()}
-    for name, x in loads.items():
-        check_loaded(model, solver, name, x.nodal)
-    base = {name: solver.solve(x.nodal) for name, x in loads.items()}
-    times["statics"] = time.perf_counter() - t0
+    with stage(f"statics, {len(loads)} load case{'s' * (len(loads) > 1)}"):
+        t0 = time.perf_counter()
+        for name, x in loads.items():
+            check_loaded(model, solver, name, x.nodal)
+        base = {name: solver.solve(x.nodal) for name, x in loads.items()}
+        times["statics"] = time.perf_counter() - t0
     results = [respond(model, solver, n, "case", {n: 1.0}, base[n], loads[n], fy) for n in loads]
     for c in combinations(list(loads)):
         u = sum(k * base[n] for n, k in c.factors.items())
         f = Load(sum(k * loads[n].nodal for n, k in c.factors.items()),
                  sum(k * loads[n].member for n, k in c.factors.items()))
         results.append(respond(model, solver, c.name, c.kind, c.factors, u, f, fy))
-    t0 = time.perf_counter()
-    for r in results:
-        if r.kind != "SLS":
-            # K_G is linear in u: solved for u scaled to 1, λ scales back (any load size works)
-            scale = float(np.abs(r.u).max())
-            try:
-                lam, vec = solver.buckling(r.u / scale, k=modes)
-                lam = lam / scale
-            except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:
-                raise AnalysisFailed(f"linear buckling of {r.name} failed ({solver.name}: "
-                                     f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
-            r.buckling, r.mode = lam, (_signed(vec[:, 0]) if lam.size else None)
-    times["buckling"] = time.perf_counter() - t0
+    buckled = [r for r in results if r.kind != "SLS"]
+    with stage(f"linear buckling, {len(buckled)} load{'s' * (len(buckled) > 1)}"):
+        t0 = time.perf_counter()
+        for r in buckled:
+            r.buckling, r.mode = buckle(solver, r, modes)
+        times["buckling"] = time.perf_counter() - t0
     return results, times
+
+
+def buckle(solver, r: Result, modes: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """The first ``modes`` buckling factors of ``r`` and its first mode (None if none)."""
+    # K_G is linear in u: solved for u scaled to 1, λ scales back (any load size works)
+    scale = float(np.abs(r.u).max())
+    if scale == 0:
+        return np.zeros(0), None
+    try:
+        lam, vec = solver.buckling(r.u / scale, k=modes)
+    except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise AnalysisFailed(f"linear buckling of {r.name} failed ({solver.name}: {why})") from None
+    return lam / scale, (_signed(vec[:, 0]) if lam.size else None)
 
 
 def _signed(mode: np.ndarray) -> np.ndarray:

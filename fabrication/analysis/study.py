@@ -25,7 +25,7 @@ from .reference import ReferenceSolver
 from .run import GAMMA_G, GAMMA_Q, Load, Result, analyse
 from .sections import E_STEEL, G_STEEL, GRAVITY, rectangles, yield_strength
 
-STAGES = 5
+STAGES = 7
 CODE = (f"Combinations EN 1990 Eq. 6.10 (STR): ULS {GAMMA_G} G + {GAMMA_Q} S, SLS characteristic "
         f"G + S. Member check EN 1993-1-1 6.2.1(7), linear interaction |N|/(A f_y) + "
         f"|M_y|/(W_y f_y) + |M_z|/(W_z f_y) ≤ 1, elastic sections, γ_M0 = 1.0; no shear, member "
@@ -126,12 +126,15 @@ def analyse_gridshell(mesh: SCMCMesh, out_dir: str, options: AnalysisOptions, pr
         t0 = time.perf_counter()
         model, loads = build(mesh, options)
         timings["model"] = time.perf_counter() - t0
-    with progress.stage(f"pyfe3d: {len(model.members)} beams, statics and buckling"):
+    with progress.stage(f"pyfe3d: {len(model.members)} beam elements"):
         t0 = time.perf_counter()
-        results, times = analyse(model, loads, fy, Pyfe3dSolver(model), options.modes)
-        timings["engine"] = time.perf_counter() - t0
+        engine = Pyfe3dSolver(model)
+        timings["engine_assembly"] = time.perf_counter() - t0
+    results, times = analyse(model, loads, fy, engine, options.modes,
+                             stage=lambda label: progress.stage(f"pyfe3d: {label}"))
+    timings.update({f"engine_{k}": v for k, v in times.items()})
     check = None
-    with progress.stage("independent scipy assembly"):
+    with progress.stage("check by the independent scipy assembly"):
         if options.check:
             t0 = time.perf_counter()
             ref, _ = analyse(model, loads, fy, ReferenceSolver(model), options.modes)
