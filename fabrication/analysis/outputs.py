@@ -169,8 +169,15 @@ def report_page(meta: dict, results: list[dict], pictures: list[tuple[bytes, str
             for r in results]
     table = _table(("load", "max |u| [mm]", "max |u_z| [mm]", "max U", "member", "λ₁",
                     "equilibrium"), rows)
-    inputs = "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(str(v))}</td></tr>"
-                     for k, v in meta["inputs"].items())
+    given = dict(meta["inputs"])
+    given["loads"] = ", ".join(k if k == "self" else f"{k} {v:g} kN/m²" for k, v in given["loads"].items())
+    given.update({f"model: {k.replace('_', ' ')}": (f"{v:,.0f}" if isinstance(v, float) else v)
+                  for k, v in meta["model"].items()})
+    if meta.get("check"):
+        given["check: independent assembly, max relative difference"] = (
+            f"displacements {meta['check']['displacement']:.1e}, λ₁ {meta['check']['buckling']:.1e}")
+    inputs = "".join(f"<tr><td>{html.escape(k.replace('_', ' '))}</td><td>{html.escape(str(v))}</td></tr>"
+                     for k, v in given.items() if v is not None)
     figs = "".join(_image(png, cap) for png, cap in pictures)
     return (f"<!doctype html><html><head><meta charset=utf-8>"
             f'<meta http-equiv="Content-Security-Policy" content="{CSP}">'

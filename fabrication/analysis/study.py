@@ -32,8 +32,8 @@ CODE = (f"Combinations EN 1990 Eq. 6.10 (STR): ULS {GAMMA_G} G + {GAMMA_Q} S, SL
         f"or lateral-torsional buckling check: global stability by linear buckling (λ₁).")
 METHOD = (f"3-D frame, rigid nodes at mid-height of the node axes, one Timoshenko beam per edge "
           f"(pyfe3d BeamC), solid rectangular sections h / t·h × b in the beam plane, steel E = "
-          f"{E_STEEL / 1e9:g} GPa, G = {G_STEEL / 1e9:.1f} GPa, 7850 kg/m³; glass and snow as "
-          f"nodal loads, g = {GRAVITY} m/s².")
+          f"{E_STEEL / 1e9:g} GPa, G = {G_STEEL / 1e9:.1f} GPa, 7850 kg/m³; the steel's weight "
+          f"along the members, glass and snow at the nodes, g = {GRAVITY} m/s².")
 
 
 @dataclass(frozen=True)
