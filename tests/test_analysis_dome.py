@@ -124,8 +124,9 @@ def test_command_writes_its_files(dome_file, tmp_path):
     assert second["results"] == data["results"]
 
 
-def test_export_folder_gives_the_same_frame(dome_file, tmp_path):
-    """Sizes and glass masses read from the export's schedule give the mesh route's answer."""
+def test_export_folder_gives_the_schedules_frame(dome_file, tmp_path):
+    """Sizes and masses read from the export's schedule: the beams' sections are the
+    schedule's, and the load grows by the node connectors' weight and no more."""
     fab = tmp_path / "fab"
     assert run_cli("export", str(dome_file), "--out", str(fab), "--formats", "dxf", "-q",
                    "--no-preview").returncode == 0
@@ -136,8 +137,15 @@ def test_export_folder_gives_the_same_frame(dome_file, tmp_path):
                        "--no-check", "--loads", "self", *extra)
         assert done.returncode == 0, done.stderr
         runs[label] = json.loads((out / "analysis.json").read_text())["results"][0]
-    assert runs["export"]["max_displacement_m"] == pytest.approx(runs["mesh"]["max_displacement_m"], rel=1e-6)
-    assert runs["export"]["load_kN"][2] == pytest.approx(runs["mesh"]["load_kN"][2], rel=1e-6)
+    with open(fab / "schedule.csv", newline="") as fh:
+        schedule = list(csv.DictReader(fh))
+    with open(tmp_path / "export" / "members.csv", newline="") as fh:
+        members = {row["member"]: row for row in csv.DictReader(fh)}
+    for row in (r for r in schedule if r["kind"] == "beam"):
+        assert float(members[row["id"]]["height_m"]) == pytest.approx(float(row["height_m"]), rel=1e-9)
+    nodes = sum(float(r["mass_kg"]) for r in schedule if r["kind"] == "node")
+    grown = runs["mesh"]["load_kN"][2] - runs["export"]["load_kN"][2]
+    assert grown == pytest.approx(nodes * GRAVITY / 1e3, rel=1e-6)
 
 
 def one_line_error(done, pattern: str) -> None:

@@ -4,8 +4,6 @@ results: the frame, its loads, the engine's solution, the independent check, the
 
 from __future__ import annotations
 
-import csv
-import io
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -13,12 +11,12 @@ from pathlib import Path
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.model import METRES_PER_UNIT, SCMCMesh
+from scmc.model import SCMCMesh
 from scmc.staging import staged_folder
-from scmc.validation import length_for_mesh, read_text
 
 from . import outputs
 from .engine import Pyfe3dSolver
+from .exported import read_export
 from .gridshell import GridshellSizes, glass_weight, gridshell_frame, snow_load, steel_weight
 from .model import DOF, FrameModel, check_model
 from .reference import ReferenceSolver
@@ -49,41 +47,6 @@ class AnalysisOptions:
     force: bool = False                      # replace an output folder scmc-fab did not write
 
 
-def export_sizes(folder: Path, mesh: SCMCMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Beam heights and widths (E,) and glass masses (F,) in SI units from an export's
-    ``schedule.csv``, which must list every beam and panel of ``mesh``."""
-    path = folder / "schedule.csv"
-    if not folder.is_dir():
-        raise SCMCError(f"--export {str(folder)!r}: not an export folder (no such folder)")
-    if not path.exists():
-        raise SCMCError(f"--export {str(folder)!r}: not an export folder (no schedule.csv in it)")
-    rows = list(csv.DictReader(io.StringIO(read_text(path, "schedule"))))
-    beams = {r["id"]: r for r in rows if r.get("kind") == "beam"}
-    panels = {r["id"]: r for r in rows if r.get("kind") == "panel"}
-    if len(beams) != mesh.n_edges or len(panels) != mesh.n_faces:
-        raise SCMCError(f"{path} lists {len(beams)} beams and {len(panels)} panels, the mesh has "
-                        f"{mesh.n_edges} edges and {mesh.n_faces} faces: not this mesh's export")
-    try:
-        H = np.array([float(beams[f"B{e}-F{mesh.family[e]}"]["height_m"]) for e in range(mesh.n_edges)])
-        b = np.array([float(beams[f"B{e}-F{mesh.family[e]}"]["width_m"]) for e in range(mesh.n_edges)])
-        glass = np.array([float(panels[f"P{f}"]["mass_kg"]) for f in range(mesh.n_faces)])
-    except (KeyError, ValueError, TypeError) as exc:
-        raise SCMCError(f"{path}: unreadable beam or panel row ({exc})") from None
-    m = METRES_PER_UNIT[mesh.units]
-    for name, values in (("height_m", H), ("width_m", b)):
-        bad = np.flatnonzero(~(values > 0))
-        if bad.size:   # named as the member it is, with the schedule as the culprit
-            e = int(bad[0])
-            raise SCMCError(f"member {e} has a zero section in {path} ({name} {values[e]:g})")
-        for e in (int(np.argmin(values)), int(np.argmax(values))):
-            length_for_mesh(float(values[e]) / m, f"{path.name} {name} of B{e}", mesh.vertices,
-                            mesh.edges, mesh.units)
-    if not np.all(np.isfinite(glass) & (glass >= 0)):
-        f = int(np.flatnonzero(~(np.isfinite(glass) & (glass >= 0)))[0])
-        raise SCMCError(f"{path}: panel P{f} has mass {glass[f]:g} kg")
-    return H, b, glass
-
-
 def build(mesh: SCMCMesh, options: AnalysisOptions) -> tuple[FrameModel, dict[str, Load]]:
     """The frame and the nodal load vector of every case."""
     model = gridshell_frame(mesh, options.sizes, options.supports)
@@ -91,11 +54,9 @@ def build(mesh: SCMCMesh, options: AnalysisOptions) -> tuple[FrameModel, dict[st
     if options.export is not None:
         if not options.export:
             raise SCMCError("--export needs the export folder (empty path given)")
-        H, b, mass = export_sizes(Path(options.export), mesh)
-        model = replace(model, sections=rectangles(H, b, model.sections.share))
-        f = np.zeros((mesh.n_vertices, DOF))
-        np.add.at(f[:, 2], mesh.faces.ravel(), -np.repeat(mass * GRAVITY / 4, 4))
-        glass = f.ravel()
+        sizes = read_export(Path(options.export), mesh)
+        model = replace(model, sections=rectangles(sizes.height, sizes.width, model.sections.share))
+        glass = sizes.weights(mesh)
     check_model(model)
     loads = {}
     for name, value in options.loads.items():
