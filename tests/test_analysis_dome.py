@@ -238,3 +238,19 @@ def test_planes_supports_slide_in_the_end_planes(dome_file):
         else:
             assert abs(mesh.vertices[v, 2] - mesh.vertices[:, 2].min()) < 1e-6
     assert sliding > 0
+
+
+def test_millimetre_mesh_gives_the_same_answer(dome_file, tmp_path):
+    """The same dome written in millimetres: the frame is built in metres either way."""
+    path = tmp_path / "mm.json"
+    assert run_cli("generate", "trinoid", "--half", "--scale", "8000", "--units", "mm", "-o",
+                   str(path), "--no-preview").returncode == 0
+    out = {}
+    for label, f in (("m", dome_file), ("mm", path)):
+        model, loads = build(read_scmc_mesh(f), AnalysisOptions(loads=LOADS))
+        out[label] = analyse(model, loads, 355e6, ReferenceSolver(model), modes=1)[0]
+    for a, b in zip(out["m"], out["mm"]):
+        assert np.abs(a.u - b.u).max() < 1e-9 * np.abs(a.u).max(), a.name
+        assert b.utilisation.max() == pytest.approx(a.utilisation.max(), rel=1e-9)
+        if a.kind != "SLS":
+            assert b.buckling[0] == pytest.approx(a.buckling[0], rel=1e-9)
