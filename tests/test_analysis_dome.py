@@ -254,3 +254,21 @@ def test_millimetre_mesh_gives_the_same_answer(dome_file, tmp_path):
         assert b.utilisation.max() == pytest.approx(a.utilisation.max(), rel=1e-9)
         if a.kind != "SLS":
             assert b.buckling[0] == pytest.approx(a.buckling[0], rel=1e-9)
+
+
+def test_hostile_values_keep_the_error_contract(tmp_path):
+    """Values that once overflowed, underflowed or blocked: one line, no traceback or warning,
+    nothing written (the contract of ``tests/reliability_support.py``)."""
+    import os
+
+    from reliability_support import assert_contract, write_small_mesh
+    from reliability_support import run_cli as run
+
+    mesh = write_small_mesh(tmp_path / "m.json")
+    os.mkfifo(tmp_path / "fifo.csv")
+    for args in (("--loads", "snow:1e308"), ("--loads", "snow-half:1e-320"), ("--loads", "snow:1e-300"),
+                 ("--supports", "nodes:"), ("--supports", "nodes:fifo.csv"), ("--export", ""),
+                 ("--beam-width", "1e308"), ("--beam-height", "1e-320"), ("--modes", "100000")):
+        done = run("analyse", str(mesh), "-o", "out", *args, cwd=tmp_path, timeout=60)
+        assert_contract(done, 2)
+        assert not (tmp_path / "out").exists()
