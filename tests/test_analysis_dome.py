@@ -272,3 +272,22 @@ def test_hostile_values_keep_the_error_contract(tmp_path):
         done = run("analyse", str(mesh), "-o", "out", *args, cwd=tmp_path, timeout=60)
         assert_contract(done, 2)
         assert not (tmp_path / "out").exists()
+
+
+def test_supports_file_as_the_wires(dome_file, tmp_path):
+    """A supports file pinning every boundary node (``xyz``, ``pinned``) is the ``wires``
+    model; clamping them (``fixed``, ``xyzXYZ``) only stiffens it."""
+    mesh = read_scmc_mesh(dome_file)
+    boundary = np.flatnonzero(mesh.combinatorics.is_boundary_vertex)
+    pinned = tmp_path / "pinned.csv"
+    pinned.write_text("node,dirs\n" + "".join(f"{v},{'xyz' if k % 2 else 'pinned'}\n"
+                                              for k, v in enumerate(boundary)))
+    fixed = tmp_path / "fixed.csv"
+    fixed.write_text("".join(f"{v},{'xyzXYZ' if k % 2 else 'fixed'}\n" for k, v in enumerate(boundary)))
+    runs = {}
+    for label, supports in (("wires", "wires"), ("pinned", f"nodes:{pinned}"), ("fixed", f"nodes:{fixed}")):
+        model, loads = build(mesh, AnalysisOptions(loads={"self": 1.0}, supports=supports))
+        runs[label] = analyse(model, loads, 355e6, ReferenceSolver(model), modes=1)[0][0]
+    assert np.abs(runs["pinned"].u - runs["wires"].u).max() < 1e-12 * np.abs(runs["wires"].u).max()
+    assert runs["fixed"].deflection.max() < runs["wires"].deflection.max()
+    assert runs["fixed"].buckling[0] > runs["wires"].buckling[0]
