@@ -17,10 +17,37 @@ from fabrication.analysis.model import element_axes
 from fabrication.analysis.reference import ReferenceSolver
 from fabrication.analysis.run import analyse
 from fabrication.analysis.sections import GRAVITY
+from fabrication.analysis.outputs import report_section
 from fabrication.analysis.study import AnalysisOptions, build
 from scmc.codec import read_scmc_mesh
 
 LOADS = {"self": 1.0, "snow": 0.8, "snow-half": 0.8}
+
+
+def table_cells(page: str) -> list[list[str]]:
+    """Rows of cell texts of every table in an HTML page, read with the standard parser."""
+    from html.parser import HTMLParser
+
+    class Cells(HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.rows, self.inside = [], False
+
+        def handle_starttag(self, tag, attrs):
+            if tag == "tr":
+                self.rows.append([])
+            self.inside = tag in ("td", "th")
+
+        def handle_endtag(self, tag):
+            self.inside = False
+
+        def handle_data(self, data):
+            if self.inside and self.rows:
+                self.rows[-1].append(data)
+
+    parser = Cells()
+    parser.feed(page)
+    return parser.rows
 
 
 @pytest.fixture(scope="module")
@@ -117,6 +144,14 @@ def test_command_writes_its_files(dome_file, tmp_path):
     assert all(float(row["Rz_kN"]) == 0 for row in nodes if row["supported"] == "0")
     for name in ("deformed.png", "utilisation.png", "buckling.png", "report.html"):
         assert (out / name).stat().st_size > 10_000
+    section = report_section(out)
+    cells = table_cells(section)
+    uls_row = next(row for row in cells if row and row[0] == "ULS 1.35 G + 1.5 snow")
+    assert float(uls_row[3]) == pytest.approx(uls["max_utilisation"], rel=1e-5)
+    assert float(uls_row[5]) == pytest.approx(uls["buckling_factors"][0], rel=1e-5)
+    assert section.count("<img") == 3
+    assert section.split("<h2>Structural analysis</h2>")[1].replace("h3>", "h2>") in \
+        (out / "report.html").read_text()
     again = tmp_path / "again"
     assert run_cli("analyse", str(dome_file), "-o", str(again), "-q", "--no-pictures").returncode == 0
     assert (again / "members.csv").read_bytes() == (out / "members.csv").read_bytes()

@@ -161,12 +161,14 @@ def plot_utilisation(model: FrameModel, util: np.ndarray, title: str, path) -> N
     _finish(fig, ax, model.nodes, path)
 
 
-def report_page(meta: dict, results: list[dict], pictures: list[tuple[bytes, str]]) -> str:
-    """``report.html``: inputs, the stated checks, the result table and the pictures."""
+def results_html(meta: dict, pictures: list[tuple[bytes, str]], level: int = 2) -> str:
+    """The analysis as HTML headings (``<h{level}>``), tables and pictures: the body of
+    ``report.html`` and a section another page can take whole (:func:`report_section`)."""
+    h = f"h{level}"
     rows = [(r["name"], r["max_displacement_m"] * 1e3, r["max_vertical_m"] * 1e3,
              r["max_utilisation"], r["max_utilisation_member"],
              r["buckling_factors"][0] if r.get("buckling_factors") else "-", r["equilibrium"])
-            for r in results]
+            for r in meta["results"]]
     table = _table(("load", "max |u| [mm]", "max |u_z| [mm]", "max U", "member", "λ₁",
                     "equilibrium"), rows)
     given = dict(meta["inputs"])
@@ -179,12 +181,27 @@ def report_page(meta: dict, results: list[dict], pictures: list[tuple[bytes, str
     inputs = "".join(f"<tr><td>{html.escape(k.replace('_', ' '))}</td><td>{html.escape(str(v))}</td></tr>"
                      for k, v in given.items() if v is not None)
     figs = "".join(_image(png, cap) for png, cap in pictures)
+    return (f"<p class=muted>{html.escape(meta['method'])}</p><{h}>Inputs</{h}><table>{inputs}</table>"
+            f"<{h}>Results</{h}>{table}<p class=muted>{html.escape(meta['code'])}</p>"
+            + (f"<{h}>Pictures</{h}>{figs}" if figs else ""))
+
+
+def report_page(meta: dict, pictures: list[tuple[bytes, str]]) -> str:
+    """``report.html``: inputs, the stated checks, the result table and the pictures."""
     return (f"<!doctype html><html><head><meta charset=utf-8>"
             f'<meta http-equiv="Content-Security-Policy" content="{CSP}">'
             f"<title>Structural analysis</title><style>{STYLE}</style></head><body>"
-            f"<h1>Structural analysis</h1><p class=muted>{html.escape(meta['method'])}</p>"
-            f"<h2>Inputs</h2><table>{inputs}</table><h2>Results</h2>{table}"
-            f"<p class=muted>{html.escape(meta['code'])}</p><h2>Pictures</h2>{figs}</body></html>")
+            f"<h1>Structural analysis</h1>{results_html(meta, pictures)}</body></html>")
+
+
+def report_section(folder: Path) -> str:
+    """An analysis folder (``scmc-fab analyse`` output) as one ``<h2>`` section of another
+    page, e.g. the export's ``report.html``: its figures read back from ``analysis.json``, its
+    pictures from their PNG files."""
+    meta = json.loads((folder / "analysis.json").read_text(encoding="utf-8"))
+    pictures = [((folder / p["file"]).read_bytes(), p["caption"]) for p in meta.get("pictures", [])
+                if (folder / p["file"]).is_file()]
+    return f"<h2>Structural analysis</h2>{results_html(meta, pictures, level=3)}"
 
 
 def write_json(data: dict, path: Path) -> None:

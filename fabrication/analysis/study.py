@@ -105,13 +105,14 @@ def analyse_gridshell(mesh: SCMCMesh, out_dir: str, options: AnalysisOptions, pr
     data["timings_s"] = timings
     with progress.stage("pictures"):
         pictures = _pictures(model, results) if options.pictures else []
+    data["pictures"] = [{"file": name, "caption": caption} for _, caption, name in pictures]
     with progress.stage("write"), staged_folder(out_dir, "analysis", options.force, inputs) as tmp:
         outputs.write_json(data, tmp / "analysis.json")
         outputs.write_csv(outputs.member_rows(model, mesh.family, results), tmp / "members.csv")
         outputs.write_csv(outputs.node_rows(model, results), tmp / "nodes.csv")
         for png, caption, name in pictures:
             (tmp / name).write_bytes(png)
-        page = outputs.report_page(data, data["results"], [(p, c) for p, c, _ in pictures])
+        page = outputs.report_page(data, [(p, c) for p, c, _ in pictures])
         (tmp / "report.html").write_text(page, encoding="utf-8")
     return data
 
