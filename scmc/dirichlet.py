@@ -14,11 +14,12 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from .errors import SCMCError
 from .mesh import QuadMesh
 from .odcp import (TWO_PI, ODCPOptions, ODCPResult, Packing, newton_result, _failure_reason, _newton, _polish,
-                   _signed_failure_reason, check_t, gamma_from_radius, packing_from_signed,
+                   _signed_failure_reason, check_t, gamma_from_radius, packing_from_signed, radii_from_signed,
                    radii_from_gamma, residual_and_jacobian, signed_residual_and_jacobian,
                    signed_targets)
 
@@ -128,3 +129,82 @@ def _angle_vertices(mesh: QuadMesh, boundary_angles: np.ndarray | None) -> np.nd
         return np.zeros(mesh.n_vertices, bool)
     phi = np.asarray(boundary_angles, float)
     return mesh.is_boundary_vertex & np.isfinite(phi)
+
+
+def sphere_radius_signed(rho: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """ρ = (tan R + t tan ϱ)/2, the vertex sphere radius of M+ through folds (H = 1), and dρ/dϱ."""
+    R, dR = radii_from_signed(rho, t)
+    return 0.5 * (np.tan(R) + t * np.tan(rho)), 0.5 * (dR / np.cos(R) ** 2 + t / np.cos(rho) ** 2)
+
+
+def boundary_length_rows(mesh: QuadMesh, y: np.ndarray, t: float, lengths: np.ndarray,
+                         jacobian: bool) -> tuple[np.ndarray, sp.csr_matrix | None]:
+    """Per boundary vertex v: Σ_{w ~ v} (ρ_v + ρ_w) − L_v, the S-CMC's edge lengths at v
+    (|M_w − M_v| = ρ_v + ρ_w on M+) against the film's chords L_v; rows (V_b,) and their
+    Jacobian in all V + F unknowns."""
+    V = mesh.n_vertices
+    rho, drho = sphere_radius_signed(y[:V], t)
+    bd = np.nonzero(mesh.is_boundary_vertex)[0]
+    row = np.full(V, -1)
+    row[bd] = np.arange(len(bd))
+    a, b = mesh.edges[:, 0], mesh.edges[:, 1]
+    s = rho[a] + rho[b]
+    total = np.zeros(V, dtype=s.dtype)          # np.bincount has no long double
+    np.add.at(total, a, s)
+    np.add.at(total, b, s)
+    F = (total - lengths)[bd]
+    if not jacobian:
+        return F, None
+    deg = np.bincount(np.r_[a, b], minlength=V)
+    r_, c_, v_ = [bd], [bd], [deg[bd] * drho[bd]]
+    for x, w in ((a, b), (b, a)):            # ∂/∂ϱ_w of v's row, for each edge (v, w)
+        on = row[x] >= 0
+        r_.append(x[on]); c_.append(w[on]); v_.append(drho[w[on]])
+    J = sp.csr_matrix((np.concatenate(v_), (row[np.concatenate(r_)], np.concatenate(c_))),
+                      shape=(len(bd), V + mesh.n_faces))
+    return F, J
+
+
+def solve_signed_odcp_edge_lengths(mesh: QuadMesh, t: float, rho_start: np.ndarray,
+                                   lengths: np.ndarray, options: ODCPOptions = ODCPOptions(),
+                                   boundary_angles: np.ndarray | None = None) -> ODCPResult:
+    """The ODCP through folds whose boundary vertices satisfy, instead of an angle or a held
+    radius, Σ_{w ~ v} |M_w − M_v| = L_v: the S-CMC's edges at each boundary vertex as long as
+    the film's chords between the same nodes (``lengths`` (V,), at H = 1). Boundary vertices
+    with a finite ``boundary_angles`` entry keep their angle condition."""
+    check_t(t)
+    start = time.perf_counter()
+    V = mesh.n_vertices
+    bd = mesh.is_boundary_vertex
+    by_angle = _angle_vertices(mesh, boundary_angles)
+    x0 = np.asarray(rho_start, float)
+    x0 = np.where(x0 < 0, -1.0, 1.0) * np.clip(np.abs(x0), 1e-6, np.pi / 2 - 1e-6)
+    phi = np.where(by_angle, np.nan_to_num(np.asarray(boundary_angles, float) if boundary_angles
+                                           is not None else 0.0, nan=np.pi), np.pi)
+    rhs = signed_targets(mesh, phi, np.where(x0[:V] < 0, -1, 1))
+    rhs[bd & ~by_angle] = 0.0
+    angle_rows = np.r_[~bd | by_angle, np.ones(mesh.n_faces, bool)]
+    length_rows = (bd & ~by_angle)[bd]
+
+    def system(x, jac):
+        ld = x.dtype != np.float64
+        tt = np.longdouble(t) if ld else t
+        F, J = signed_residual_and_jacobian(x, mesh, rhs.astype(x.dtype), tt, jacobian=jac)
+        G, JG = boundary_length_rows(mesh, x, tt, np.asarray(lengths).astype(x.dtype), jac)
+        F = np.concatenate([F[angle_rows], G[length_rows]])
+        if not jac:
+            return F, None
+        return F, sp.vstack([J[angle_rows], JG[length_rows]]).tocsr()
+
+    def bounded(x, jac):
+        if np.all(np.abs(x) < np.pi / 2):
+            return system(x, jac)
+        return np.full(len(x), np.nan), None
+
+    newton = _newton(x0, bounded, lambda x, res, it: _signed_failure_reason(t, res, it, options), options)
+    x, failure = newton.x, newton.failure
+    if failure is None and options.polish:
+        x = _polish(x, newton.jacobian, lambda y: system(y, False)[0], newton.history)
+    packing = packing_from_signed(x, V, t, options.polish)
+    return newton_result(packing, newton, failure, start,
+                         " through the folds with the boundary edges as long as the film's")

@@ -22,7 +22,8 @@ from .folds import curvature_signs, face_type_counts, face_types, signed_boundar
 from .gauss_map import boundary_angles, initial_radii
 from .layout import SphereLayout, layout_on_sphere
 from .model import SCMCMesh
-from .dirichlet import solve_odcp_fixed_boundary, solve_signed_odcp_fixed_boundary
+from .dirichlet import (solve_odcp_fixed_boundary, solve_signed_odcp_edge_lengths,
+                        solve_signed_odcp_fixed_boundary)
 from .odcp import ODCPOptions, ODCPResult, Packing, solve_odcp
 from .progress import Progress
 from .solution import Solution
@@ -34,7 +35,8 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
               t: float | None = None, options: ODCPOptions = ODCPOptions(),
               progress: Progress | None = None,
               boundary_phi: np.ndarray | None = None,
-              held_start: np.ndarray | None = None) -> Solution:
+              held_start: np.ndarray | None = None,
+              boundary_lengths: np.ndarray | None = None) -> Solution:
     """Run the S-CMC construction on a smooth curvature-line net.
 
     ``t`` defaults to sqrt(1 + q ε²) from the net's Hopf constant. The S-CMC mesh is
@@ -45,6 +47,9 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
     held instead of their angles (:func:`scmc.dirichlet.solve_odcp_fixed_boundary`, and
     :func:`scmc.dirichlet.solve_signed_odcp_fixed_boundary` where a sign is negative) except
     where ``boundary_phi`` is finite; its signs replace those of the smooth Gauss image.
+    ``boundary_lengths`` (V,), with a folded ``held_start``: that solve is followed by one
+    whose boundary vertices match these sums of their edges' lengths instead of holding their
+    radii (:func:`scmc.dirichlet.solve_signed_odcp_edge_lengths`).
     """
     check_scale(scale)
     progress = progress or Progress(4, enabled=False)
@@ -74,6 +79,11 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
         x0 = held_start if folded else np.abs(held_start)
         odcp = timed("odcp_s", label + ", boundary radii held)",
                      lambda: solve(net.mesh, t, x0, options, boundary_phi).require())
+        if folded and boundary_lengths is not None:
+            held = odcp.packing.signed_all()
+            odcp = timed("odcp_lengths_s", "ODCP with the boundary edges as long as the film's",
+                         lambda: solve_signed_odcp_edge_lengths(net.mesh, t, held, boundary_lengths,
+                                                                options, boundary_phi).require())
     else:
         if folded:
             phi, r_start = signed_boundary_angles(net.mesh, net.points, net.normals), rho_start
@@ -86,7 +96,7 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
     if folded and held_start is None:
         _refuse_spurious_folds(net, packing, sigma_v, sigma_f, t)
     elif folded:
-        _refuse_distant_sign_changes(net, packing, sigma_v, t)
+        _refuse_distant_sign_changes(net, packing, sigma_v, t, np.abs(held_start[:net.mesh.n_vertices]))
     layout = timed("layout_s", "layout on the sphere", layout_on_sphere, net.mesh, packing, net.normals)
     gauss = discrete_gauss_map(layout.vertex_centres, packing.R_vertex)
     if folded:
@@ -152,14 +162,16 @@ def _refuse_spurious_folds(net: CurvatureNet, packing: Packing, sigma_v: np.ndar
 
 
 FOLD_RINGS = 2     # a measured net's fold may move by this many rows of nodes
+FOLD_SMALL = 0.25  # or anywhere its starting small radius is below this × the median
 
 
 def _refuse_distant_sign_changes(net: CurvatureNet, packing: Packing, sigma_v: np.ndarray,
-                                 t: float) -> None:
+                                 t: float, start_radius: np.ndarray) -> None:
     """On a measured net the start's parabolic line is only known to a row or two, so the
     packing's folds may differ from it there, and their count with them; a node whose sign
     changed farther than FOLD_RINGS rows from every node of the other starting sign is a fold
-    where the surface has none."""
+    where the surface has none — unless its starting small radius was itself near zero
+    (below FOLD_SMALL of the median: a parabolic point touching a wire)."""
     mesh = net.mesh
     a, b = mesh.edges[:, 0], mesh.edges[:, 1]
     A = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(mesh.n_vertices,) * 2)
@@ -170,6 +182,7 @@ def _refuse_distant_sign_changes(net: CurvatureNet, packing: Packing, sigma_v: n
         near, far = A @ near, A @ far
     moved = packing.sigma_vertex != sigma_v
     lone = moved & ~np.where(sigma_v > 0, near > 0, far > 0)
+    lone &= start_radius > FOLD_SMALL * np.median(start_radius)
     if lone.any():
         v = int(np.argmax(lone))
         x, y, z = net.points[v]

@@ -79,6 +79,14 @@ def place_mesh(mesh: SCMCMesh, s: float, rot: np.ndarray, tr: np.ndarray, units:
                     t=mesh.t, scale=mesh.scale * s, units=units, meta=mesh.meta)
 
 
+def node_edge_lengths(mesh, points: np.ndarray) -> np.ndarray:
+    """(V,) per node the sum of the lengths of its edges between the net's points on the input
+    (at H = 1): what the S-CMC's edges at a boundary node are made to add up to."""
+    a, b = mesh.edges[:, 0], mesh.edges[:, 1]
+    L = np.linalg.norm(points[a] - points[b], axis=1)
+    return np.bincount(a, L, minlength=mesh.n_vertices) + np.bincount(b, L, minlength=mesh.n_vertices)
+
+
 def check_step_choice(cells: int | None, edge_length: float | None, step: float | None) -> None:
     if sum(x is not None for x in (cells, edge_length, step)) != 1:
         raise SCMCError("give exactly one of cells, edge length or step")
@@ -204,8 +212,9 @@ def _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, optio
                                "cells": grid.mesh.n_faces})
     phi = None if phi_fn is None else phi_fn(grid.mesh, points, normals)
     held = None if start_fn is None else start_fn(grid.mesh, points, normals)
+    lengths = None if held is None else node_edge_lengths(grid.mesh, points)
     sol = solve_net(net, scale=1.0, units=units or surf.units or "m", t=t, options=options,
-                    progress=progress, boundary_phi=phi, held_start=held)
+                    progress=progress, boundary_phi=phi, held_start=held, boundary_lengths=lengths)
     s, rot, tr = similarity_fit(sol.mesh.vertices, points / H)
     mesh = place_mesh(sol.mesh, s, rot, tr, units or surf.units or "m")
     dist, _ = distance_to_surface(surf, mesh.vertices)
