@@ -269,3 +269,20 @@ def test_evolver_film_through_the_symmetric_route_with_its_axis_vertex(evolver_f
     assert np.hypot(*net["umbilics"][0]["position"][:2]) < 1e-9
     proc = run_cli("check", str(out))
     assert proc.returncode == 0 and "FAIL" not in proc.stdout, proc.stdout + proc.stderr
+
+
+def test_evolver_film_by_default_is_one_folded_scmc_with_its_umbilic_on_the_axis(evolver_film):
+    """The whole-film route on Evolver's film (never told the film is symmetric): one zero of
+    order 2 on the axis, where the square's symmetry puts it, both curvature signs, check at
+    1e-9 and more than 90 % of the film covered."""
+    surf = read_surface(evolver_film.obj)
+    res = generate_mesh(surf, edge_length=0.1)
+    net = res.mesh.meta["net"]
+    assert net["route"] == "whole-film"
+    [u] = net["umbilics"]
+    assert u["order"] == 2 and np.hypot(*u["position"][:2]) < 0.01
+    assert net["valences"] == {"4": net["valences"]["4"], "8": 1}
+    sign = res.mesh.curvature_sign
+    assert (sign < 0).any() and (sign > 0).any()
+    assert all(r.residual <= r.tol for r in check_mesh(res.mesh, tol=1e-9).rows)
+    assert 1 - net["uncovered_fraction"] > 0.9
