@@ -10,12 +10,15 @@ glass outside; the distances are the same on either side) must satisfy, per edge
   node axes M_v → M^h_v and M_w → M^h_w, so the connectors are torsion-free.
 
 Residuals are relative: distances to h, the parallelism as the sine of the angle.
-Each node carries the maximum over its incident edges.
+Each node carries the maximum over its incident edges.  M is taken about its centroid, and
+each property's tolerance is widened by what float64 resolves of the stored coordinates
+(:func:`scmc.checks.coordinate_resolution`): nothing for a model near the origin, about
+1e-8 for one in site coordinates thousands of kilometres away.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -44,6 +47,11 @@ class OffsetReport:
     edges: np.ndarray                       # (E, 2) vertex indices
     edge_residuals: dict[str, np.ndarray]   # property key -> (E,); inf where undefined
     node_residuals: dict[str, np.ndarray]   # property key -> (V,)
+    floor: dict[str, float] = field(default_factory=dict)   # coordinate resolution, per key
+
+    def limit(self, key: str) -> float:
+        """The tolerance of property ``key``: ``tol`` plus what the coordinates resolve."""
+        return self.tol + self.floor.get(key, 0.0)
 
     @property
     def maxima(self) -> dict[str, float]:
@@ -56,7 +64,7 @@ class OffsetReport:
 
     @property
     def ok(self) -> bool:
-        return all(m <= self.tol for m in self.maxima.values())
+        return all(m <= self.limit(k) for k, m in self.maxima.items())
 
     def node_worst(self) -> np.ndarray:
         """Largest relative residual of each node over all properties."""
@@ -75,12 +83,13 @@ class OffsetReport:
                 f"{'property':<30} {'max residual':>13} {'tolerance':>10}  result"]
         for name, key in PROPERTIES:
             m = self.maxima[key]
-            rows.append(f"{name:<30} {m:>13.3e} {self.tol:>10.1e}  {'PASS' if m <= self.tol else 'FAIL'}")
+            tol = self.limit(key)
+            rows.append(f"{name:<30} {m:>13.3e} {tol:>10.1e}  {'PASS' if m <= tol else 'FAIL'}")
         return "\n".join(rows)
 
     def summary(self) -> str:
         """One line naming the worst nodes, for error messages."""
-        bad = [w for w in self.worst(3) if w[2] > self.tol]
+        bad = [w for w in self.worst(3) if w[2] > self.limit(w[1])]
         items = ", ".join(f"node {v} {key} {r:.2e}" for v, key, r in bad)
         undefined = self.undefined_edges()
         if undefined.size:
@@ -95,6 +104,8 @@ class OffsetReport:
             "side": "M - hG" if self.side < 0 else "M + hG",
             "t": self.t,
             "tolerance": self.tol,
+            **({"tolerance_with_coordinate_resolution": {k: self.limit(k) for k in self.maxima}}
+               if any(self.floor.values()) and max(self.floor.values()) > 1e-3 * self.tol else {}),
             "ok": self.ok,
             "maxima": {k: _finite(m) for k, m in self.maxima.items()},
             "undefined_edges": [int(e) for e in self.undefined_edges()],
@@ -119,7 +130,7 @@ def _unit_or_nan(v: np.ndarray, scale: float = 1.0) -> np.ndarray:
 
 def edge_residuals(mesh: SCMCMesh, h: float, side: int = -1) -> dict[str, np.ndarray]:
     """Relative residuals of the four offset properties on every edge."""
-    V, G = mesh.vertices, mesh.gauss
+    V, G = mesh.vertices - mesh.vertices.mean(axis=0), mesh.gauss   # about the centroid
     a, b = mesh.edges[:, 0], mesh.edges[:, 1]
     d = V[b] - V[a]
     u = _unit_or_nan(d, float(np.linalg.norm(d, axis=1).mean()) if len(d) else 1.0)
@@ -150,6 +161,7 @@ def check_offsets(mesh: SCMCMesh, h: float, tol: float = 1e-9, side: int = -1) -
     if side not in (-1, 1):
         raise SCMCError(f"side must be -1 or +1, got {side}")
     per_edge = edge_residuals(mesh, h, side)
+    floor = _resolution_floor(mesh, h)
     per_node = {}
     for key, r in per_edge.items():
         node = np.zeros(mesh.n_vertices)
@@ -157,4 +169,18 @@ def check_offsets(mesh: SCMCMesh, h: float, tol: float = 1e-9, side: int = -1) -
         np.maximum.at(node, mesh.edges[:, 1], r)
         per_node[key] = node
     return OffsetReport(height=float(h), side=side, tol=float(tol), t=float(mesh.t),
-                        edges=np.asarray(mesh.edges), edge_residuals=per_edge, node_residuals=per_node)
+                        edges=np.asarray(mesh.edges), edge_residuals=per_edge, node_residuals=per_node,
+                        floor=floor)
+
+
+def _resolution_floor(mesh: SCMCMesh, h: float) -> dict[str, float]:
+    """Per property, the residual a coordinate error of ``delta`` (float64's resolution of the
+    stored vertices) can cause: directions against the shortest edge, lengths against h."""
+    from scmc.checks import coordinate_resolution
+
+    delta = coordinate_resolution(mesh.vertices)
+    d = mesh.vertices[mesh.edges[:, 1]] - mesh.vertices[mesh.edges[:, 0]]
+    shortest = float(np.linalg.norm(d, axis=1).min()) if len(d) else 1.0
+    direction = 4.0 * delta / shortest if shortest > 0 else 0.0
+    return {"distance": direction, "parallel": direction, "planarity": 4.0 * delta / h,
+            "axis": 4.0 * delta / h + direction}

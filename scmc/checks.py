@@ -10,6 +10,12 @@ cos r_v = t cos R_v gives r_v, and the sphere radius must be s (tan R_v + σ_v t
 Through folds (mixed signs, Sec. 6) a family-2 edge joining opposite signs has G edge
 (s_a + s_b) û with s = σ t tan r: its length may vanish, so its parallelism is measured as a
 length against the mean G edge, and ``info`` reports the face types (A, B, C, D).
+
+Where the mesh sits does not change the verdict: M is taken about its centroid (a mesh in
+site coordinates, 5,400 km from the origin, loses no digits to the subtraction of far-apart
+coordinates), and every tolerance on M is widened by what float64 resolves of the stored
+coordinates themselves, ``delta = 2 eps max|x|`` (1.2e-9 m at 5,400 km; 4e-15 m for a dome
+at the origin, where the tolerances stay as given).
 """
 
 from __future__ import annotations
@@ -160,20 +166,32 @@ def check_mesh(mesh: SCMCMesh, tol: float = 1e-9) -> CheckReport:
         return _check(mesh, qm, tol)
 
 
+def coordinate_resolution(X: np.ndarray) -> float:
+    """``2 eps max|x|``: the length float64 resolves of the stored coordinates ``X``."""
+    return 2.0 * float(np.finfo(float).eps) * float(np.abs(X).max()) if X.size else 0.0
+
+
 def _check(mesh: SCMCMesh, qm: QuadMesh, tol: float) -> CheckReport:
     X, G, rho, s, t = mesh.vertices, mesh.gauss, mesh.sphere_radius, mesh.scale, mesh.t
+    delta = coordinate_resolution(X)
+    X = X - X.mean(axis=0)        # the local origin: the centroid
     a, b = mesh.edges[:, 0], mesh.edges[:, 1]
     fam1 = mesh.family == 1
     dM, dG = X[b] - X[a], G[b] - G[a]
-    L = float(np.linalg.norm(dM, axis=1).mean())
+    lens = np.linalg.norm(dM, axis=1)
+    L = float(lens.mean())
     LG = float(np.linalg.norm(dG, axis=1).mean())
+    shortest = float(lens.min()) if lens.size else L
+    # the residual a coordinate error of delta can cause, per row: lengths against L, unit
+    # directions against the shortest edge (four corners, each off by up to sqrt(3) delta)
+    floor_L, floor_dir = 4.0 * delta / L, 4.0 * delta / shortest
     rows: list[CheckRow] = []
 
-    def add(name: str, values: np.ndarray, where: str) -> None:
+    def add(name: str, values: np.ndarray, where: str, floor: float = 0.0) -> None:
         r, i = _max(values)
-        rows.append(CheckRow(name, r, tol, i, where))
+        rows.append(CheckRow(name, r, tol + floor if np.isfinite(floor) else tol, i, where))
 
-    add("M faces planar", face_planarity(X, mesh.faces) / L, "face")
+    add("M faces planar", face_planarity(X, mesh.faces) / L, "face", floor_L)
     add("G faces planar", face_planarity(G, mesh.faces) / LG, "face")
     # On family 1, M and G edges point the same way; on family 2 too for M+ (sign +1) and
     # opposite for M− (sign −1). At a fold (mixed signs) only parallelism is required.
@@ -187,15 +205,15 @@ def _check(mesh: SCMCMesh, qm: QuadMesh, tol: float) -> CheckReport:
         lead = np.sign(sa * y[a] + sb * y[b])[fold]
         lenG = np.linalg.norm(dG[fold], axis=1)
         par[fold] = np.linalg.norm(dG[fold] - (lead * lenG)[:, None] * uM[fold], axis=1) / LG
-    add("M, G edgewise parallel", par, "edge")
+    add("M, G edgewise parallel", par, "edge", floor_dir)
     add("sphere radius = s(tan R + sign t tan r)/2",
         sphere_radius_residual(G, rho, mesh.curvature_sign, s, t) / L, "vertex")
     add("|M_a - M_b| = |rho_a + rho_b|",
-        np.abs(np.linalg.norm(dM, axis=1) - np.abs(rho[a] + rho[b])) / L, "edge")
+        np.abs(lens - np.abs(rho[a] + rho[b])) / L, "edge", floor_L)
     dist = line_distance_to_origin(G[a], G[b])
     add("G family-1 lines at distance 1", np.where(fam1, np.abs(dist - 1.0), 0.0), "edge")
     add("G family-2 lines at distance t", np.where(~fam1, np.abs(dist - t) / t, 0.0), "edge")
-    add("incircle touching at |rho|", incircle_residual(X, rho, mesh.faces) / L, "face")
+    add("incircle touching at |rho|", incircle_residual(X, rho, mesh.faces) / L, "face", floor_L)
     Xd = X - s * G
     rho_d = s ** 2 * (t - 1.0) * (t + 1.0) / (4.0 * rho)   # (t − 1)(t + 1): no cancellation
     dMd = Xd[b] - Xd[a]
@@ -203,16 +221,20 @@ def _check(mesh: SCMCMesh, qm: QuadMesh, tol: float) -> CheckReport:
     # Parallelism of the dual as the component of its edge across M's edge direction, relative
     # to the mean edge: near t = 1 the dual edges shrink to round-off and their own direction
     # means nothing, while this stays a length measured against the mesh's scale.
-    add("dual M - sG edgewise parallel", np.linalg.norm(np.cross(dMd, uM), axis=1) / L, "edge")
-    add("dual spheres touch (s^2(t^2-1)/4rho)", np.abs(lens_d - np.abs(rho_d[a] + rho_d[b])) / L, "edge")
+    add("dual M - sG edgewise parallel", np.linalg.norm(np.cross(dMd, uM), axis=1) / L, "edge",
+        floor_L + floor_dir * float(lens_d.max(initial=0.0)) / L)
+    add("dual spheres touch (s^2(t^2-1)/4rho)", np.abs(lens_d - np.abs(rho_d[a] + rho_d[b])) / L,
+        "edge", floor_L)
     N = face_normals(X, mesh.faces)
     PM, PG = X[mesh.faces], G[mesh.faces]
     h = -s * mixed_area(PM, PG, N) / mixed_area(PM, PM, N)
     sign = 1.0 if np.median(h) >= 0 else -1.0
-    add(f"mean curvature H_f = {'+' if sign > 0 else '-'}1/s", np.abs(h - sign), "face")
+    add(f"mean curvature H_f = {'+' if sign > 0 else '-'}1/s", np.abs(h - sign), "face", 2 * floor_dir)
     info = {"vertices": mesh.n_vertices, "faces": mesh.n_faces, "edges": mesh.n_edges,
             "boundary loops": len(qm.boundary_loops), "t": f"{t:.10g}", "scale": f"{s:g} {mesh.units}",
             "mean edge": f"{L:.4g} {mesh.units}"}
+    if floor_dir > 1e-3 * tol:      # site coordinates: say what widened the tolerances
+        info["coordinates resolved to"] = f"{delta:.2g} {mesh.units}"
     if np.unique(np.sign(mesh.curvature_sign)).size > 1:
         info["face types"] = face_type_counts(face_types(qm, mesh.curvature_sign))
     return CheckReport(rows=rows, info=info)

@@ -42,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
         print(oreport.table())
         ok = ok and oreport.ok
     if not ok:
-        print(f"scmc-fab: check failed: {report.summary()}", file=sys.stderr)
+        why = report.summary() if not report.ok else oreport.summary()
+        print(f"scmc-fab: check failed: {why}", file=sys.stderr)
         return 1
     return 0

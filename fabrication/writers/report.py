@@ -80,7 +80,7 @@ def check_section(report: CheckReport) -> str:
 
 def offset_section(report: OffsetReport, units: str) -> str:
     side = "M − hG" if report.side < 0 else "M + hG"
-    rows = [(name, report.maxima[key], report.tol, _Status(report.maxima[key] <= report.tol))
+    rows = [(name, report.maxima[key], report.limit(key), _Status(report.maxima[key] <= report.limit(key)))
             for name, key in PROPERTIES]
     worst = [(f"node {v}", key, r) for v, key, r in report.worst(5)]
     return (f"<h2>Orthotropic offset check</h2><p>Beam height h = {report.height:g} {units} "

@@ -7,7 +7,8 @@ area at fixed volume makes the film meet the plane at a right angle there, so th
 planar curvature line (Joachimsthal) and the film can be reflected in the plane.  A point shared
 by two runs on different planes slides on their line of intersection; any other run end point
 stays on the wire.  Readers: :func:`read_boundary_json` (``scmc-boundary`` JSON, see
-``docs/boundary-format.md``) and :func:`read_boundary_dxf` (closed LWPOLYLINE / 3-D POLYLINE).
+``docs/boundary-format.md``) and :func:`scmc.film.dxf.read_boundary_dxf` (closed curves of a
+drawing, through ezdxf's path machinery).
 """
 
 from __future__ import annotations
@@ -20,12 +21,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import SCMCError
-from ..validation import parse_json, read_text, regular_file
+from ..validation import MAX_MAGNITUDE, magnitude_problem, parse_json, read_text
+from .polygon import gap_between, nearest_pair, polygon_area_2d, self_intersection
 
 UNITS = ("m", "mm")
-# $INSUNITS codes read from a DXF: kept as m / mm, anything else converted to metres
-_DXF_UNITS = {0: ("m", 1.0), 1: ("m", 0.0254), 2: ("m", 0.3048), 4: ("mm", 1.0), 5: ("m", 0.01),
-              6: ("m", 1.0)}
 
 
 class BoundaryError(SCMCError):
@@ -173,49 +172,13 @@ def read_boundary_json(path: str | os.PathLike) -> Boundary:
     return boundary_from_json_dict(data, source=str(path))
 
 
-def read_boundary_dxf(path: str | os.PathLike) -> Boundary:
-    """Closed LWPOLYLINEs (at their elevation) and 3-D POLYLINEs of a DXF's model space, as
-    drawn in Rhino or AutoCAD; units from ``$INSUNITS``.  Free edges are not expressed in DXF."""
-    import ezdxf
-
-    path = regular_file(path, "boundary DXF", BoundaryError)
-    try:
-        doc = ezdxf.readfile(path)
-    except (OSError, ezdxf.DXFError, UnicodeDecodeError, ValueError) as exc:
-        raise BoundaryError(f"cannot read {path} as DXF: {exc}") from None
-    code = doc.header.get("$INSUNITS", 0)
-    if code not in _DXF_UNITS:
-        raise BoundaryError(f"{path}: unsupported $INSUNITS {code} (use mm, cm, m, in or ft)")
-    units, scale = _DXF_UNITS[code]
-    curves = []
-    for entity in doc.modelspace():
-        kind = entity.dxftype()
-        handle = entity.dxf.get("handle", "?")
-        if kind == "LWPOLYLINE":
-            z = float(entity.dxf.get("elevation", 0.0))
-            pts = np.array([[p[0], p[1], z] for p in entity.get_points("xy")], dtype=float)
-            closed = bool(entity.closed)
-        elif kind == "POLYLINE":
-            pts = np.array([list(v.dxf.location) for v in entity.vertices], dtype=float)
-            closed = bool(entity.is_closed)
-        else:
-            continue
-        if len(pts) >= 2 and np.allclose(pts[0], pts[-1], rtol=0, atol=1e-12 * (1 + abs(pts).max())):
-            pts, closed = pts[:-1], True    # closed by repeating the first point
-        if not closed:
-            raise BoundaryError(f"{path}: {kind} {handle} is open: a film needs closed wires")
-        curves.append(pts * scale)
-    if not curves:
-        raise BoundaryError(f"{path}: no closed LWPOLYLINE or POLYLINE in model space")
-    boundary = Boundary(curves, units=units, source=str(path))
-    validate_boundary(boundary)
-    return boundary
-
-
-def read_boundary(path: str | os.PathLike) -> Boundary:
-    """A boundary from ``.json`` or ``.dxf`` (chosen by extension)."""
+def read_boundary(path: str | os.PathLike, edge_length: float | None = None) -> Boundary:
+    """A boundary from ``.json`` or ``.dxf`` (chosen by extension); a DXF's arcs are
+    flattened to ``edge_length`` (default: the film's, a 40th of the size)."""
     if str(path).lower().endswith(".dxf"):
-        return read_boundary_dxf(path)
+        from .dxf import read_boundary_dxf
+
+        return read_boundary_dxf(path, edge_length=edge_length)
     return read_boundary_json(path)
 
 
@@ -229,78 +192,66 @@ def best_fit_plane(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return c, frame
 
 
-def polygon_area_2d(q: np.ndarray) -> float:
-    """Signed (counter-clockwise positive) area of a closed 2-D polygon."""
-    x, y = q[:, 0], q[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
-
-
-def _segments_cross(a0, a1, b0, b1, tol: float) -> np.ndarray:
-    """Which 2-D segment pairs (broadcast) properly cross or touch, within ``tol``."""
-    def orient(p, q, r):
-        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
-    d1, d2 = orient(b0, b1, a0), orient(b0, b1, a1)
-    d3, d4 = orient(a0, a1, b0), orient(a0, a1, b1)
-    return (d1 * d2 <= tol) & (d3 * d4 <= tol)
-
-
-def self_intersection(q: np.ndarray, tol: float) -> tuple[int, int] | None:
-    """First pair of non-adjacent segments of a closed 2-D polygon that meet, or None."""
-    n = len(q)
-    a0, a1 = q, np.roll(q, -1, axis=0)
-    hit = _segments_cross(a0[:, None], a1[:, None], a0[None], a1[None], tol)
-    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-    gap = (j - i) % n
-    hit &= (gap > 1) & (gap < n - 1) & (i < j)
-    where = np.argwhere(hit)
-    return (int(where[0, 0]), int(where[0, 1])) if len(where) else None
-
-
-def curves_cross(p: np.ndarray, q: np.ndarray, tol: float) -> bool:
-    a0, a1 = p, np.roll(p, -1, axis=0)
-    b0, b1 = q, np.roll(q, -1, axis=0)
-    return bool(_segments_cross(a0[:, None], a1[:, None], b0[None], b1[None], tol).any())
-
-
 def validate_boundary(b: Boundary) -> None:
-    """Refuse repeated points, degenerate or self-intersecting curves and free runs off their
-    plane, each with a message naming the curve and point."""
+    """Refuse coordinates out of range, repeated points, degenerate or self-intersecting
+    curves and free runs off their plane, each with a message naming the curve and point.
+
+    Every test is a distance against ``1e-9`` of the boundary's size, measured about the
+    centroid: neither the drawing's scale nor where it sits (site coordinates) changes the
+    answer, and each is O(n log n) in the points (k-d tree, R-tree)."""
+    _check_range(b)
     size = b.size
     if not size > 0:
         raise _fail(b.source, "all boundary points coincide")
     tol = 1e-9 * size
+    origin = b.points.mean(axis=0)
     for k, pts in enumerate(b.curves):
-        d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
-        d[np.diag_indices(len(pts))] = np.inf
-        i, j = np.unravel_index(np.argmin(d), d.shape)
-        if d[i, j] <= tol:
-            i, j = sorted((int(i), int(j)))
+        i, j, d = nearest_pair(pts - origin)
+        if d <= tol:
             raise _fail(b.source, f"curve {k}: points {i} and {j} are repeated "
                                   f"(the closing point is implied, do not repeat it)")
         c, frame = best_fit_plane(pts)
         q = (pts - c) @ frame[:2].T
         if np.linalg.svd(pts - c, compute_uv=False)[1] <= 1e-9 * size:
             raise _fail(b.source, f"curve {k} encloses no area (its points are collinear)")
-        hit = self_intersection(q, 1e-12 * size ** 2)
+        hit = self_intersection(q, tol)
         if hit is not None:
             raise _fail(b.source, f"curve {k} intersects itself (segments {hit[0]} and {hit[1]})")
-        for r, run in enumerate(b.free[k]):
-            if run.start == run.end:
-                raise _fail(b.source, f"curve {k} free run {r}: 'from' and 'to' are the same point")
-            plane = b.planes[run.plane]
-            idx = [(run.start + t) % len(pts) for t in range((run.end - run.start) % len(pts) + 1)]
-            off = np.abs(plane.distance(pts[idx]))
-            if off.max() > 1e-9 * size:
-                bad = idx[int(np.argmax(off))]
-                raise _fail(b.source, f"curve {k} point {bad} of free run {r} is {off.max():.3g} "
-                                      f"off plane {run.plane}")
-        if all(p is not None for p in b.segment_planes(k)):
-            raise _fail(b.source, f"curve {k} is free all round: a film needs a fixed wire")
+        _check_runs(b, k, size)
     for k in range(len(b.curves)):
         for m in range(k + 1, len(b.curves)):
-            gap = np.linalg.norm(b.curves[k][:, None] - b.curves[m][None], axis=2).min()
-            if gap <= tol:
+            if gap_between(b.curves[k] - origin, b.curves[m] - origin) <= tol:
                 raise _fail(b.source, f"curves {k} and {m} touch")
+
+
+def _check_range(b: Boundary) -> None:
+    """Coordinates finite and within the magnitude band of every reader (1e-30 .. 1e30, as
+    for meshes): beyond it squared distances overflow or vanish."""
+    for k, pts in enumerate(b.curves):
+        bad = ~np.isfinite(pts).all(axis=1)
+        if bad.any():
+            raise _fail(b.source, f"curve {k} point {int(np.argmax(bad))} is not finite")
+        problem = magnitude_problem(pts)
+        if problem is not None:
+            a = np.abs(pts)
+            out = ((a > MAX_MAGNITUDE) | ((a > 0) & (a < 1 / MAX_MAGNITUDE))).any(axis=1)
+            raise _fail(b.source, f"curve {k} point {int(np.argmax(out))}: coordinate {problem}")
+
+
+def _check_runs(b: Boundary, k: int, size: float) -> None:
+    pts = b.curves[k]
+    for r, run in enumerate(b.free[k]):
+        if run.start == run.end:
+            raise _fail(b.source, f"curve {k} free run {r}: 'from' and 'to' are the same point")
+        plane = b.planes[run.plane]
+        idx = [(run.start + t) % len(pts) for t in range((run.end - run.start) % len(pts) + 1)]
+        off = np.abs(plane.distance(pts[idx]))
+        if off.max() > 1e-9 * size:
+            bad = idx[int(np.argmax(off))]
+            raise _fail(b.source, f"curve {k} point {bad} of free run {r} is {off.max():.3g} "
+                                  f"off plane {run.plane}")
+    if all(p is not None for p in b.segment_planes(k)):
+        raise _fail(b.source, f"curve {k} is free all round: a film needs a fixed wire")
 
 
 def cap_centre(b: Boundary, k: int) -> np.ndarray:
@@ -331,5 +282,5 @@ def describe(b: Boundary) -> str:
 
 
 __all__ = ["Boundary", "BoundaryError", "FreeRun", "Plane", "read_boundary", "read_boundary_json",
-           "read_boundary_dxf", "boundary_from_json_dict", "validate_boundary", "cap_centre",
+           "boundary_from_json_dict", "validate_boundary", "cap_centre",
            "best_fit_plane", "polygon_area_2d", "polyline_length"]

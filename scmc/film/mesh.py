@@ -16,7 +16,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .boundary import Boundary, BoundaryError, best_fit_plane, cap_centre, curves_cross, polygon_area_2d
+from .boundary import Boundary, BoundaryError, best_fit_plane, cap_centre
+from .polygon import curves_cross, polygon_area_2d, self_intersection
 
 FREE, FIXED, PLANE, LINE = 0, 1, 2, 3
 
@@ -130,13 +131,12 @@ def _planar_layout(b: Boundary):
     with disjoint holes inside it."""
     c, frame = best_fit_plane(b.points)
     q = [(pts - c) @ frame[:2].T for pts in b.curves]
-    size = b.size
+    tol = 1e-9 * b.size      # a length, as in validate_boundary
     for k in range(len(q)):
-        from .boundary import self_intersection
-        if self_intersection(q[k], 1e-12 * size ** 2) is not None:
+        if self_intersection(q[k], tol) is not None:
             return None
         for m in range(k + 1, len(q)):
-            if curves_cross(q[k], q[m], 1e-12 * size ** 2):
+            if curves_cross(q[k], q[m], tol):
                 return None
     areas = np.array([polygon_area_2d(qk) for qk in q])
     outer = int(np.argmax(np.abs(areas)))
