@@ -118,6 +118,24 @@ def output_path(path: str | os.PathLike) -> Path:
     return real
 
 
+def refuse_inputs(outputs: Sequence[str | os.PathLike], inputs: Sequence[str | os.PathLike],
+                  what: str = "the input") -> None:
+    """Refuse any output file that is one of ``inputs`` (after links: the same file however
+    it is named), before the work: writing it would destroy what was read."""
+    def identity(p):
+        try:
+            st = os.stat(p)
+            return ("inode", st.st_dev, st.st_ino)
+        except OSError:
+            return ("path", os.path.realpath(p))
+
+    sources = {identity(p): p for p in inputs}
+    for out in outputs:
+        source = sources.get(identity(out))
+        if source is not None:
+            raise SCMCError(f"cannot write {out}: it is {what} {source}; choose another output name")
+
+
 def _inside(path: Path, folder: Path) -> bool:
     return path == folder or folder in path.parents
 

@@ -13,8 +13,19 @@ from pathlib import Path
 _SIZE = re.compile(r"^\s*(\d+(?:\.\d*)?)\s*[xX×]\s*(\d+(?:\.\d*)?)\s*$")
 
 
+# What a negative number looks like on the command line: argparse's own pattern knows only
+# "-1" and "-.5", so "--volume -1e3" or "--volume -inf" would be read as an unknown option.
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$",
+                              re.IGNORECASE)
+
+
 class Parser(argparse.ArgumentParser):
-    """argparse with one-line errors and exit code 2 (usage errors are user errors)."""
+    """argparse with one-line errors and exit code 2 (usage errors are user errors), and
+    every float spelling of a negative number taken as a value."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")

@@ -4,6 +4,7 @@ or a triangulated one (``mesh``)."""
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from .args import Parser, number, positive_float, positive_int
 
@@ -156,7 +157,10 @@ def run_unduloid(args: argparse.Namespace) -> int:
 def run_mesh(args: argparse.Namespace) -> int:
     """Net and S-CMC mesh of a triangulated CMC."""
     from scmc.net.pipeline import generate_mesh_file
+    from scmc.staging import refuse_inputs
 
+    outputs = [args.output] + ([] if args.no_preview else [str(Path(args.output).with_suffix(".png"))])
+    refuse_inputs(outputs, [args.surface], "the surface")   # before the work it would undo
     generate_mesh_file(args.surface, args.output, cells=args.cells, edge_length=args.edge_length,
                        step=args.step, t=args.t, max_h_spread=args.max_h_spread, units=args.units,
                        preview=not args.no_preview, progress=not args.quiet,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .args import number, positive_float
+from .args import number, positive_float, positive_int
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -29,6 +29,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                       help="apex height above a planar boundary's plane (the volume is solved for)")
     p.add_argument("--edge-length", type=positive_float, default=None, metavar="L",
                    help="target edge length (default: the boundary's bounding-box diagonal / 40)")
+    p.add_argument("--max-triangles", type=positive_int, default=None, metavar="N",
+                   dest="max_triangles",
+                   help="refuse, before meshing, an edge length whose film would have more than "
+                        "about N triangles (estimated from the area; default 200,000)")
     p.add_argument("-o", "--output", required=True, metavar="FILM.ply",
                    help="output mesh (.ply or .obj); FILM.json and FILM.png are written beside it")
     p.add_argument("--no-preview", action="store_true", help="do not write the PNG picture")
@@ -38,11 +42,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from scmc.film import inflate_file
+    from scmc.film.budget import DEFAULT_MAX_TRIANGLES
 
     result = inflate_file(args.boundary, args.output, volume=args.volume,
                           mean_curvature=args.mean_curvature, height=args.height,
                           edge_length=args.edge_length, preview=not args.no_preview,
-                          progress=not args.quiet)
+                          progress=not args.quiet, max_triangles=args.max_triangles or DEFAULT_MAX_TRIANGLES)
     if not args.quiet:
         print(f"film: H = {result.mean_curvature:.10g}, V = {result.volume:.10g}, "
               f"A = {result.area:.10g}, {len(result.faces)} triangles, min angle "

@@ -70,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
 
     from fabrication.nesting import (NestingOptions, Sheet, layout_problems, nest_panels, read_parts,
                                      shelf_nest, write_nesting)
+    from fabrication.nesting.inputs import input_paths
 
     progress = Progress(4, enabled=not args.quiet)
     sheet = Sheet(args.sheet[0], args.sheet[1], args.trim)
@@ -79,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
     sheet.check()
     options.check(sheet)
     out = Path(args.out) if args.out else default_out(args.source)
-    output_folder(out, args.force, (args.source,))   # refused before the work, not after
+    inputs = input_paths(args.source)     # the source and the panel folder it reads
+    output_folder(out, args.force, inputs)   # refused before the work, not after
     with progress.stage("reading panel outlines"):
         parts = read_parts(args.source, joint=args.joint)
     nest = nest_panels if args.method == "sparrow" else shelf_nest
@@ -91,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         raise CheckFailed(f"layout check failed: {problems[0]} ({len(problems)} problem(s))")
     with progress.stage(f"writing {out}"):
         write_nesting(result, out, preview=not args.no_preview, force=args.force,
-                      inputs=(args.source,))
+                      inputs=inputs)
     for note in result.diagnostics:
         print(f"note: {note}")
     print(result.summary())

@@ -38,10 +38,23 @@ def read_parts(source: str | os.PathLike, joint: float | None = None) -> list[Pa
     raise SCMCError(f"{path}: expected an export folder, a mesh .json or an outline .csv")
 
 
+def panel_folder(folder: str | os.PathLike) -> Path:
+    """The folder whose ``P*.dxf`` are read: ``folder/panels`` if there is one, else ``folder``."""
+    folder = Path(folder)
+    return folder / "panels" if (folder / "panels").is_dir() else folder
+
+
+def input_paths(source: str | os.PathLike) -> list[Path]:
+    """What reading ``source`` reads: the file, or the folder of panel files (an output folder
+    holding either would delete what it is made from)."""
+    path = Path(source)
+    return [path, panel_folder(path)] if path.is_dir() else [path]
+
+
 def read_panel_folder(folder: str | os.PathLike) -> list[Part]:
     """Every ``P*.dxf`` of ``folder/panels`` (or of ``folder`` itself), sorted by face number."""
     folder = Path(folder)
-    where = folder / "panels" if (folder / "panels").is_dir() else folder
+    where = panel_folder(folder)
     files = sorted(where.glob("P*.dxf"), key=_natural_key)
     if not files:
         raise SCMCError(f"{folder}: no panels/P*.dxf outlines found")

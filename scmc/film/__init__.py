@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 
 from .boundary import Boundary, BoundaryError, read_boundary
+from .budget import DEFAULT_MAX_TRIANGLES
 from .solve import FilmResult, NoSolution, solve_film
 
 __all__ = ["Boundary", "BoundaryError", "FilmResult", "NoSolution", "inflate_file", "read_boundary",
@@ -19,20 +20,25 @@ __all__ = ["Boundary", "BoundaryError", "FilmResult", "NoSolution", "inflate_fil
 def inflate_file(boundary_path: str | os.PathLike, output: str | os.PathLike, *,
                  volume: float | None = None, mean_curvature: float | None = None,
                  height: float | None = None, edge_length: float | None = None,
-                 preview: bool = True, progress: bool = True) -> FilmResult:
+                 preview: bool = True, progress: bool = True,
+                 max_triangles: int = DEFAULT_MAX_TRIANGLES) -> FilmResult:
     """Read ``boundary_path`` (JSON or DXF), solve, write ``output`` (.ply/.obj) with the
-    ``.json`` figures and ``.png`` picture beside it; nothing is written if anything fails."""
-    from ..staging import output_path
+    ``.json`` figures and ``.png`` picture beside it; nothing is written if anything fails,
+    and no output may be the boundary file itself (``window.json`` as the figures of
+    ``window.ply``)."""
+    from ..staging import output_path, refuse_inputs
     from ..progress import Progress
     from .io import film_outputs, mesh_kind, write_film
 
     mesh_kind(output)
-    for p in film_outputs(output)[: 3 if preview else 2]:
+    outputs = film_outputs(output)[: 3 if preview else 2]
+    for p in outputs:
         output_path(p)            # refuse unwritable targets before the solve
-    boundary = read_boundary(boundary_path)      # instant; its errors come alone on stderr
+    refuse_inputs(outputs, [boundary_path], "the boundary")
+    boundary = read_boundary(boundary_path, edge_length)   # instant; its errors come alone
     stages = Progress(4, enabled=progress)
     result = solve_film(boundary, volume=volume, mean_curvature=mean_curvature, height=height,
-                        edge_length=edge_length, progress=stages)
+                        edge_length=edge_length, progress=stages, max_triangles=max_triangles)
     with stages.stage(f"writing {output}"):
         write_film(result, output, boundary.curves, preview=preview)
     return result

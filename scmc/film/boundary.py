@@ -73,6 +73,12 @@ class Boundary:
         p = self.points
         return float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
 
+    def translated(self, offset: np.ndarray) -> "Boundary":
+        """The same boundary moved by ``offset`` (curves and planes)."""
+        return Boundary([c + offset for c in self.curves],
+                        [Plane(p.point + offset, p.normal) for p in self.planes],
+                        self.free, self.units, self.source)
+
     @property
     def has_free_edges(self) -> bool:
         return any(self.free)
@@ -185,7 +191,7 @@ def read_boundary(path: str | os.PathLike, edge_length: float | None = None) -> 
 def best_fit_plane(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Centroid and an orthonormal frame ``(u, v, n)`` (rows) of the least-squares plane."""
     c = points.mean(axis=0)
-    _, _, vt = np.linalg.svd(points - c)
+    _, _, vt = np.linalg.svd(points - c, full_matrices=False)   # U would be n x n
     frame = vt.copy()
     if np.linalg.det(frame) < 0:
         frame[1] *= -1

@@ -41,6 +41,7 @@ import scipy.sparse.linalg as spla
 from ..errors import ConvergenceError, SCMCError
 from . import energy
 from .boundary import Boundary, best_fit_plane
+from .budget import DEFAULT_MAX_TRIANGLES, check_edge_length
 from .mesh import FIXED, FREE, LINE, PLANE, FilmMesh, delaunay_flips, initial_mesh, min_angle_deg, \
     tangential_smoothing, vertex_normals
 
@@ -82,6 +83,13 @@ class FilmResult:
     continuation: list[dict] = field(default_factory=list)
     gradient_angle_deg: float | None = None
     edge_length: float = 0.0
+
+    def translated(self, offset: np.ndarray) -> "FilmResult":
+        """The film moved by ``offset`` (its figures do not change)."""
+        self.x = self.x + offset
+        self.mesh.x = self.mesh.x + offset
+        self.mesh.centres = self.mesh.centres + offset
+        return self
 
     @property
     def pressure(self) -> float:
@@ -346,9 +354,25 @@ def _apex(x, p0, n, rate=None):
 def solve_film(boundary: Boundary, *, volume: float | None = None,
                mean_curvature: float | None = None, height: float | None = None,
                edge_length: float | None = None, tol: float = 1e-10, max_newton: int = 12,
-               max_steps: int = 200, progress=None) -> FilmResult:
+               max_steps: int = 200, progress=None,
+               max_triangles: int = DEFAULT_MAX_TRIANGLES) -> FilmResult:
     """Inflate the film spanned by ``boundary`` to a prescribed volume, mean curvature or apex
-    height (exactly one), and converge Newton to the relative residual ``tol``."""
+    height (exactly one), and converge Newton to the relative residual ``tol``.
+
+    The edge length is checked against the boundary first (:mod:`scmc.film.budget`: at
+    most ``max_triangles``); the film is solved about the boundary's centroid and moved back,
+    so a boundary in site coordinates converges as it does at the origin."""
+    h = edge_length if edge_length is not None else boundary.size / 40
+    check_edge_length(boundary, h, max_triangles)
+    origin = boundary.points.mean(axis=0)
+    result = _solve_local(boundary.translated(-origin), volume=volume, mean_curvature=mean_curvature,
+                          height=height, h=h, tol=tol, max_newton=max_newton, max_steps=max_steps,
+                          progress=progress)
+    return result.translated(origin)
+
+
+def _solve_local(boundary: Boundary, *, volume, mean_curvature, height, h: float, tol: float,
+                 max_newton: int, max_steps: int, progress) -> FilmResult:
     given = [v is not None for v in (volume, mean_curvature, height)]
     if sum(given) != 1:
         raise SCMCError("give exactly one of volume, mean curvature, height")
@@ -358,7 +382,6 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
         raise SCMCError(f"the {mode.replace('_', ' ')} must be finite")
     if mode == "mean_curvature":
         _flux_bound(boundary, target)
-    h = edge_length if edge_length is not None else boundary.size / 40
     stage = progress.stage if progress is not None else (lambda label: nullcontext())
     timings = {}
     t0 = time.perf_counter()
