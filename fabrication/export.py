@@ -94,7 +94,10 @@ class ExportOptions:
         when ``glb`` is off."""
         from .formats import resolve_formats
 
-        return tuple(f for f in resolve_formats(self.formats) if f != "glb" or self.glb)
+        chosen = resolve_formats(self.formats)
+        if not self.glb and self.formats is not None and "glb" in chosen:
+            raise SCMCError("--formats asks for glb and --no-glb refuses it: give one of them")
+        return tuple(f for f in chosen if f != "glb" or self.glb)
 
 
 def check_size_scale(mesh: SCMCMesh, sizes_in: dict[str, float]) -> None:
@@ -107,6 +110,12 @@ def check_size_scale(mesh: SCMCMesh, sizes_in: dict[str, float]) -> None:
         e = int(np.argmin(lengths))
         raise SCMCError(f"edge {e} (nodes {mesh.edges[e, 0]}, {mesh.edges[e, 1]}) has zero length: "
                         "the mesh is degenerate")
+    # |G_v| = 1/cos R_v >= 1 on every S-CMC mesh; a zero G leaves the node axis undefined
+    g = np.linalg.norm(mesh.gauss, axis=1)
+    if not g.min() > 0:
+        v = int(np.argmin(g))
+        raise SCMCError(f"node {v} has a zero Gauss vector: its node axis and beam planes are "
+                        "undefined, no solid can be built")
     for name, value in sizes_in.items():
         length_for_mesh(value, f"--{name.replace('_', '-')}", mesh.vertices, mesh.edges, mesh.units)
 

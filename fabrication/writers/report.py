@@ -137,12 +137,22 @@ def families_section(families: Families, rows: list[dict], tol_mm: float, mm_per
 
 def nesting_section(folder: Path) -> str:
     """Summary of a nesting folder (``nesting.csv`` and ``nesting.png`` of ``scmc-fab nest``)."""
+    from scmc.errors import SCMCError
+
     with open(folder / "nesting.csv", newline="", encoding="utf-8") as fh:
-        placed = list(csv.DictReader(fh))
+        reader = csv.DictReader(fh)
+        missing = {"sheet", "area_mm2"} - set(reader.fieldnames or [])
+        placed = list(reader)
+    if missing:   # a folder 'scmc-fab nest' did not write
+        raise SCMCError(f"{folder / 'nesting.csv'}: no column {', '.join(sorted(missing))}: not a "
+                        f"nesting of 'scmc-fab nest' (give --nesting another folder)")
     per_sheet = Counter(p["sheet"] for p in placed)
     area = Counter()
-    for p in placed:
-        area[p["sheet"]] += float(p["area_mm2"]) * 1e-6
+    for line, p in enumerate(placed, start=2):
+        try:
+            area[p["sheet"]] += float(p["area_mm2"]) * 1e-6
+        except (TypeError, ValueError):
+            raise SCMCError(f"{folder / 'nesting.csv'}:{line}: area_mm2 is not a number") from None
     rows = [(s, per_sheet[s], area[s]) for s in sorted(per_sheet)]
     out = [f"<h2>Nesting</h2><p>{len(placed)} panels on {len(per_sheet)} sheets "
            f"({html.escape(folder.name)}).</p>",
