@@ -231,17 +231,21 @@ def validate_boundary(b: Boundary) -> None:
 
 
 def _check_range(b: Boundary) -> None:
-    """Coordinates finite and within the magnitude band of every reader (1e-30 .. 1e30, as
-    for meshes): beyond it squared distances overflow or vanish."""
+    """Coordinates finite and at most 1e30 in size, and a boundary at least 1e-30 across (the
+    band of every reader, as for meshes): beyond it squared distances overflow or vanish.
+    Coordinates near zero are ordinary (a curve through the origin)."""
     for k, pts in enumerate(b.curves):
         bad = ~np.isfinite(pts).all(axis=1)
         if bad.any():
             raise _fail(b.source, f"curve {k} point {int(np.argmax(bad))} is not finite")
-        problem = magnitude_problem(pts)
-        if problem is not None:
-            a = np.abs(pts)
-            out = ((a > MAX_MAGNITUDE) | ((a > 0) & (a < 1 / MAX_MAGNITUDE))).any(axis=1)
-            raise _fail(b.source, f"curve {k} point {int(np.argmax(out))}: coordinate {problem}")
+        big = (np.abs(pts) > MAX_MAGNITUDE).any(axis=1)
+        if big.any():
+            i = int(np.argmax(big))
+            raise _fail(b.source, f"curve {k} point {i}: coordinate "
+                                  f"{magnitude_problem(pts[i])}")
+    size = b.size
+    if 0 < size < 1 / MAX_MAGNITUDE:
+        raise _fail(b.source, f"the boundary is {size:.3g} across, below {1 / MAX_MAGNITUDE:g}")
 
 
 def _check_runs(b: Boundary, k: int, size: float) -> None:
