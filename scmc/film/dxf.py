@@ -67,12 +67,6 @@ def read_boundary_dxf(path: str | os.PathLike, edge_length: float | None = None)
                             f"SPLINE) in model space")
     control = [np.array([tuple(v) for v in p.control_vertices()], dtype=float) for _, p in paths]
     everything = np.concatenate(control)
-    for (label, _), c in zip(paths, control):
-        if not np.isfinite(c).all():
-            raise BoundaryError(f"{path}: {label} has a coordinate that is not finite")
-        problem = magnitude_problem(c)
-        if problem is not None:        # before any squared length overflows
-            raise BoundaryError(f"{path}: {label}: coordinate {problem}")
     centre = everything.mean(axis=0)
     size = float(np.linalg.norm(np.ptp(everything, axis=0)))
     h = size / 40 if edge_length is None else edge_length / scale
@@ -109,8 +103,14 @@ def _closed_paths(doc, path) -> list[tuple[str, object]]:
             raise BoundaryError(f"{path}: {label} cannot be used ({exc})") from None
         if len(p) == 0:
             continue
-        ends = np.array([tuple(p.start), tuple(p.end)], dtype=float)
-        extent = np.ptp(np.array([tuple(v) for v in p.control_vertices()], dtype=float), axis=0)
+        control = np.array([tuple(v) for v in p.control_vertices()], dtype=float)
+        if not np.isfinite(control).all():
+            raise BoundaryError(f"{path}: {label} has a coordinate that is not finite")
+        problem = magnitude_problem(control[np.abs(control) > 1])   # before any squared length
+        if problem is not None:
+            raise BoundaryError(f"{path}: {label}: coordinate {problem}")
+        ends = control[[0, -1]]
+        extent = np.ptp(control, axis=0)
         if np.linalg.norm(ends[1] - ends[0]) > 1e-9 * float(np.linalg.norm(extent)):
             raise BoundaryError(f"{path}: {label} is open: a film needs closed wires")
         out.append((label, p))
