@@ -11,6 +11,16 @@ from ..model import NestingOptions, Part, Sheet
 
 # Extra separation (mm) asked of the solver so that rounding never brings parts under spacing.
 SEPARATION_PAD = 0.05
+# ... and its share of the spacing, for wide ones: sparrow's separation falls short of what it
+# is asked by a share of it (measured from 2,500 to 3,100 mm: parts up to 2.1 mm closer than
+# asked, 6.9e-4 of it, and up to 0.7 mm into the trimmed border). Below 25 mm the fixed pad
+# is the larger, so ordinary spacings give the layouts they always gave.
+SEPARATION_SHARE = 2e-3
+
+
+def separation(spacing: float) -> float:
+    """The separation asked of sparrow for a ``spacing`` (mm) the layout must keep."""
+    return spacing + max(SEPARATION_PAD, SEPARATION_SHARE * spacing)
 # Solver evaluations per part and solve when the job is small enough (≈ 3 s for 35 parts).
 EVALS_PER_PART = 40_000
 # The work a job is planned for: what one core does in NOMINAL_SECONDS at the reference
@@ -53,7 +63,7 @@ class Budget:
 
         cap = max(self.deadline - time.perf_counter(), 0.05)
         config = spyrrow.StripPackingConfig(
-            min_items_separation=options.spacing + SEPARATION_PAD,
+            min_items_separation=separation(options.spacing),
             total_computation_time=None, exploration_time=1, compression_time=1,
             max_evaluations=int(boost * self.evals_per_part * n_items),
             num_workers=1,  # one worker: the same seed and budget give the same layout
