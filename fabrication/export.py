@@ -42,6 +42,7 @@ from .gridshell import Gridshell, PrismItem, build_gridshell, prism_items
 from .offsets import OffsetReport, check_offsets
 from .panels import DEFAULT_JOINT_M
 from .processes import Forked, fork_call
+from .site import local_mesh
 
 DEFAULTS_M = {"beam_height": 0.12, "beam_width": 0.06, "joint": DEFAULT_JOINT_M, "glass_thickness": 0.012,
               "glass_gap": 0.005}
@@ -120,12 +121,13 @@ def check_size_scale(mesh: SCMCMesh, sizes_in: dict[str, float]) -> None:
         length_for_mesh(value, f"--{name.replace('_', '-')}", mesh.vertices, mesh.edges, mesh.units)
 
 
-def verify_mesh(mesh: SCMCMesh, tol: float, force: bool = False) -> None:
+def verify_mesh(mesh: SCMCMesh, tol: float, force: bool = False):
     """The verification of ``scmc-fab check``: a mesh it rejects is not exported (unless
-    ``force``)."""
+    ``force``); returns its report."""
     report = check_mesh(mesh, tol=tol)
     if not report.ok and not force:
         raise CheckFailed(f"check failed: {report.summary()}; use --force to export anyway")
+    return report
 
 
 @dataclass
@@ -173,20 +175,24 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
     formats = options.chosen_formats()
     nesting = nesting_folder(out_dir, options.nesting, mesh.n_faces) if "report" in formats else None
     with stages.stage("check_s", "invariants and offset check on every node"):
-        verify_mesh(mesh, options.tol, options.force)
+        invariants = verify_mesh(mesh, options.tol, options.force)
         report = check_offsets(mesh, sizes_in["beam_height"], tol=options.tol, side=-1)
         if not report.ok and not options.force:
             raise CheckFailed(report.summary() + "; use --force to export anyway")
+    # checked where it sits (with its coordinates' resolution), built about its site origin
+    mesh, origin = local_mesh(mesh)
     with stages.stage("geometry_s", "beam, node and panel geometry"):
         shell = build_gridshell(mesh, sizes_in, force=options.force)
     with staged_folder(out_dir, "export", options.force, inputs) as tmp:
-        families = _write_all(mesh, shell, sizes_in, report, tmp, options, formats, nesting, stages)
+        families = _write_all(mesh, shell, sizes_in, (report, invariants), tmp, options, formats,
+                              nesting, stages, origin)
     n = mesh.n_edges + mesh.n_vertices + mesh.n_faces
     counts = {"beams": mesh.n_edges, "nodes": mesh.n_vertices, "panels": mesh.n_faces,
               "solids": n, "dxf": mesh.n_faces if "dxf" in formats else 0, "types": families.n_types}
     return ExportResult(out_dir=out_dir, counts=counts, timings=stages.timings, sizes=shell.sizes,
                         glass_setback=shell.glass_setback, offsets=report,
-                        extra={"formats": formats, "families": families.summary()})
+                        extra={"formats": formats, "families": families.summary(),
+                               "site_origin": origin.tolist()})
 
 
 def nesting_folder(out_dir: Path, given: str | None, n_faces: int) -> Path | None:
@@ -205,9 +211,9 @@ def nesting_folder(out_dir: Path, given: str | None, n_faces: int) -> Path | Non
         return None
 
 
-def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], report: OffsetReport,
+def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], reports: tuple,
                tmp: Path, options: ExportOptions, formats: tuple[str, ...], nesting: Path | None,
-               stages: _Stages) -> Families:
+               stages: _Stages, origin: np.ndarray | None = None) -> Families:
     """Write every output into the fresh folder ``tmp``; returns the part types.
 
     Forked processes share the work: ``CHECKERS`` of them rebuild every solid as a B-rep and
@@ -215,7 +221,9 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
     finds the part types, which the DXF labels, the schedule and the trade formats carry, and
     forks one process each for the DXF sheets with the previews, the 3dm, the IFC and the
     report, while it writes the STEP text and the tables itself (none of them needs the
-    others' results until the end)."""
+    others' results until the end). ``reports`` are the offset check and the invariants,
+    verified where the mesh sits (``mesh`` is about its site ``origin``)."""
+    report, invariants = reports
     items = prism_items(mesh, shell)
     forked: list[Forked] = []
     checkers: list[Forked] = []
@@ -244,7 +252,7 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
         if "ifc" in formats:
             writers["IFC"] = fork_call(_write_ifc, mesh, shell, rows, families, tmp, items)
         if "report" in formats:
-            writers["report"] = fork_call(_write_report, mesh, shell, rows, families, report, tmp,
+            writers["report"] = fork_call(_write_report, mesh, shell, rows, families, reports, tmp,
                                           options.type_tol_mm, nesting)
         forked += writers.values()
         if "step" in formats:
@@ -253,7 +261,7 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
             with stages.stage("step_s", "no STEP (not among the formats)"):
                 pass
         with stages.stage("files_s", "schedule, part types and offset report"):
-            _write_tables(mesh, families, rows, report, tmp)
+            _write_tables(mesh, families, rows, report, tmp, origin)
         with stages.stage("validity_s", f"validity of {len(items)} solids (BRepCheck_Analyzer)"):
             bad = sorted(name for c in checkers for name in c.result("checking the solids"))
             _refuse_invalid(bad)
@@ -281,7 +289,7 @@ def _write_step(items: list[PrismItem], path: Path, units: str, writer: str, sta
 
 
 def _write_tables(mesh: SCMCMesh, families: Families, rows: list[dict], report: OffsetReport,
-                  folder: Path) -> None:
+                  folder: Path, origin: np.ndarray | None = None) -> None:
     from .writers.offset_report import write_offset_report
     from .writers.schedule_csv import write_schedule_csv
     from .writers.types_csv import write_types_csv
@@ -289,7 +297,7 @@ def _write_tables(mesh: SCMCMesh, families: Families, rows: list[dict], report: 
     write_schedule_csv(rows, folder / "schedule.csv")
     write_types_csv(families, rows, METRES_PER_UNIT[mesh.units] / METRES_PER_UNIT["mm"],
                     folder / "types.csv")
-    write_offset_report(report, folder / "offset-check.json")
+    write_offset_report(report, folder / "offset-check.json", origin)
 
 
 def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, formats: tuple[str, ...],
@@ -325,10 +333,8 @@ def _write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Fam
 
 
 def _write_report(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families,
-                  report: OffsetReport, folder: Path, tol_mm: float, nesting: Path | None) -> None:
+                  reports: tuple, folder: Path, tol_mm: float, nesting: Path | None) -> None:
     """``render.png``, ``node.png`` and ``report.html``, which embeds them."""
-    from scmc.checks import check_mesh
-
     from .writers.render import render_gridshell, render_node
     from .writers.report import write_report
 
@@ -339,7 +345,7 @@ def _write_report(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: 
                 ((folder / "node.png").read_bytes(),
                  f"node N{v} from inside: the torsion-free connector, its fins in the beam planes, "
                  "the beams and the glass above")]
-    write_report(folder / "report.html", mesh, rows, report, check_mesh(mesh), families,
+    write_report(folder / "report.html", mesh, rows, reports[0], reports[1], families,
                  tol_mm=tol_mm, pictures=pictures, nesting=nesting)
 
 

@@ -85,4 +85,8 @@ def run(args: argparse.Namespace) -> int:
         total = sum(result.timings.values())
         print(f"wrote {result.out_dir}: {c['beams']} beams, {c['nodes']} nodes, {c['panels']} panels "
               f"({c['solids']} solids, {c['types']} distinct parts) in {total:.1f} s")
+        origin = result.extra.get("site_origin")
+        if origin and any(origin):
+            print(f"coordinates are relative to the site origin ({', '.join(f'{v:.10g}' for v in origin)}) "
+                  f"{mesh.units}, recorded in offset-check.json")
     return 0
