@@ -85,6 +85,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         restore_handlers(previous)   # main() called in-process leaves the caller's handlers
 
 
+def unreadable_homes() -> None:
+    """ezdxf looks for its configuration and its font cache under ``$XDG_CONFIG_HOME`` and
+    ``$XDG_CACHE_HOME`` (default ``~/.config``, ``~/.cache``) when it is imported, and for
+    fonts under ``~/.fonts`` and ``~/.local/share``; a HOME the user may not search (a command
+    run as another user) makes that a PermissionError traceback, or lines on stdout. Such a
+    location (HOME itself, or either folder) is replaced by the null device, where nothing is
+    found and nothing written: the libraries run on their defaults."""
+    import os
+
+    def searchable(folder: str) -> bool:
+        try:
+            os.stat(os.path.join(folder, "ezdxf"))
+        except PermissionError:
+            return False
+        except (OSError, ValueError):   # absent (the ordinary case) or not a path at all
+            pass
+        return True
+
+    if not searchable(os.path.expanduser("~")):
+        os.environ["HOME"] = os.devnull
+    for var, default in (("XDG_CONFIG_HOME", ".config"), ("XDG_CACHE_HOME", ".cache")):
+        base = os.environ.get(var) or os.path.join(os.path.expanduser("~"), default)
+        if not searchable(base):
+            os.environ[var] = os.devnull
+
+
 def end_progress_line() -> None:
     """The error line starts a line of its own, even after a stage line a signal left open."""
     progress = sys.modules.get("scmc.progress")   # no stage line without it: nothing to import
@@ -94,7 +120,9 @@ def end_progress_line() -> None:
 
 def quiet_libraries() -> None:
     """Libraries' own log lines (ezdxf complains on stderr when it cannot create its font
-    cache under HOME) never reach the terminal: the command's own line is the only one."""
+    cache under HOME) never reach the terminal: the command's own line is the only one; and
+    a HOME the command may not read does not stop them (:func:`unreadable_homes`)."""
+    unreadable_homes()
     for name in ("ezdxf", "matplotlib", "trimesh"):
         logger = logging.getLogger(name)
         logger.addHandler(logging.NullHandler())
