@@ -1,7 +1,8 @@
 """Hostile-user campaign against the command line: counts of broken contracts per category.
 
     python tools/reliability_campaign.py [--baseline DIR] [--meshes 200] [--exports 12]
-                                         [--only meshes|options|fifos|numbers|encodings|interrupts]
+                                         [--only meshes|options|fifos|numbers|encodings|interrupts|
+                                                 boundaries|drawings|site|rules]
                                          [--examples] [--keep DIR]
 
 Runs every category — mutated meshes (``check``, some through ``export`` and ``nest``), bad
@@ -35,8 +36,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 from reliability_support import group_members  # noqa: E402  (the one /proc process probe)
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from campaign_films import FILM_CATEGORIES, run_film_categories  # noqa: E402
+
 HANG_S = 60.0
-CATEGORIES = ("meshes", "options", "fifos", "numbers", "encodings", "interrupts")
+CATEGORIES = ("meshes", "options", "fifos", "numbers", "encodings", "interrupts", *FILM_CATEGORIES)
 COUNTS = ("runs", "tracebacks", "hangs", "multi-line", "wrong exit", "leftovers", "deleted")
 
 
@@ -347,6 +351,7 @@ class Campaign:
         for name, step in steps.items():
             if only is None or name in only:
                 step()
+        run_film_categories(self, base, only)
         return self.tallies
 
 
