@@ -184,7 +184,8 @@ def _check(mesh: SCMCMesh, qm: QuadMesh, tol: float) -> CheckReport:
     shortest = float(lens.min()) if lens.size else L
     # the residual a coordinate error of delta can cause, per row: lengths against L, unit
     # directions against the shortest edge (four corners, each off by up to sqrt(3) delta)
-    floor_L, floor_dir = 4.0 * delta / L, 4.0 * delta / shortest
+    floor_L = 4.0 * delta / L if L > 0 else 0.0          # degenerate meshes fail anyway (NaN)
+    floor_dir = 4.0 * delta / shortest if shortest > 0 else 0.0
     rows: list[CheckRow] = []
 
     def add(name: str, values: np.ndarray, where: str, floor: float = 0.0) -> None:
@@ -222,7 +223,7 @@ def _check(mesh: SCMCMesh, qm: QuadMesh, tol: float) -> CheckReport:
     # to the mean edge: near t = 1 the dual edges shrink to round-off and their own direction
     # means nothing, while this stays a length measured against the mesh's scale.
     add("dual M - sG edgewise parallel", np.linalg.norm(np.cross(dMd, uM), axis=1) / L, "edge",
-        floor_L + floor_dir * float(lens_d.max(initial=0.0)) / L)
+        floor_L + (floor_dir * float(lens_d.max(initial=0.0)) / L if L > 0 else 0.0))
     add("dual spheres touch (s^2(t^2-1)/4rho)", np.abs(lens_d - np.abs(rho_d[a] + rho_d[b])) / L,
         "edge", floor_L)
     N = face_normals(X, mesh.faces)

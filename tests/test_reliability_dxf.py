@@ -120,7 +120,7 @@ def test_a_truncated_dxf_is_one_line(tmp_path):
     msp.add_lwpolyline([(0, 0), (1, 0), (1, 1)], close=True)
     doc.saveas(tmp_path / "full.dxf")
     text = (tmp_path / "full.dxf").read_bytes()
-    for cut in (len(text) // 3, len(text) // 2, len(text) - 20):
+    for cut in (97, 1000, len(text) // 3, len(text) // 2, len(text) - 20):   # 97: inside the header
         (tmp_path / "cut.dxf").write_bytes(text[:cut])
         run = run_cli("inflate", str(tmp_path / "cut.dxf"), "--volume", "1", "-o", str(tmp_path / "f.ply"))
         assert_one_line_error(run, 2, "cut.dxf")
