@@ -134,3 +134,16 @@ def test_wide_spacings_keep_the_layout_check(tmp_path):
         result = nest_panels(parts, sheet, NestingOptions(spacing=spacing, evaluations=40, time_limit=600),
                              workers=1)
         assert layout_problems(result) == [], spacing
+
+
+def test_a_strip_without_interior_nodes_gets_its_report(tmp_path):
+    """A patch one cell wide has no interior node for the close-up: a boundary node is shown
+    (it was 'argmax of an empty sequence')."""
+    mesh = tmp_path / "strip.json"
+    assert_contract(run_cli("generate", "unduloid", "--neck", "0.3", "--cells", "1", "6", "--step", "0.1",
+                            "--scale", "10", "-o", str(mesh), "-q", "--no-preview"), 0)
+    run = run_cli("export", str(mesh), "--out", str(tmp_path / "out"), "--formats", "report", "-q",
+                  timeout=300)
+    assert_contract(run, 0)
+    html = (tmp_path / "out" / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 2 and (tmp_path / "out" / "node.png").stat().st_size > 0

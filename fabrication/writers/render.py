@@ -179,13 +179,16 @@ def fitting_distance(points: np.ndarray, direction: np.ndarray, up: np.ndarray,
 
 
 def closeup_node(mesh: SCMCMesh) -> int:
-    """An interior node of the highest valence nearest the middle of the gridshell."""
+    """An interior node of the highest valence nearest the middle of the gridshell (any node
+    when there is none inside: a strip one cell wide)."""
     from ..geometry import incident
 
     vert, _, _ = incident(mesh)
     valence = np.bincount(vert, minlength=mesh.n_vertices)
     faces_at = np.bincount(mesh.faces.ravel(), minlength=mesh.n_vertices)
     interior = np.flatnonzero(faces_at == valence)   # as many faces as edges: not on a boundary
+    if not interior.size:
+        interior = np.arange(mesh.n_vertices)
     common = interior[valence[interior] == np.bincount(valence[interior]).argmax()]
     centre = mesh.vertices.mean(axis=0)
     return int(common[np.argmin(np.linalg.norm(mesh.vertices[common] - centre, axis=1))])
