@@ -14,6 +14,10 @@ once with the working tree, then compares them file by file:
 Usage (from the repository root)::
 
     python tools/compare_outputs.py [--ref 43ff2fe] [--keep DIR]
+    python tools/compare_outputs.py --folders A B [--shift DX DY DZ]
+
+The second form compares two export folders of one model placed in two places, the same files
+apart from coordinates (``tools/compare_folders.py``).
 
 Exits 0 when everything is identical, 1 otherwise. The cases are small (a few minutes on two
 cores); the sparrow nesting runs with a fixed number of evaluations and a time limit far above
@@ -156,6 +160,12 @@ def compare(ref: Path, new: Path) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "--folders":
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from compare_folders import main as compare_folders_main
+
+        return compare_folders_main(argv[1:])
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--ref", default="43ff2fe", help="reference git revision (default 43ff2fe)")
     parser.add_argument("--python", default=sys.executable, help="interpreter with the dependencies")
