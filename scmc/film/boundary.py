@@ -178,12 +178,17 @@ def read_boundary_json(path: str | os.PathLike) -> Boundary:
     return boundary_from_json_dict(data, source=str(path))
 
 
+def read_boundary_dxf(path: str | os.PathLike, edge_length: float | None = None) -> Boundary:
+    """The closed curves of a DXF drawing (:func:`scmc.film.dxf.read_boundary_dxf`)."""
+    from .dxf import read_boundary_dxf as read
+
+    return read(path, edge_length=edge_length)
+
+
 def read_boundary(path: str | os.PathLike, edge_length: float | None = None) -> Boundary:
     """A boundary from ``.json`` or ``.dxf`` (chosen by extension); a DXF's arcs are
     flattened to ``edge_length`` (default: the film's, a 40th of the size)."""
     if str(path).lower().endswith(".dxf"):
-        from .dxf import read_boundary_dxf
-
         return read_boundary_dxf(path, edge_length=edge_length)
     return read_boundary_json(path)
 
@@ -292,5 +297,5 @@ def describe(b: Boundary) -> str:
 
 
 __all__ = ["Boundary", "BoundaryError", "FreeRun", "Plane", "read_boundary", "read_boundary_json",
-           "boundary_from_json_dict", "validate_boundary", "cap_centre",
+           "read_boundary_dxf", "boundary_from_json_dict", "validate_boundary", "cap_centre",
            "best_fit_plane", "polygon_area_2d", "polyline_length"]
