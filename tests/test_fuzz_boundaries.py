@@ -20,7 +20,8 @@ from hypothesis import strategies as st
 
 from fuzz_support import examples, nasty_scalar, nasty_value
 from scmc.errors import SCMCError
-from scmc.film.boundary import Boundary, BoundaryError, boundary_from_json_dict, read_boundary
+from scmc.film import read_boundary
+from scmc.film.boundary import Boundary, BoundaryError, boundary_from_json_dict
 from test_fuzz_readers import assert_reader_contract, fresh_file
 
 # --- scmc-boundary documents ---------------------------------------------------------------

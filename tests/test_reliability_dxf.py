@@ -14,7 +14,7 @@ import pytest
 
 from reliability_support import assert_one_line_error, run_cli
 from scmc.film.boundary import BoundaryError
-from scmc.film.boundary import read_boundary as read_boundary_dxf
+from scmc.film import read_boundary as read_boundary_dxf
 
 
 def new_doc():

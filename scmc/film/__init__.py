@@ -9,12 +9,22 @@ from __future__ import annotations
 
 import os
 
-from .boundary import Boundary, BoundaryError, read_boundary
+from .boundary import Boundary, BoundaryError, read_boundary_json
 from .budget import DEFAULT_MAX_TRIANGLES
+from .dxf import read_boundary_dxf
 from .solve import FilmResult, NoSolution, solve_film
 
 __all__ = ["Boundary", "BoundaryError", "FilmResult", "NoSolution", "inflate_file", "read_boundary",
+           "read_boundary_dxf", "read_boundary_json",
            "solve_film"]
+
+
+def read_boundary(path: str | os.PathLike, edge_length: float | None = None) -> Boundary:
+    """A boundary from ``.json`` or ``.dxf`` (chosen by extension); a DXF's arcs are
+    flattened to ``edge_length`` (default: the film's, a 40th of the drawing's size)."""
+    if str(path).lower().endswith(".dxf"):
+        return read_boundary_dxf(path, edge_length=edge_length)
+    return read_boundary_json(path)
 
 
 def inflate_file(boundary_path: str | os.PathLike, output: str | os.PathLike, *,

@@ -178,21 +178,6 @@ def read_boundary_json(path: str | os.PathLike) -> Boundary:
     return boundary_from_json_dict(data, source=str(path))
 
 
-def read_boundary_dxf(path: str | os.PathLike, edge_length: float | None = None) -> Boundary:
-    """The closed curves of a DXF drawing (:func:`scmc.film.dxf.read_boundary_dxf`)."""
-    from .dxf import read_boundary_dxf as read
-
-    return read(path, edge_length=edge_length)
-
-
-def read_boundary(path: str | os.PathLike, edge_length: float | None = None) -> Boundary:
-    """A boundary from ``.json`` or ``.dxf`` (chosen by extension); a DXF's arcs are
-    flattened to ``edge_length`` (default: the film's, a 40th of the size)."""
-    if str(path).lower().endswith(".dxf"):
-        return read_boundary_dxf(path, edge_length=edge_length)
-    return read_boundary_json(path)
-
-
 def best_fit_plane(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Centroid and an orthonormal frame ``(u, v, n)`` (rows) of the least-squares plane."""
     c = points.mean(axis=0)
@@ -296,6 +281,6 @@ def describe(b: Boundary) -> str:
     return f"{len(b.curves)} curve(s), {n} points, {sum(map(len, b.free))} free run(s)"
 
 
-__all__ = ["Boundary", "BoundaryError", "FreeRun", "Plane", "read_boundary", "read_boundary_json",
-           "read_boundary_dxf", "boundary_from_json_dict", "validate_boundary", "cap_centre",
+__all__ = ["Boundary", "BoundaryError", "FreeRun", "Plane", "read_boundary_json",
+           "boundary_from_json_dict", "validate_boundary", "cap_centre",
            "best_fit_plane", "polygon_area_2d", "polyline_length"]
