@@ -156,3 +156,17 @@ def test_arcs_too_fine_for_the_budget_are_refused_before_flattening(tmp_path):
     doc.saveas(tmp_path / "c.dxf")
     with pytest.raises(BoundaryError, match="--edge-length"):
         read_boundary_dxf(tmp_path / "c.dxf", edge_length=1e-9)
+
+
+def test_a_small_fillet_is_one_chord_not_slivers(tmp_path):
+    """A 2 m square with one corner rounded to r = 0.2 mm (a quarter turn, bulge tan(pi/8)):
+    at the film's edge length of 7 cm the arc is one chord, and the film is made."""
+    r, k = 2e-4, math.tan(math.pi / 8)
+    doc, msp = new_doc()
+    msp.add_lwpolyline([(0, 0, 0), (2, 0, 0), (2, 2 - r, k), (2 - r, 2, 0), (0, 2, 0)], format="xyb", close=True)
+    doc.saveas(tmp_path / "f.dxf")
+    (pts,) = read_boundary_dxf(tmp_path / "f.dxf").curves
+    assert len(pts) == 5
+    run = run_cli("inflate", str(tmp_path / "f.dxf"), "--volume", "1", "-o", str(tmp_path / "f.ply"), "-q",
+                  "--no-preview")
+    assert run.returncode == 0, run.stderr

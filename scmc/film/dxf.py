@@ -118,33 +118,55 @@ def _closed_paths(doc, path) -> list[tuple[str, object]]:
 
 
 def flatten(p, h: float, centre: np.ndarray) -> np.ndarray:
-    """Points of a closed path relative to ``centre`` (closing point not repeated): straight
-    pieces kept, every Bézier piece (at most 5.6 deg of an arc, a spline span) cut into
-    ``ceil(length / h)`` pieces of equal parameter."""
+    """Points of a closed path relative to ``centre`` (closing point not repeated).
+
+    Straight pieces are kept as drawn. Each run of consecutive Bézier pieces (an arc of several
+    5.6 deg spans, a spline) is cut at ``n = ceil(S / h)`` points equally spaced along its
+    length ``S``, each evaluated on its Bézier: chords of at most ``h``, and a run shorter
+    than ``h`` (a small fillet) is one chord, not a cluster of slivers."""
     from ezdxf.math import Bezier3P, Bezier4P, Vec3
     from ezdxf.path import Command
 
     c = Vec3(*centre)
     here = Vec3(p.start) - c
-    out = [np.array([tuple(here)])]
+    out: list[np.ndarray] = [np.array([tuple(here)])]
+    run: list = []                      # the Bézier pieces of the current run
     for cmd in p.commands():
         end = Vec3(cmd.end) - c
         if cmd.type == Command.CURVE4_TO:
-            curve = Bezier4P([here, Vec3(cmd.ctrl1) - c, Vec3(cmd.ctrl2) - c, end])
+            run.append(Bezier4P([here, Vec3(cmd.ctrl1) - c, Vec3(cmd.ctrl2) - c, end]))
         elif cmd.type == Command.CURVE3_TO:
-            curve = Bezier3P([here, Vec3(cmd.ctrl) - c, end])
+            run.append(Bezier3P([here, Vec3(cmd.ctrl) - c, end]))
         else:
+            if run:
+                out.append(_cut_run(run, h))
+                run = []
             out.append(np.array([tuple(end)]))
-            here = end
-            continue
-        fine = np.array([tuple(v) for v in curve.approximate(_LENGTH_SAMPLES)], dtype=float)
-        length = float(np.linalg.norm(np.diff(fine, axis=0), axis=1).sum())
-        pieces = max(1, math.ceil(length / h - 1e-9))
-        out.append(np.array([tuple(v) for v in curve.approximate(pieces)], dtype=float)[1:])
         here = end
+    if run:
+        out.append(_cut_run(run, h))
     pts = np.concatenate(out)
     # a closed flag on a polyline that also repeats its first point gives a piece of length 0
     step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     keep = np.concatenate([[True], step > 1e-12 * max(float(np.abs(pts).max()), 1e-300)])
     pts = pts[keep]
     return pts[:-1]      # the path ends where it starts
+
+
+def _cut_run(run: list, h: float) -> np.ndarray:
+    """Points at equal arc length (about ``h`` apart, the run's end included, its start not)
+    along consecutive Bézier pieces, each on its curve (arc length from 16 chords a piece)."""
+    t = np.linspace(0.0, 1.0, _LENGTH_SAMPLES + 1)
+    arcs = []
+    for curve in run:
+        fine = np.array([tuple(v) for v in curve.approximate(_LENGTH_SAMPLES)], dtype=float)
+        arcs.append(np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(fine, axis=0), axis=1))]))
+    starts = np.concatenate([[0.0], np.cumsum([a[-1] for a in arcs])])
+    total = float(starts[-1])
+    n = max(1, math.ceil(total / h - 1e-9))
+    points = []
+    for target in total * np.arange(1, n + 1) / n:
+        k = min(int(np.searchsorted(starts, target, side="right")) - 1, len(run) - 1)
+        local = np.interp(target - starts[k], arcs[k], t)
+        points.append(tuple(run[k].point(float(local))))
+    return np.array(points, dtype=float)
