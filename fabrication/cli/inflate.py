@@ -18,7 +18,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "(binary PLY, or OBJ by extension) with per-vertex normals, FILM.json with "
                     "every figure and FILM.png (mean curvature and |k1 - k2|).")
     p.add_argument("boundary", metavar="BOUNDARY",
-                   help="scmc-boundary JSON file, or a DXF of closed LWPOLYLINE / 3-D POLYLINE")
+                   help="scmc-boundary JSON file, or a DXF whose closed curves (LWPOLYLINE and "
+                        "POLYLINE with their arcs, CIRCLE, ELLIPSE, SPLINE, also in blocks) are "
+                        "the wires")
     mode = p.add_mutually_exclusive_group(required=True)
     mode.add_argument("--volume", type=number, metavar="V",
                       help="enclosed volume between the film and the surface its boundary spans "
@@ -28,7 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     mode.add_argument("--height", type=positive_float, metavar="Z",
                       help="apex height above a planar boundary's plane (the volume is solved for)")
     p.add_argument("--edge-length", type=positive_float, default=None, metavar="L",
-                   help="target edge length (default: the boundary's bounding-box diagonal / 40)")
+                   help="target edge length (default: the boundary's bounding-box diagonal / 40, "
+                        "at most a quarter of it); a DXF's arcs are flattened to it")
     p.add_argument("--max-triangles", type=positive_int, default=None, metavar="N",
                    dest="max_triangles",
                    help="refuse, before meshing, an edge length whose film would have more than "
