@@ -202,3 +202,10 @@ def test_a_film_in_site_coordinates_is_the_film_at_the_origin(offset):
     assert far.mean_curvature == pytest.approx(near.mean_curvature, rel=1e-8)
     resolution = 4 * np.finfo(float).eps * np.abs(offset).max()
     assert np.abs(far.x - offset - near.x).max() <= 1e-8 + 10 * resolution
+
+
+def test_the_help_states_the_library_limit():
+    from scmc.film.budget import DEFAULT_MAX_TRIANGLES
+
+    run = run_cli("inflate", "--help")
+    assert f"default {DEFAULT_MAX_TRIANGLES:,})" in " ".join(run.stdout.split())
