@@ -125,11 +125,11 @@ def refuse_inputs(outputs: Sequence[str | os.PathLike], inputs: Sequence[str | o
     def identity(p):
         try:
             st = os.stat(p)
-            return ("inode", st.st_dev, st.st_ino)
         except OSError:
-            return ("path", os.path.realpath(p))
+            return None          # absent: its reader says so
+        return st.st_dev, st.st_ino
 
-    sources = {identity(p): p for p in inputs}
+    sources = {identity(p): p for p in inputs if identity(p) is not None}
     for out in outputs:
         source = sources.get(identity(out))
         if source is not None:
