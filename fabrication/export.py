@@ -250,7 +250,7 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
         if "3dm" in formats:
             writers["3dm"] = fork_call(_write_3dm, mesh, shell, rows, families, tmp, items)
         if "ifc" in formats:
-            writers["IFC"] = fork_call(_write_ifc, mesh, shell, rows, families, tmp, items)
+            writers["IFC"] = fork_call(_write_ifc, mesh, shell, rows, families, tmp, items, origin)
         if "report" in formats:
             writers["report"] = fork_call(_write_report, mesh, shell, rows, families, reports, tmp,
                                           options.type_tol_mm, nesting)
@@ -326,10 +326,10 @@ def _write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Fam
 
 
 def _write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: Path,
-               items: list[PrismItem]) -> None:
+               items: list[PrismItem], origin: np.ndarray | None = None) -> None:
     from .writers.ifc import write_ifc
 
-    write_ifc(mesh, shell, rows, folder / "gridshell.ifc", families, items)
+    write_ifc(mesh, shell, rows, folder / "gridshell.ifc", families, items, origin)
 
 
 def _write_report(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families,

@@ -91,3 +91,10 @@ def test_site_dome_exports_the_same_files(domes):
     assert compare_folders(folder / "near", folder / "far", shift=(0, 0, 120.0)) == []
     # and the comparison sees coordinates: without the shift the solids differ
     assert any("gridshell.step" in p for p in compare_folders(folder / "near", folder / "far"))
+    try:
+        import ifcopenshell
+    except ImportError:
+        return      # the IFC's map conversion is read back where ifcopenshell is installed
+    (conversion,) = ifcopenshell.open(str(folder / "far" / "gridshell.ifc")).by_type("IfcMapConversion")
+    assert (conversion.Eastings, conversion.Northings, conversion.OrthogonalHeight) == (450e3, 5400e3, 0.0)
+    assert not ifcopenshell.open(str(folder / "near" / "gridshell.ifc")).by_type("IfcMapConversion")

@@ -11,7 +11,8 @@ local coordinates (``fabrication.site``) differ by ``(DX, DY, DZ)``:
   components within it — the rounding of a model in site coordinates (1e-9 m at 5,400 km)
   changes the last digits of everything and nothing else; in the HTML report the worst
   element of each residual (a rounding-noise ranking) and the note on the coordinates'
-  resolution are set aside, and embedded pictures are compared as the PNG files;
+  resolution are set aside, and embedded pictures are compared as the PNG files; B's IFC map
+  conversion (its site origin) is set aside;
 - JSON: the same structure and numbers as above; keys only B has (``site_origin``, the
   tolerances widened by the coordinates' resolution) and the ranking ``worst`` set aside;
 - glTF (``.glb``): the JSON chunk as JSON, the binary chunk as float32 numbers, likewise;
@@ -36,6 +37,8 @@ NUMBER = re.compile(rb"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
 PICTURE = re.compile(rb"data:image/png;base64,[A-Za-z0-9+/=]+")
 WORST = re.compile(rb"<td>(face|edge|vertex|node) \d+</td>(<td>[a-z]+</td>)?")
 RESOLUTION_NOTE = re.compile(rb", coordinates resolved to = [^<]*")
+# the site origin of an IFC file: its map conversion, the last two entities
+MAP_CONVERSION = re.compile(rb"#\d+=IFCPROJECTEDCRS\([^;]*\);\n#\d+=IFCMAPCONVERSION\([^;]*\);\n")
 B_ONLY_KEYS = {"site_origin", "tolerance_with_coordinate_resolution"}
 SKIPPED_KEYS = {"worst"}
 
@@ -168,6 +171,8 @@ def compare_folders(a: Path, b: Path, shift=(0.0, 0.0, 0.0), atol: float = 1e-5,
         elif suffix == ".3dm":
             why = _rhino(pa, pb, tol)
         elif suffix in (".step", ".ifc", ".dxf", ".csv", ".html", ".txt"):
+            if suffix == ".ifc":
+                db = MAP_CONVERSION.sub(b"", db)
             why = _text(da, db, tol, html=suffix == ".html")
         else:
             why = "bytes differ"

@@ -102,7 +102,7 @@ def _context(w: _Writer, name: str) -> dict[str, int]:
     assignment = w.add(f"IFCUNITASSIGNMENT({_refs(units)})")
     origin = w.add("IFCCARTESIANPOINT((0.,0.,0.))")
     axes = w.add(f"IFCAXIS2PLACEMENT3D(#{origin},$,$)")
-    model = w.add(f"IFCGEOMETRICREPRESENTATIONCONTEXT($,'Model',3,1.E-09,#{axes},$)")
+    model = ctx["model"] = w.add(f"IFCGEOMETRICREPRESENTATIONCONTEXT($,'Model',3,1.E-09,#{axes},$)")
     ctx["body"] = w.add(f"IFCGEOMETRICREPRESENTATIONSUBCONTEXT('Body','Model',*,*,*,*,#{model},$,"
                         ".MODEL_VIEW.,$)")
     parent = w.add(f"IFCPROJECT({guid('project')},$,{_s(name)},'S-CMC steel-glass gridshell',$,$,$,"
@@ -175,10 +175,14 @@ def _element(w: _Writer, ctx: dict[str, int], name: str, kind: str, row: dict, b
 
 
 def write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os.PathLike,
-              families: Families | None = None, prisms: list | None = None) -> int:
+              families: Families | None = None, prisms: list | None = None,
+              site_origin=None) -> int:
     """Write ``gridshell.ifc``; ``rows`` are the schedule rows (beams, nodes, panels, as
     :func:`schedule.schedule_rows` gives them), ``prisms`` those of :func:`gridshell.prism_items`
-    when already at hand. Returns the number of building elements."""
+    when already at hand. A ``site_origin`` other than 0 (the mesh's coordinates are then
+    relative to it, :mod:`fabrication.site`) is the model's map conversion (IFC4
+    ``IfcMapConversion``: eastings, northings, height of the local origin), written last so
+    that every other entity keeps its number. Returns the number of building elements."""
     w = _Writer()
     ctx = _context(w, "gridshell")
     scale = METRES_PER_UNIT[mesh.units]
@@ -205,5 +209,9 @@ def write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os
         otype = _s(object_type) if object_type else "$"
         typ = w.add(f"{entity}TYPE({guid('type ' + label)},$,{_s(label)},$,$,$,$,$,{otype},.{predefined}.)")
         w.add(f"IFCRELDEFINESBYTYPE({guid('defines ' + label)},$,$,$,{_refs(related)},#{typ})")
+    if site_origin is not None and any(site_origin):
+        e, n, z = (float(c) * scale for c in site_origin)
+        crs = w.add("IFCPROJECTEDCRS('site coordinates of the scmc-mesh',$,$,$,$,$,$)")
+        w.add(f"IFCMAPCONVERSION(#{ctx['model']},#{crs},{_r(e)},{_r(n)},{_r(z)},$,$,$)")
     w.save(path, HEADER)
     return len(elements)
