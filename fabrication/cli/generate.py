@@ -60,7 +60,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _add_mesh(kinds: argparse._SubParsersAction) -> None:
-    from scmc.net import DEFAULT_MAX_H_SPREAD
+    from scmc.net import DEFAULT_MAX_H_SPREAD, MAX_NET_CELLS
 
     mesh = kinds.add_parser(
         "mesh", help="any triangulated CMC (PLY, OBJ, STL, OFF): its curvature-line net",
@@ -95,6 +95,8 @@ def _add_mesh(kinds: argparse._SubParsersAction) -> None:
                            "boundary's n-fold rotational symmetry (a window film): the umbilic "
                            "at the centre gets its exact order, and the net covers the "
                            "synclastic core (cells beyond it are cut away and reported)")
+    mesh.add_argument("--max-cells", type=positive_int, default=MAX_NET_CELLS, metavar="N",
+                      help=f"refuse, before tracing it, a net of more than N cells (default {MAX_NET_CELLS})")
     mesh.add_argument("--synclastic-core", action="store_true",
                       help="a film that is anticlastic somewhere: keep only its synclastic cells "
                            "(no folds) instead of the whole film")
@@ -171,5 +173,6 @@ def run_mesh(args: argparse.Namespace) -> int:
     generate_mesh_file(args.surface, args.output, cells=args.cells, edge_length=args.edge_length,
                        step=args.step, t=args.t, max_h_spread=args.max_h_spread, units=args.units,
                        preview=not args.no_preview, progress=not args.quiet,
-                       hopf_fit=args.hopf_fit, core_only=args.synclastic_core)
+                       hopf_fit=args.hopf_fit, core_only=args.synclastic_core,
+                       max_cells=args.max_cells)
     return 0

@@ -9,3 +9,4 @@ w = ∫√Q dz), :mod:`.quadnet` (the integer grid of step ε on the input) and 
 
 DEFAULT_MAX_H_SPREAD = 0.08    # relative spread of the disc-averaged H on 90 % of the area:
                                # films from `inflate` ≤ 1e-3, coarse S-CMC domes ≤ 0.06
+MAX_NET_CELLS = 250_000        # default limit of `generate mesh --max-cells`, checked before tracing

@@ -197,6 +197,7 @@ class CMCReport:
 DISC_RADIUS = 0.25          # ρ ≥ this / κ̄ (κ̄² = H² + |q|², a radius of curvature's fraction)
 DISC_EDGES = 4.0            # ρ ≥ this × the mean edge: the disc's sums converge like h/ρ
 SPREAD_QUANTILE = 0.9       # the spread on 90 % of the area: an isolated defect is not a shape
+FLAT_LEVEL = 1e-6          # κ̄ · span below this: the surface is flat
 MINIMAL_LEVEL = 0.05        # |H| < this × κ̄: a minimal surface (H = 0), not a CMC with H ≠ 0
 DISC_PAIRS = 20_000_000     # (centre, vertex) pairs summed at most: beyond, the centres are sampled
 DISC_CHUNK = 2_000_000      # pairs held at once
@@ -260,7 +261,9 @@ def cmc_report(surf: TriSurface, curv: Curvature) -> CMCReport:
     centres, weight = centres[ok], weight[ok]
     Hr = np.einsum("ij,ij->i", a[ok], b[ok]) / (2.0 * bb[ok])
     Hd = float(np.median(Hr))
-    minimal = abs(Hd) < MINIMAL_LEVEL * kappa
+    # a flat piece (κ̄ below FLAT_LEVEL / span) has H = 0 as well: a minimal surface, not a CMC
+    span = float(np.ptp(X, axis=0).max())
+    minimal = not abs(Hd) >= MINIMAL_LEVEL * kappa or kappa * span < FLAT_LEVEL
     dev = np.abs(Hr - Hd) / max(abs(Hd), 1e-300)
     order = np.argsort(dev)
     cum = np.cumsum(weight[order])

@@ -23,7 +23,7 @@ from ..pipeline import checked_output, solve_net, write_mesh_outputs
 from ..progress import Progress
 from ..solution import Solution
 from ..surfaces.net import CurvatureNet
-from . import DEFAULT_MAX_H_SPREAD
+from . import DEFAULT_MAX_H_SPREAD, MAX_NET_CELLS
 from .curvature import MINIMAL_LEVEL, SPREAD_QUANTILE, CMCReport, Curvature, cmc_report, curvature
 from .cones import ConeChart, cone_chart
 from .distance import distance_to_surface
@@ -35,7 +35,6 @@ from .trace import cone_grid
 from .umbilics import Umbilic, find_umbilics
 
 UMBILIC_LEVEL = 0.02           # |κ1 − κ2|/2 below this fraction of H almost everywhere: a sphere
-MAX_NET_CELLS = 250_000
 
 
 @dataclass
@@ -111,11 +110,24 @@ def choose_step(surf: TriSurface, area_w: float, cells: int | None = None,
     return float(np.sqrt(area_w / max(n, 1e-300)))
 
 
+def net_step(surf: TriSurface, area_w: float, cells: int | None, edge_length: float | None,
+             step: float | None, max_cells: int = MAX_NET_CELLS) -> float:
+    """:func:`choose_step`, refused before anything is traced when the net would have more than
+    ``max_cells`` cells (the chart's area over ε²)."""
+    eps = choose_step(surf, area_w, cells, edge_length, step)
+    n = area_w / eps ** 2
+    if not n <= max_cells:
+        raise SCMCError(f"the net would have about {n:.3g} cells (at most {max_cells}; "
+                        "--max-cells raises the limit)")
+    return eps
+
+
 def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float | None = None,
                   step: float | None = None, t: float | None = None,
                   max_h_spread: float = DEFAULT_MAX_H_SPREAD, units: str | None = None,
                   options: ODCPOptions = ODCPOptions(), hopf_fit: bool = False,
-                  progress: Progress | None = None, core_only: bool = False) -> MeshNetSolution:
+                  progress: Progress | None = None, core_only: bool = False,
+                  max_cells: int = MAX_NET_CELLS) -> MeshNetSolution:
     """The S-CMC mesh M+ of a triangulated CMC, placed on it, in its units.
 
     With ``hopf_fit`` the surface must have an n-fold rotational symmetry (n ≥ 3, read off its
@@ -157,20 +169,20 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
                         f"|κ1 − κ2|/2H < {UMBILIC_LEVEL:g} on 90 % of it): it has no curvature lines")
     K = curv.H_face ** 2 - np.abs(curv.hopf) ** 2
     if hopf_fit:
-        return _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options,
+        return _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options, max_cells,
                               progress, timings, stage, start)
     check_step_choice(cells, edge_length, step)
     if np.min(K) < -UMBILIC_LEVEL * H ** 2:
         from .whole_route import generate_whole_film
         return generate_whole_film(surf, curv, cmc,
-                                   lambda area: choose_step(surf, area, cells, edge_length, step),
+                                   lambda area: net_step(surf, area, cells, edge_length, step, max_cells),
                                    t, units, options, progress, timings, stage, start, _finish,
                                    core_only=core_only)
     umb = stage("umbilics_s", "umbilics", find_umbilics, surf, curv)
     if umb:
         chart = stage("chart_s", f"isothermic coordinates with {len(umb)} cone points",
                       cone_chart, surf, umb, H,
-                      lambda area: choose_step(surf, area, cells, edge_length, step))
+                      lambda area: net_step(surf, area, cells, edge_length, step, max_cells))
         eps = chart.step
         grid = stage("round_s", f"trace the grid of step {eps:.6g}", cone_grid, surf, chart)
         on, on_curv = chart.surf, chart.curv
@@ -179,7 +191,8 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
         if chart.flipped_faces:
             raise SCMCError(f"{src}: the isothermic chart folds over ({chart.flipped_faces} "
                             "triangles reversed); the curvature estimate is too noisy for this mesh")
-        eps = choose_step(surf, float(signed_areas(chart.w, surf.faces).sum()), cells, edge_length, step)
+        eps = net_step(surf, float(signed_areas(chart.w, surf.faces).sum()), cells, edge_length, step,
+                       max_cells)
         chart = stage("round_s", f"grid of step {eps:.6g}", round_sides, surf, chart, eps)
         if chart.flipped_faces:
             raise SCMCError(f"no grid cell of step {eps:.4g} fits between the curvature-line "
@@ -187,8 +200,9 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
                             "smaller step or more cells")
         grid = grid_net(surf, chart)
         on, on_curv = surf, curv
-    if grid.mesh.n_faces > MAX_NET_CELLS:
-        raise SCMCError(f"the net would have {grid.mesh.n_faces} cells (at most {MAX_NET_CELLS})")
+    if grid.mesh.n_faces > max_cells:
+        raise SCMCError(f"the net would have {grid.mesh.n_faces} cells (at most {max_cells}; "
+                        "--max-cells raises the limit)")
     return _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, options,
                    progress, timings, start, {})
 
@@ -249,7 +263,7 @@ def _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, optio
                            similarity=sim, timings=timings)
 
 
-def _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options, progress,
+def _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options, max_cells, progress,
                    timings, stage, start) -> MeshNetSolution:
     """The route of :func:`generate_mesh` with the fitted holomorphic Hopf differential."""
     from .hopf import (boundary_symmetry, fitted_boundary_angles, fitted_shape_operators,
@@ -268,7 +282,7 @@ def _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options,
         raise SCMCError(f"{surf.source}: the isothermic chart of the fitted Hopf differential "
                         f"folds over ({chart.info['flipped_faces']} triangles reversed)")
     core = chart.surf
-    eps = choose_step(core, res.info["chart_area_core"], cells, edge_length, step)
+    eps = net_step(core, res.info["chart_area_core"], cells, edge_length, step, max_cells)
     chart.step = eps
     grid = stage("round_s", f"trace the grid of step {eps:.6g}", cone_grid, core, chart)
     # the kept cells: a disc in z, on exact node parameters, so the net has Q's symmetry
@@ -326,14 +340,15 @@ def generate_mesh_file(surface: str | os.PathLike, output: str | os.PathLike,
                        step: float | None = None, t: float | None = None,
                        max_h_spread: float = DEFAULT_MAX_H_SPREAD, units: str | None = None,
                        preview: bool = True, progress: bool = True,
-                       hopf_fit: bool = False, core_only: bool = False) -> MeshNetSolution:
+                       hopf_fit: bool = False, core_only: bool = False,
+                       max_cells: int = MAX_NET_CELLS) -> MeshNetSolution:
     """:func:`generate_mesh` on a surface file, then the scmc-mesh file and its PNG."""
     out = checked_output(output)
     prog = Progress(11 if preview else 10, enabled=progress)
     with prog.stage(f"read {surface}"):
         surf = read_surface(surface, units)
     res = generate_mesh(surf, cells, edge_length, step, t, max_h_spread, units,
-                        hopf_fit=hopf_fit, progress=prog, core_only=core_only)
+                        hopf_fit=hopf_fit, progress=prog, core_only=core_only, max_cells=max_cells)
     writer = None
     if preview:
         from .preview import write_mesh_net_preview

@@ -31,7 +31,6 @@ from .wholefilm import WholeFilmChart, whole_film_chart
 CORE_K = 0.05            # kept cells: fitted K ≥ this × H² at their four corners (core only)
 MIRROR_NODES = 5         # a mirror side this long keeps Φ = π
 CONE_Q = 0.3             # |q| below this × H: next to a cone, start from the measured half-arcs
-MAX_NET_CELLS = 250_000
 
 
 def node_hopf(wc: WholeFilmChart, grid: GridNet, H: float) -> np.ndarray:
@@ -124,8 +123,6 @@ def generate_whole_film(surf, curv, cmc, step_fn, t, units, options, progress, t
                whole_film_chart, surf, curv, H, step_fn)
     eps = wc.step
     estimate = wc.info["chart_area"] / eps ** 2
-    if estimate > MAX_NET_CELLS:
-        raise SCMCError(f"the net would have about {estimate:.0f} cells (at most {MAX_NET_CELLS})")
     whole = stage("round_s", f"trace the whole film's grid of step {eps:.6g}", cone_grid,
                   wc.chart.surf, wc.chart)
     grid = whole
