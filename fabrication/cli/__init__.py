@@ -35,11 +35,11 @@ from scmc.errors import SCMCError  # noqa: E402
 from scmc.interrupts import (Interrupted, handle_termination, last_signal, release_start,  # noqa: E402
                              restore_handlers)
 
-from . import analyse, check, export, generate, inflate, nest  # noqa: E402
+from . import analyse, check, export, generate, inflate, nest, sweep  # noqa: E402
 from .args import Parser  # noqa: E402
 
 # Sub-commands in the order ``--help`` lists them.
-COMMANDS = (generate, check, export, nest, inflate, analyse)
+COMMANDS = (generate, check, export, nest, inflate, analyse, sweep)
 
 
 def build_parser() -> argparse.ArgumentParser:

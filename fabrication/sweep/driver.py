@@ -1,0 +1,231 @@
+"""The sweep on Dask: every variant a task chain, results streamed back, nothing lost.
+
+A film task per distinct set of inflate options (keyed by its content, so Dask runs it once
+however many variants need it), then one task per variant (:func:`.variant.run_variant`),
+which writes its folder itself as soon as it is finished. The input files are scattered to
+every worker once. The scheduler reruns the tasks of a worker that dies; a task that still
+fails (a worker killed over and over) is recorded in the table and rerun by ``--resume``.
+An interrupt cancels what is left and closes the cluster; the table is written in every case
+from the variant folders on disk, which are the record.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from scmc.errors import SCMCError
+from scmc.staging import OUTPUT_MARKER, clean_stale, output_folder
+
+from .spec import SweepSpec
+from .variant import RESULT, VARIANTS, VariantTask, digest, one_line, plan, run_film, run_variant
+
+CONNECT_TIMEOUT_S = 10.0   # an unreachable scheduler is reported after this long
+
+
+@dataclass
+class SweepOutcome:
+    """What a sweep did: every variant's row in SPEC order and how many ran this time."""
+
+    out: Path
+    tasks: list[VariantTask]
+    rows: list[dict[str, Any]]
+    reused: int                       # finished before (--resume) and not rerun
+    ran: int = 0
+    wall_s: float = 0.0
+    workers: int = 0
+    dashboard: str | None = None
+    lost: dict[str, str] = field(default_factory=dict)   # key -> error of a task that never wrote
+
+    @property
+    def failed(self) -> int:
+        return sum(r["status"] != "ok" for r in self.rows)
+
+
+def read_inputs(spec: SweepSpec) -> tuple[dict[str, bytes], dict[str, str]]:
+    """The input files' bytes by digest, and "stage.option" -> digest."""
+    files, names = {}, {}
+    for name, path in spec.inputs.items():
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise SCMCError(f"{spec.path}: {name}: cannot read {path}: {exc.strerror}") from None
+        names[name] = digest(data)
+        files[names[name]] = data
+    return files, names
+
+
+def prepare_out(out: Path) -> Path:
+    """The sweep folder, created with the tool's marker; refused if another program's."""
+    real = output_folder(out)
+    (real / VARIANTS).mkdir(parents=True, exist_ok=True)
+    marker = real / OUTPUT_MARKER
+    if not marker.is_file():
+        marker.write_text('{"written_by": "scmc-fab", "kind": "sweep"}\n', encoding="utf-8")
+    clean_stale(real / VARIANTS)   # staging folders of workers killed in an earlier run
+    return real
+
+
+def finished(out: Path, key: str) -> dict[str, Any] | None:
+    """The row of a finished variant, or None."""
+    import json
+
+    try:
+        return json.loads((out / VARIANTS / key / RESULT).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def run_sweep(spec: SweepSpec, out: str | os.PathLike, scheduler: str | None = None,
+              workers: int | None = None, resume: bool = False, serial: bool = False,
+              report: Callable[[str], None] | None = None) -> SweepOutcome:
+    """Run every variant of ``spec`` into ``out``: in this process (``serial``), on the Dask
+    scheduler at ``scheduler``, or on a local cluster of ``workers`` processes (default one
+    per core). With ``resume``, variants finished before are kept and not rerun. The table
+    and the plots are written even when an interrupt ends the sweep."""
+    out = prepare_out(Path(out))
+    files, names = read_inputs(spec)
+    tasks = plan(spec, names)
+    done = {t.key: row for t in tasks if resume and (row := finished(out, t.key)) is not None}
+    todo = [t for t in tasks if t.key not in done]
+    outcome = SweepOutcome(out, tasks, [], reused=len(done))
+    say = report or (lambda line: None)
+    clock = time.perf_counter()
+    try:
+        if serial:
+            outcome.workers = 1
+            _run_serial(todo, files, out, outcome, say)
+        elif todo:
+            with dask_client(scheduler, workers) as client:
+                outcome.workers = len(client.scheduler_info(n_workers=-1)["workers"])
+                outcome.dashboard = client.dashboard_link
+                say(f"sweep: {len(tasks)} variants, {len(done)} finished before, {len(todo)} to run "
+                    f"on {outcome.workers} workers; dashboard {outcome.dashboard}")
+                _run_dask(client, todo, files, out, outcome, say)
+    finally:
+        outcome.wall_s = time.perf_counter() - clock
+        clean_stale(out / VARIANTS)
+        outcome.rows = collect_rows(out, tasks, outcome.lost)
+        from .table import write_outputs
+
+        write_outputs(spec, outcome)
+    return outcome
+
+
+def collect_rows(out: Path, tasks: list[VariantTask], lost: dict[str, str]) -> list[dict[str, Any]]:
+    """Every variant's row from its folder; those without one are 'lost' (their task never
+    finished: the error says why) or 'pending' (not run yet)."""
+    rows = []
+    for task in tasks:
+        row = finished(out, task.key)
+        if row is None:
+            status = "lost" if task.key in lost else "pending"
+            row = {"variant": task.key, "params": task.params, "status": status, "stage": None,
+                   "error": lost.get(task.key), "metrics": {}, "times": {}}
+        rows.append(row)
+    return rows
+
+
+def _run_serial(todo: list[VariantTask], files: dict[str, bytes], out: Path,
+                outcome: SweepOutcome, say: Callable[[str], None]) -> None:
+    """The same tasks one after the other in this process (the reference for the cluster)."""
+    films: dict[str, dict[str, Any]] = {}
+    for task in todo:
+        film = None
+        if task.film_key is not None:
+            if task.film_key not in films:
+                films[task.film_key] = run_film(task.options["inflate"], files)
+            film = films[task.film_key]
+        row = run_variant(task, film, files, str(out))
+        outcome.ran += 1
+        _say_row(say, row, outcome.ran, len(todo))
+
+
+@contextmanager
+def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    """A client of the scheduler at ``scheduler``, or of a new local cluster of ``workers``
+    single-threaded processes on 127.0.0.1 (closed on leaving)."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    for name in ("distributed", "tornado", "bokeh"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)   # the sweep's own lines only
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SCMCError(f"cannot reach the scheduler {scheduler}: {one_line(exc)}") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers or os.cpu_count() or 1
+    # the export forks its writers and the nesting its solvers: workers must not be daemons
+    with dask.config.set({"distributed.worker.daemon": False}):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL)
+    try:
+        client = Client(cluster, set_as_default=False)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+def _run_dask(client: Any, todo: list[VariantTask], files: dict[str, bytes], out: Path,
+              outcome: SweepOutcome, say: Callable[[str], None]) -> None:
+    """Submit the film and variant tasks; take the rows as they finish."""
+    from distributed import as_completed
+
+    (files_f,) = client.scatter([files], broadcast=True)
+    films: dict[str, Any] = {}
+    futures = {}
+    for task in todo:
+        film = None
+        if task.film_key is not None:
+            if task.film_key not in films:
+                films[task.film_key] = client.submit(run_film, task.options["inflate"], files_f,
+                                                     key=f"film-{task.film_key}")
+            film = films[task.film_key]
+        fut = client.submit(run_variant, task, film, files_f, str(out), key=f"variant-{task.key}")
+        futures[fut.key] = (fut, task)
+    try:
+        for fut in as_completed([f for f, _ in futures.values()]):
+            task = futures[fut.key][1]
+            try:
+                row = fut.result()
+            except Exception as exc:   # the task never wrote its folder (e.g. KilledWorker)
+                outcome.lost[task.key] = one_line(exc)
+                row = {"variant": task.key, "params": task.params, "status": "lost",
+                       "error": outcome.lost[task.key], "times": {}}
+            outcome.ran += 1
+            _say_row(say, row, outcome.ran, len(todo))
+            fut.release()
+    finally:
+        client.cancel([f for f, _ in futures.values()])
+
+
+def _say_row(say: Callable[[str], None], row: dict[str, Any], k: int, n: int) -> None:
+    params = " ".join(f"{name}={value}" for name, value in row["params"].items())
+    status = row["status"] if row["status"] == "ok" else f"{row['status']} ({row.get('stage')}): {row['error']}"
+    total = row.get("times", {}).get("total")
+    took = f" {total:.2f} s" if total is not None else ""
+    say(f"[{k}/{n}] {row['variant'][:10]} {params}{took} {status}")
+
+
+def stderr_report(quiet: bool) -> Callable[[str], None]:
+    """Progress lines on stderr (none when quiet)."""
+    def say(line: str) -> None:
+        if not quiet:
+            print(line, file=sys.stderr, flush=True)
+    return say
