@@ -16,7 +16,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -90,32 +90,33 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, scheduler: str | None = N
     scheduler at ``scheduler``, or on a local cluster of ``workers`` processes (default one
     per core). With ``resume``, variants finished before are kept and not rerun. The table
     and the plots are written even when an interrupt ends the sweep."""
-    out = prepare_out(Path(out))
+    real = output_folder(Path(out))   # refused before anything starts
     files, names = read_inputs(spec)
     tasks = plan(spec, names)
-    done = {t.key: row for t in tasks if resume and (row := finished(out, t.key)) is not None}
+    done = {t.key: row for t in tasks if resume and (row := finished(real, t.key)) is not None}
     todo = [t for t in tasks if t.key not in done]
-    outcome = SweepOutcome(out, tasks, [], reused=len(done))
+    outcome = SweepOutcome(real, tasks, [], reused=len(done))
     say = report or (lambda line: None)
     clock = time.perf_counter()
-    try:
-        if serial:
-            outcome.workers = 1
-            _run_serial(todo, files, out, outcome, say)
-        elif todo:
-            with dask_client(scheduler, workers) as client:
+    with (nullcontext() if serial or not todo else dask_client(scheduler, workers)) as client:
+        prepare_out(real)
+        try:
+            if client is None:
+                outcome.workers = 1 if todo else 0
+                _run_serial(todo, files, real, outcome, say)
+            else:
                 outcome.workers = len(client.scheduler_info(n_workers=-1)["workers"])
                 outcome.dashboard = client.dashboard_link
-                say(f"sweep: {len(tasks)} variants, {len(done)} finished before, {len(todo)} to run "
-                    f"on {outcome.workers} workers; dashboard {outcome.dashboard}")
-                _run_dask(client, todo, files, out, outcome, say)
-    finally:
-        outcome.wall_s = time.perf_counter() - clock
-        clean_stale(out / VARIANTS)
-        outcome.rows = collect_rows(out, tasks, outcome.lost)
-        from .table import write_outputs
+                say(f"sweep: {len(tasks)} variants, {len(done)} finished before, {len(todo)} to "
+                    f"run on {outcome.workers} workers; dashboard {outcome.dashboard}")
+                _run_dask(client, todo, files, real, outcome, say)
+        finally:
+            outcome.wall_s = time.perf_counter() - clock
+            clean_stale(real / VARIANTS)
+            outcome.rows = collect_rows(real, tasks, outcome.lost)
+            from .table import write_outputs
 
-        write_outputs(spec, outcome)
+            write_outputs(spec, outcome)
     return outcome
 
 
@@ -200,7 +201,7 @@ def _run_dask(client: Any, todo: list[VariantTask], files: dict[str, bytes], out
         fut = client.submit(run_variant, task, film, files_f, str(out), key=f"variant-{task.key}")
         futures[fut.key] = (fut, task)
     try:
-        for fut in as_completed([f for f, _ in futures.values()]):
+        for fut in as_completed([f for f, _ in futures.values()], loop=client.loop):
             task = futures[fut.key][1]
             try:
                 row = fut.result()

@@ -16,11 +16,14 @@ from typing import Any
 
 import numpy as np
 
-from scmc.staging import atomic_write_text, staged_outputs
+from scmc.staging import atomic_write_text, staged_folder
 
 from .metrics import METRICS
 from .spec import SweepSpec
 
+# what a designer picks by (each drawn when kept and not constant); ``plots`` asks for others
+DEFAULT_PLOTS = ("panels", "panel_types", "largest_panel_m2", "steel_mass_kg", "sheets",
+                 "distance_over_span", "nodes", "check_worst")
 MAX_LINES = 8
 MAX_HTML_ROWS = 500
 
@@ -35,6 +38,12 @@ def pareto_mask(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 def _numeric(rows: list[dict[str, Any]], name: str) -> np.ndarray:
     return np.array([r[name] if isinstance(r[name], (int, float)) and not isinstance(r[name], bool)
                      else np.nan for r in rows], dtype=float)
+
+
+def varies(values: np.ndarray) -> bool:
+    """At least two distinct finite values: a constant metric has nothing to show."""
+    finite = values[np.isfinite(values)]
+    return len(finite) > 1 and finite.min() != finite.max()
 
 
 def _metric_figure(spec: SweepSpec, rows: list[dict[str, Any]], metric: str, path: Path) -> None:
@@ -65,7 +74,7 @@ def _metric_figure(spec: SweepSpec, rows: list[dict[str, Any]], metric: str, pat
         ax.set_ylabel(metric)
         ax.grid(alpha=0.3)
     fig.suptitle(f"{metric}: {METRICS[metric][1]}", fontsize=10)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.16 / len(axes), right=0.98, bottom=0.15, top=0.86, wspace=0.32)
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
 
@@ -95,27 +104,33 @@ def _pareto_figure(spec: SweepSpec, rows: list[dict[str, Any]], path: Path) -> l
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"{len(front)} non-dominated of {int(ok.sum())} finished variants", fontsize=10)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.12, top=0.92)
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
     return [int(k) for k in front]
 
 
 def write_plots(spec: SweepSpec, rows: list[dict[str, Any]], outcome) -> None:
-    """Every PNG into ``plots/`` and ``summary.html`` beside the tables."""
+    """Every PNG into ``plots/`` (replaced as a whole) and ``summary.html`` beside the tables."""
     out = outcome.out
-    (out / "plots").mkdir(exist_ok=True)
     pictures, front = [], []
-    plotted = [m for m in spec.metrics if np.any(np.isfinite(_numeric(rows, m)))] if spec.axes else []
-    for metric in plotted:
-        with staged_outputs(out / "plots" / f"{metric}.png") as (tmp,):
-            _metric_figure(spec, rows, metric, tmp)
-        pictures.append(f"plots/{metric}.png")
-    if spec.pareto is not None:
-        with staged_outputs(out / "plots" / "pareto.png") as (tmp,):
-            front = _pareto_figure(spec, rows, tmp)
-        pictures.insert(0, "plots/pareto.png")
+    with staged_folder(out / "plots", "sweep-plots", force=True) as tmp:
+        for metric in plotted_metrics(spec, rows):
+            _metric_figure(spec, rows, metric, tmp / f"{metric}.png")
+            pictures.append(f"plots/{metric}.png")
+        if spec.pareto is not None:
+            front = _pareto_figure(spec, rows, tmp / "pareto.png")
+            pictures.insert(0, "plots/pareto.png")
     atomic_write_text(out / "summary.html", summary_html(spec, rows, outcome, pictures, front))
+
+
+def plotted_metrics(spec: SweepSpec, rows: list[dict[str, Any]]) -> list[str]:
+    """The SPEC's ``plots``, or the design metrics of :data:`DEFAULT_PLOTS` kept that vary."""
+    if not spec.axes:
+        return []
+    if spec.plots is not None:
+        return list(spec.plots)
+    return [m for m in DEFAULT_PLOTS if m in spec.metrics and varies(_numeric(rows, m))]
 
 
 def summary_html(spec: SweepSpec, rows: list[dict[str, Any]], outcome, pictures: list[str],

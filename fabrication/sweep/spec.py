@@ -44,7 +44,7 @@ OPTIONS: dict[str, dict[str, Any]] = {
              "rotations": ("free", "90", "none"), "allow_mirror": "bool", "time_limit": "float",
              "seed": "int", "evaluations": "int", "method": ("sparrow", "shelf")},
 }
-_TOP = ("stages", "metrics", "keep", "pareto", "axes", *STAGES)
+_TOP = ("stages", "metrics", "keep", "plots", "pareto", "axes", *STAGES)
 
 
 @dataclass(frozen=True)
@@ -58,6 +58,7 @@ class SweepSpec:
     metrics: tuple[str, ...]
     keep: tuple[str, ...] = ()               # stages whose files stay in the variant folder
     pareto: tuple[str, str] | None = None    # two metrics; "max:" before a name maximises it
+    plots: tuple[str, ...] | None = None     # metrics drawn against the axes (None: those that vary)
     inputs: dict[str, Path] = field(default_factory=dict)   # "stage.option" -> file
 
     @property
@@ -118,8 +119,9 @@ def parse_spec(data: dict[str, Any], path: Path) -> SweepSpec:
     metrics = check_metrics(path, data.get("metrics"), stages)
     keep = tuple(_names(path, "keep", data.get("keep", []), stages, "stage"))
     pareto = _pareto(path, data.get("pareto"), metrics)
+    plots = None if "plots" not in data else tuple(_names(path, "plots", data["plots"], metrics, "kept metric"))
     inputs = {f"{s}.{o}": v for s, opts in base.items() for o, v in opts.items() if isinstance(v, Path)}
-    return SweepSpec(path, stages, base, axes, metrics, keep, pareto, inputs)
+    return SweepSpec(path, stages, base, axes, metrics, keep, pareto, plots, inputs)
 
 
 def _stages(data: dict[str, Any], path: Path) -> tuple[str, ...]:

@@ -1,0 +1,171 @@
+"""``scmc-fab sweep`` on a local Dask cluster against the same variants run one by one through
+the command line (``inflate``, ``generate mesh``, ``export`` in fresh interpreters): the same
+files, and metrics that agree with what independent readers find in those files (panel count
+from the DXF folder, largest panel by the shoelace area of its DXF outline, masses summed from
+the schedule, the film's volume against its constraint)."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_cli
+from fabrication.sweep import read_spec, run_sweep
+
+WINDOW = ROOT / "examples" / "boundaries" / "window.json"
+EXPORT = {"formats": "dxf", "beam_height": 0.03, "beam_width": 0.015}
+SPEC = f"""
+stages = ["inflate", "generate", "check", "export"]
+keep = ["inflate", "generate", "export"]
+pareto = ["panel_types", "max:glass_area_m2"]
+
+[inflate]
+boundary = "{WINDOW}"
+volume = 0.5
+edge_length = 0.1
+
+[generate]
+surface = "mesh"
+edge_length = 0.25
+hopf_fit = true
+
+[export]
+formats = "dxf"
+beam_height = 0.03
+beam_width = 0.015
+
+[axes]
+"inflate.volume" = [0.5, 1.0]
+"generate.edge_length" = [0.2, 0.3]
+"""
+
+
+def untimed(value):
+    """A JSON document without its ``timings_s`` (wall times differ from run to run)."""
+    if isinstance(value, dict):
+        return {k: untimed(v) for k, v in value.items() if k != "timings_s"}
+    return [untimed(v) for v in value] if isinstance(value, list) else value
+
+
+def tree(folder: Path) -> dict[str, str]:
+    """Relative path -> SHA-256 of every file under ``folder`` (the tool's marker aside);
+    the film's and the mesh's JSON by their content less the wall times they record."""
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        if p.is_file() and p.name != ".scmc-fab":
+            data = p.read_bytes()
+            if p.name in ("film.json", "mesh.json"):
+                data = json.dumps(untimed(json.loads(data)), sort_keys=True).encode()
+            out[str(p.relative_to(folder))] = hashlib.sha256(data).hexdigest()
+    return out
+
+
+def by_cli(tmp: Path, volume: float, edge: float) -> tuple[Path, str | None]:
+    """One variant through the command line, as a designer would run it; its folder and
+    the error line of a stage that refuses it."""
+    tmp.mkdir()
+    for args in (["inflate", str(WINDOW), "--volume", repr(volume), "--edge-length", "0.1",
+                  "-o", str(tmp / "film.ply"), "--no-preview", "-q"],
+                 ["generate", "mesh", str(tmp / "film.ply"), "--edge-length", repr(edge), "--hopf-fit",
+                  "-o", str(tmp / "mesh.json"), "--no-preview", "-q"],
+                 ["check", str(tmp / "mesh.json")],
+                 ["export", str(tmp / "mesh.json"), "--out", str(tmp / "export"), "--formats", "dxf",
+                  "--beam-height", "0.03", "--beam-width", "0.015", "--no-preview", "--no-glb", "-q"]):
+        res = run_cli(*args)
+        if res.returncode != 0:
+            return tmp, res.stderr.strip().removeprefix("scmc-fab: error: ")
+    return tmp, None
+
+
+def shoelace_mm2(path: Path) -> float:
+    import ezdxf
+
+    (poly,) = ezdxf.readfile(str(path)).modelspace().query("LWPOLYLINE[layer=='CUT']")
+    xy = np.array([p[:2] for p in poly.get_points()])
+    return 0.5 * abs(np.dot(xy[:, 0], np.roll(xy[:, 1], -1)) - np.dot(xy[:, 1], np.roll(xy[:, 0], -1)))
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("sweep")
+    (tmp / "spec.toml").write_text(SPEC, encoding="utf-8")
+    spec = read_spec(tmp / "spec.toml")
+    outcome = run_sweep(spec, tmp / "out", workers=2)
+    return spec, outcome, tmp
+
+
+def test_cluster_matches_one_by_one(swept):
+    spec, outcome, tmp = swept
+    assert outcome.workers == 2 and outcome.ran == 4 and outcome.dashboard.startswith("http://127.0.0.1:")
+    assert [r["params"] for r in outcome.rows] == spec.variants()
+    for row in outcome.rows:
+        volume, edge = row["params"]["inflate.volume"], row["params"]["generate.edge_length"]
+        ref, error = by_cli(tmp / f"cli-{volume}-{edge}", volume, edge)
+        folder = outcome.out / "variants" / row["variant"]
+        if error is not None:   # refused by a stage: the same one-line error, the sweep went on
+            assert (row["status"], row["error"]) == ("failed", error)
+            continue
+        assert row["status"] == "ok", row["error"]
+        mine = tree(folder)
+        theirs = tree(ref)
+        theirs.pop("export/.scmc-fab", None)
+        mine.pop("result.json")
+        assert mine == theirs   # film, mesh and every export file (less the wall times)
+        met = row["metrics"]
+        dxf = sorted((ref / "export" / "panels").glob("P*.dxf"))
+        assert met["panels"] == len(dxf) == len(json.loads((ref / "mesh.json").read_text())["faces"])
+        assert abs(met["largest_panel_m2"] - max(shoelace_mm2(p) for p in dxf) * 1e-6) \
+            <= 1e-7 * met["largest_panel_m2"]
+        with open(ref / "export" / "schedule.csv", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        steel = sum(float(r["mass_kg"]) for r in rows if r["kind"] != "panel")
+        assert abs(met["steel_mass_kg"] - steel) <= 1e-9 * steel
+        assert abs(met["film_volume"] - volume) <= 1e-8 * volume   # the film's constraint
+        assert met["check_ok"] == 1 and met["check_worst"] <= 1.0
+
+
+def test_tables_read_back(swept):
+    """results.parquet through pyarrow and results.csv through csv agree with the rows."""
+    import pyarrow.parquet as pq
+
+    spec, outcome, _ = swept
+    table = pq.read_table(outcome.out / "results.parquet").to_pylist()
+    with open(outcome.out / "results.csv", newline="") as fh:
+        text = list(csv.DictReader(fh))
+    assert len(table) == len(text) == 4
+    for k, (a, b, row) in enumerate(zip(table, text, outcome.rows)):
+        assert a["index"] == int(b["index"]) == k
+        assert a["variant"] == b["variant"] == row["variant"]
+        assert a["inflate.volume"] == float(b["inflate.volume"]) == row["params"]["inflate.volume"]
+        assert a["status"] == b["status"] == row["status"]
+        for name in spec.metrics:
+            value = row["metrics"].get(name)
+            if value is None or (isinstance(value, float) and np.isnan(value)):
+                assert a[name] is None and b[name] == ""
+            else:
+                assert a[name] == value and float(b[name]) == value   # repr floats read back exactly
+
+
+def test_plots_and_summary(swept):
+    from PIL import Image
+
+    spec, outcome, _ = swept
+    for name in ("pareto", "panels", "steel_mass_kg"):
+        with Image.open(outcome.out / "plots" / f"{name}.png") as im:
+            assert im.format == "PNG" and im.size[0] > 400
+    page = (outcome.out / "summary.html").read_text()
+    assert 'src="plots/pareto.png"' in page and page.count("<tr") == 5
+
+
+def test_resume_reruns_nothing(swept, tmp_path):
+    spec, outcome, _ = swept
+    stamps = {p: p.stat().st_mtime_ns for p in (outcome.out / "variants").glob("*/result.json")}
+    again = run_sweep(spec, outcome.out, resume=True, serial=True)
+    assert (again.ran, again.reused) == (0, 4)
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+    assert [r["metrics"] for r in again.rows] == [r["metrics"] for r in outcome.rows]
