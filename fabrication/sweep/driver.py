@@ -98,9 +98,9 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, scheduler: str | None = N
     outcome = SweepOutcome(real, tasks, [], reused=len(done))
     say = report or (lambda line: None)
     clock = time.perf_counter()
-    with (nullcontext() if serial or not todo else dask_client(scheduler, workers)) as client:
-        prepare_out(real)
-        try:
+    try:
+        with (nullcontext() if serial or not todo else dask_client(scheduler, workers)) as client:
+            prepare_out(real)
             if client is None:
                 outcome.workers = 1 if todo else 0
                 _run_serial(todo, files, real, outcome, say)
@@ -110,8 +110,9 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, scheduler: str | None = N
                 say(f"sweep: {len(tasks)} variants, {len(done)} finished before, {len(todo)} to "
                     f"run on {outcome.workers} workers; dashboard {outcome.dashboard}")
                 _run_dask(client, todo, files, real, outcome, say)
-        finally:
-            outcome.wall_s = time.perf_counter() - clock
+    finally:   # after the cluster is closed: no variant is still being written meanwhile
+        outcome.wall_s = time.perf_counter() - clock
+        if (real / VARIANTS).is_dir():
             clean_stale(real / VARIANTS)
             outcome.rows = collect_rows(real, tasks, outcome.lost)
             from .table import write_outputs
