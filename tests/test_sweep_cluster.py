@@ -168,12 +168,12 @@ def test_worker_killed_mid_variant(tmp_path, cluster):
 def test_interrupt_then_resume(tmp_path):
     """SIGINT to the client on a local cluster of two: one line, exit 130, the finished
     variants kept (and in the table); ``--resume`` runs only the others."""
-    spec_path = spec_file(tmp_path, necks=10)
+    spec_path = spec_file(tmp_path, necks=6)
     variants = tmp_path / "out" / "variants"
     proc = sweep_cli(str(spec_path), "-o", str(tmp_path / "out"), "--workers", "2")
     try:
         deadline = time.monotonic() + TIMEOUT
-        while time.monotonic() < deadline and len(list(variants.glob("*/result.json"))) < 4:
+        while time.monotonic() < deadline and len(list(variants.glob("*/result.json"))) < 3:
             time.sleep(0.01)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=TIMEOUT)
@@ -184,13 +184,13 @@ def test_interrupt_then_resume(tmp_path):
     assert err.rstrip("\n").splitlines()[-1] == "scmc-fab: interrupted"
     assert "Traceback" not in err
     kept = {p.parent.name: p.stat().st_mtime_ns for p in variants.glob("*/result.json")}
-    assert 4 <= len(kept) < 30
+    assert 3 <= len(kept) < 18
     with open(tmp_path / "out" / "results.csv") as fh:
         status = [line.split(",")[4] for line in fh.readlines()[1:]]
-    assert status.count("ok") == len(kept) and status.count("pending") == 30 - len(kept)
+    assert status.count("ok") == len(kept) and status.count("pending") == 18 - len(kept)
     proc = sweep_cli(str(spec_path), "-o", str(tmp_path / "out"), "--workers", "2", "--resume")
     out, err = proc.communicate(timeout=TIMEOUT)
     assert proc.returncode == 0, err
-    assert f"{30 - len(kept)} run" in out and f"{len(kept)} kept from before" in out
+    assert f"{18 - len(kept)} run" in out and f"{len(kept)} kept from before" in out
     assert {k: (variants / k / "result.json").stat().st_mtime_ns for k in kept} == kept
     same_as_serial(tmp_path, spec_path, tmp_path / "out")

@@ -39,7 +39,8 @@ class SweepOutcome:
     rows: list[dict[str, Any]]
     reused: int                       # finished before (--resume) and not rerun
     ran: int = 0
-    wall_s: float = 0.0
+    wall_s: float = 0.0               # the whole call: cluster start and close, variants, tables, plots
+    run_s: float = 0.0                # from the first task submitted to the last result
     workers: int = 0
     dashboard: str | None = None
     lost: dict[str, str] = field(default_factory=dict)   # key -> error of a task that never wrote
@@ -101,6 +102,7 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, scheduler: str | None = N
     try:
         with (nullcontext() if serial or not todo else dask_client(scheduler, workers)) as client:
             prepare_out(real)
+            start = time.perf_counter()
             if client is None:
                 outcome.workers = 1 if todo else 0
                 _run_serial(todo, files, real, outcome, say)
@@ -110,6 +112,7 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, scheduler: str | None = N
                 say(f"sweep: {len(tasks)} variants, {len(done)} finished before, {len(todo)} to "
                     f"run on {outcome.workers} workers; dashboard {outcome.dashboard}")
                 _run_dask(client, todo, files, real, outcome, say)
+            outcome.run_s = time.perf_counter() - start
     finally:   # after the cluster is closed: no variant is still being written meanwhile
         outcome.wall_s = time.perf_counter() - clock
         if (real / VARIANTS).is_dir():
@@ -118,6 +121,7 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, scheduler: str | None = N
             from .table import write_outputs
 
             write_outputs(spec, outcome)
+            outcome.wall_s = time.perf_counter() - clock
     return outcome
 
 
