@@ -123,8 +123,45 @@ def test_unreachable_scheduler_one_line_exit_2(tmp_path):
     assert res.returncode == 2, res.stderr
     assert res.stderr.count("\n") == 1 and "Traceback" not in res.stderr
     assert f"cannot reach the scheduler tcp://127.0.0.1:{port}" in res.stderr
+    assert not (tmp_path / "out").exists()   # refused before anything is written
 
 
 def test_parse_spec_rejects_unknown_top_key(tmp_path):
     with pytest.raises(SCMCError, match="colour: unknown key"):
         parse_spec({"stages": ["generate"], "colour": "red"}, tmp_path / "s.toml")
+
+
+def test_folder_of_another_kind_is_refused(tmp_path):
+    """An export folder (the tool's marker, another kind) is not taken for a sweep."""
+    folder = tmp_path / "export"
+    folder.mkdir()
+    (folder / ".scmc-fab").write_text('{"written_by": "scmc-fab", "kind": "export"}\n')
+    res = run_cli("sweep", str(write(tmp_path, UNDULOID)), "-o", str(folder), "--serial")
+    assert (res.returncode, res.stderr.count("\n")) == (2, 1)
+    assert "scmc-fab wrote it, but not as a sweep folder" in res.stderr
+    assert sorted(p.name for p in folder.iterdir()) == [".scmc-fab"]
+
+
+def test_daemonic_worker_is_told_how_to_start():
+    """A daemonic process may not fork the export's writers: the variant's error says how
+    to start the workers instead of multiprocessing's assertion."""
+    import multiprocessing
+
+    from fabrication.sweep.variant import may_fork
+
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+
+    def child() -> None:
+        try:
+            may_fork("export")
+            queue.put("no error")
+        except SCMCError as exc:
+            queue.put(str(exc))
+
+    proc = ctx.Process(target=child, daemon=True)
+    proc.start()
+    message = queue.get(timeout=60)
+    proc.join(timeout=60)
+    assert message.startswith("export forks processes") and "--no-nanny" in message
+    may_fork("export")   # this process is no daemon: nothing to say

@@ -33,7 +33,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Read the SPEC, run the sweep, print the summary line; 1 when a variant failed."""
+    """Read the SPEC, run the sweep, print the summary line; 1 when a variant was lost (its
+    task never finished: ``--resume`` runs it again), 0 when every variant has its row, a
+    failed variant's one-line error included."""
     from fabrication.sweep import read_spec, run_sweep
     from fabrication.sweep.driver import stderr_report
 
@@ -43,4 +45,4 @@ def run(args: argparse.Namespace) -> int:
     print(f"sweep {outcome.out}: {len(outcome.rows)} variants, {outcome.failed} not ok, "
           f"{outcome.ran} run in {outcome.wall_s:.1f} s on {outcome.workers} worker(s), "
           f"{outcome.reused} kept from before")
-    return 1 if outcome.failed else 0
+    return 1 if outcome.lost else 0

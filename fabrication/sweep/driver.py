@@ -63,15 +63,23 @@ def read_inputs(spec: SweepSpec) -> tuple[dict[str, bytes], dict[str, str]]:
     return files, names
 
 
-def prepare_out(out: Path) -> Path:
-    """The sweep folder, created with the tool's marker; refused if another program's."""
+def sweep_folder(out: Path) -> Path:
+    """The real sweep folder ``out`` names, once it may be written: refused if it holds
+    anything but a sweep of this tool (nothing is written here)."""
     real = output_folder(out)
-    (real / VARIANTS).mkdir(parents=True, exist_ok=True)
     marker = real / OUTPUT_MARKER
-    if not marker.is_file():
-        marker.write_text('{"written_by": "scmc-fab", "kind": "sweep"}\n', encoding="utf-8")
-    clean_stale(real / VARIANTS)   # staging folders of workers killed in an earlier run
+    if marker.is_file() and '"sweep"' not in marker.read_text(encoding="utf-8", errors="replace"):
+        raise SCMCError(f"cannot write {out}: scmc-fab wrote it, but not as a sweep folder")
     return real
+
+
+def prepare_out(real: Path) -> None:
+    """Create the sweep folder with the tool's marker, and clean it of what killed runs left."""
+    (real / VARIANTS).mkdir(parents=True, exist_ok=True)
+    if not (real / OUTPUT_MARKER).is_file():
+        (real / OUTPUT_MARKER).write_text('{"written_by": "scmc-fab", "kind": "sweep"}\n',
+                                          encoding="utf-8")
+    clean_stale(real / VARIANTS)   # staging folders of workers killed in an earlier run
 
 
 def finished(out: Path, key: str) -> dict[str, Any] | None:
@@ -91,7 +99,7 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, scheduler: str | None = N
     scheduler at ``scheduler``, or on a local cluster of ``workers`` processes (default one
     per core). With ``resume``, variants finished before are kept and not rerun. The table
     and the plots are written even when an interrupt ends the sweep."""
-    real = output_folder(Path(out))   # refused before anything starts
+    real = sweep_folder(Path(out))   # refused before anything starts
     files, names = read_inputs(spec)
     tasks = plan(spec, names)
     done = {t.key: row for t in tasks if resume and (row := finished(real, t.key)) is not None}

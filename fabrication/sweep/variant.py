@@ -206,10 +206,21 @@ def _check(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, bytes
     return found
 
 
+def may_fork(stage: str) -> None:
+    """The export forks its writers and the nesting its solvers: a daemonic process (a Dask
+    worker under a nanny, by default) may not, so say how to start the workers."""
+    import multiprocessing
+
+    if multiprocessing.current_process().daemon:
+        raise SCMCError(f"{stage} forks processes, which a daemonic Dask worker may not: start the "
+                        "workers with --no-nanny or DASK_DISTRIBUTED__WORKER__DAEMON=False")
+
+
 def _export(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, bytes]) -> dict[str, Any]:
     """:func:`fabrication.export.export_gridshell` into ``export/``."""
     from scmc.codec import read_scmc_mesh
 
+    may_fork("export")
     from fabrication.export import ExportOptions, export_gridshell
 
     opts = dict(options.get("export", {}))
@@ -229,6 +240,7 @@ def _nest(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, bytes]
                                      shelf_nest, write_nesting)
     from fabrication.nesting.limits import DEFAULT_TIME_LIMIT
 
+    may_fork("nest")
     opts = dict(options.get("nest", {}))
     length, height = opts.pop("sheet", (6000.0, 3210.0))
     sheet = Sheet(length, height, opts.pop("trim", 20.0))
