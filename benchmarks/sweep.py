@@ -11,7 +11,7 @@
    beyond the tasks' own: (workers x run wall - sum of task times) / tasks. Also the peak
    memory of each worker process and the time ``--resume`` takes to find all 1,000 done.
 
-Usage: ``python benchmarks/sweep.py [--workers 2] [--skip-window] [--skip-cheap]``.
+Usage: ``python benchmarks/sweep.py [--workers 2] [--repeat 2] [--skip-window] [--skip-cheap]``.
 """
 
 from __future__ import annotations
@@ -20,9 +20,12 @@ import argparse
 import hashlib
 import json
 import os
+import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -100,27 +103,71 @@ def spec_of(text: str, folder: Path, name: str):
     return read_spec(path)
 
 
-def window(folder: Path, workers: int) -> None:
+@contextmanager
+def real_cluster(folder: Path, workers: int) -> Iterator[str]:
+    """A scheduler and ``workers`` single-threaded workers as separate processes on
+    127.0.0.1; yields the scheduler's address, stops them all on leaving."""
+    from distributed import Client
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    file = folder / "scheduler.json"
+    log = open(folder / "cluster.log", "wb")
+    procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1",
+                               "--port", "0", "--no-dashboard", "--scheduler-file", str(file)],
+                              env=env, stdout=log, stderr=subprocess.STDOUT)]
+    try:
+        while not file.is_file():
+            time.sleep(0.1)
+        address = json.loads(file.read_text())["address"]
+        for _ in range(workers):
+            procs.append(subprocess.Popen([sys.executable, "-m", "dask", "worker", address, "--host",
+                                           "127.0.0.1", "--nthreads", "1", "--no-nanny",
+                                           "--no-dashboard"], env=env, stdout=log,
+                                          stderr=subprocess.STDOUT))
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(workers, timeout=120)
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+            p.wait(timeout=30)
+        log.close()
+
+
+def window(folder: Path, workers: int, repeat: int) -> None:
+    """The three runs, ``repeat`` times in turn (the machine is shared: the best of each is
+    the least disturbed), each into a fresh folder."""
     from fabrication.sweep import run_sweep
 
     spec = spec_of(WINDOW, folder, "window.toml")
     load = os.getloadavg()[0]
-    serial = run_sweep(spec, folder / "window-serial", serial=True)
-    cluster = run_sweep(spec, folder / "window-cluster", workers=workers)
-    same, n = compare(serial, cluster)
-    ok = sum(r["status"] == "ok" for r in cluster.rows)
-    print(f"\n32-variant window sweep (load average {load:.1f} at the start)")
-    print("| run | variants ok / failed | run wall s | whole call s | speed-up (run) |")
-    print("|---|---:|---:|---:|---:|")
-    print(f"| serial, this process | {ok} / {n - ok} | {serial.run_s:.1f} | {serial.wall_s:.1f} | 1.00 |")
-    print(f"| LocalCluster, {workers} workers | {ok} / {n - ok} | {cluster.run_s:.1f} | "
-          f"{cluster.wall_s:.1f} | {serial.run_s / cluster.run_s:.2f} |")
-    print(f"identical variants (files and metrics): {same} of {n}; whole-call speed-up "
-          f"{serial.wall_s / cluster.wall_s:.2f}")
-    errors = sorted({r['error'] for r in cluster.rows if r['status'] != 'ok'})
-    for e in errors:
+    local, tcp = f"LocalCluster, {workers} workers", f"dask scheduler + {workers} dask workers"
+    runs: dict[str, list] = {"serial, this process": [], local: [], tcp: []}
+    with real_cluster(folder, workers) as address:
+        for k in range(repeat):
+            runs["serial, this process"].append(run_sweep(spec, folder / f"serial-{k}", serial=True))
+            runs[local].append(run_sweep(spec, folder / f"local-{k}", workers=workers))
+            runs[tcp].append(run_sweep(spec, folder / f"tcp-{k}", scheduler=address))
+    reference = runs["serial, this process"][0]
+    best = {name: min(r.run_s for r in rs) for name, rs in runs.items()}
+    n = len(reference.rows)
+    print(f"\n32-variant window sweep, {repeat} runs of each in turn (load average {load:.1f} at "
+          f"the start, {os.getloadavg()[0]:.1f} at the end)")
+    print("| run | ok / failed | identical to serial | run wall s (each) | best | whole call s (best) "
+          "| speed-up (best) |")
+    print("|---|---:|---:|---|---:|---:|---:|")
+    for name, rs in runs.items():
+        same = sum(compare(reference, r)[0] for r in rs)
+        ok = sum(row["status"] == "ok" for row in rs[0].rows)
+        print(f"| {name} | {ok} / {n - ok} | {same} of {n * len(rs)} | "
+              f"{', '.join(f'{r.run_s:.1f}' for r in rs)} | {best[name]:.1f} | "
+              f"{min(r.wall_s for r in rs):.1f} | {best['serial, this process'] / best[name]:.2f} |")
+    for e in sorted({r['error'] for r in reference.rows if r['status'] != 'ok'}):
         print(f"  failed: {e}")
-    memory(cluster)
+    for name, rs in runs.items():
+        if name != "serial, this process":
+            print(name, end=": ")
+            memory(rs[-1])
 
 
 def memory(outcome) -> None:
@@ -156,12 +203,13 @@ def cheap(folder: Path, workers: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeat", type=int, default=2, help="runs of each kind (default 2)")
     parser.add_argument("--skip-window", action="store_true")
     parser.add_argument("--skip-cheap", action="store_true")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="scmc-sweep-bench-") as tmp:
         if not args.skip_window:
-            window(Path(tmp), args.workers)
+            window(Path(tmp), args.workers, args.repeat)
         if not args.skip_cheap:
             cheap(Path(tmp), args.workers)
 

@@ -66,12 +66,19 @@ def tree(folder: Path) -> dict[str, str]:
 
 
 def by_cli(tmp: Path, volume: float, edge: float) -> tuple[Path, str | None]:
-    """One variant through the command line, as a designer would run it; its folder and
-    the error line of a stage that refuses it."""
+    """One variant through the command line, as a designer would run it (one film per
+    volume, copied into each variant's folder); its folder and the error line of a stage
+    that refuses it."""
+    film = tmp.parent / f"film-{volume}"
+    if not film.is_dir():
+        film.mkdir()
+        res = run_cli("inflate", str(WINDOW), "--volume", repr(volume), "--edge-length", "0.1",
+                      "-o", str(film / "film.ply"), "--no-preview", "-q")
+        assert res.returncode == 0, res.stderr
     tmp.mkdir()
-    for args in (["inflate", str(WINDOW), "--volume", repr(volume), "--edge-length", "0.1",
-                  "-o", str(tmp / "film.ply"), "--no-preview", "-q"],
-                 ["generate", "mesh", str(tmp / "film.ply"), "--edge-length", repr(edge), "--hopf-fit",
+    for name in ("film.ply", "film.json"):
+        (tmp / name).write_bytes((film / name).read_bytes())
+    for args in (["generate", "mesh", str(tmp / "film.ply"), "--edge-length", repr(edge), "--hopf-fit",
                   "-o", str(tmp / "mesh.json"), "--no-preview", "-q"],
                  ["check", str(tmp / "mesh.json")],
                  ["export", str(tmp / "mesh.json"), "--out", str(tmp / "export"), "--formats", "dxf",
