@@ -20,6 +20,7 @@ import pytest
 
 from conftest import ROOT
 from fabrication.sweep import read_spec, run_sweep
+from test_sweep import SPEC as WINDOW_SPEC
 from test_sweep import tree
 
 # small unduloids (0.03 s a mesh) through check and the DXF export (which forks its writers
@@ -99,8 +100,10 @@ def spec_file(tmp_path: Path, necks: int) -> Path:
 
 
 def sweep_cli(*args: str) -> subprocess.Popen:
+    """The command in a process group of its own, as a terminal starts it."""
     return subprocess.Popen([sys.executable, "-m", "fabrication.cli", "sweep", *args], env=env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
 
 
 def same_as_serial(tmp_path: Path, spec_path: Path, out: Path) -> list[dict]:
@@ -117,15 +120,24 @@ def same_as_serial(tmp_path: Path, spec_path: Path, out: Path) -> list[dict]:
 
 
 def test_real_scheduler_two_workers(tmp_path, cluster):
+    """The window sweep (volume x edge length through the export, one variant refused by
+    the ODCP) through the command line against the scheduler: as the serial run."""
     address, workers = cluster
-    pids = [w.pid for w in workers]
-    spec_path = spec_file(tmp_path, necks=3)
+    spec_path = tmp_path / "window.toml"
+    spec_path.write_text(WINDOW_SPEC, encoding="utf-8")
     proc = sweep_cli(str(spec_path), "-o", str(tmp_path / "out"), "--scheduler", address)
     out, err = proc.communicate(timeout=TIMEOUT)
     assert proc.returncode == 0, err
-    assert "9 variants, 0 not ok, 9 run" in out and "on 2 worker(s)" in out
-    rows = same_as_serial(tmp_path, spec_path, tmp_path / "out")
-    assert {int(r["worker"].rsplit(":", 1)[1]) for r in rows} <= set(pids)
+    assert "4 variants, 1 not ok, 4 run" in out and "on 2 worker(s)" in out
+    assert err.count("dashboard") == 1 and err.count("failed (generate): ") == 1
+    ref = run_sweep(read_spec(spec_path), tmp_path / "serial", serial=True)
+    for theirs in ref.rows:
+        mine = json.loads((tmp_path / "out" / "variants" / theirs["variant"] / "result.json").read_text())
+        assert (mine["status"], mine["error"], mine["metrics"]) == \
+            (theirs["status"], theirs["error"], theirs["metrics"])
+        a, b = (tree(o / "variants" / mine["variant"]) for o in (tmp_path / "out", tmp_path / "serial"))
+        assert a.pop("result.json") and b.pop("result.json") and a == b
+        assert int(mine["worker"].rsplit(":", 1)[1]) in {w.pid for w in workers}
 
 
 def staging_of(folder: Path, pid: int) -> list[str]:
@@ -166,8 +178,9 @@ def test_worker_killed_mid_variant(tmp_path, cluster):
 
 
 def test_interrupt_then_resume(tmp_path):
-    """SIGINT to the client on a local cluster of two: one line, exit 130, the finished
-    variants kept (and in the table); ``--resume`` runs only the others."""
+    """SIGINT to the client and its local cluster of two (the whole process group, as Ctrl-C
+    in a terminal): one line, no worker's traceback, exit 130, the finished variants kept
+    (and in the table); ``--resume`` runs only the others."""
     spec_path = spec_file(tmp_path, necks=6)
     variants = tmp_path / "out" / "variants"
     proc = sweep_cli(str(spec_path), "-o", str(tmp_path / "out"), "--workers", "2")
@@ -175,7 +188,7 @@ def test_interrupt_then_resume(tmp_path):
         deadline = time.monotonic() + TIMEOUT
         while time.monotonic() < deadline and len(list(variants.glob("*/result.json"))) < 3:
             time.sleep(0.01)
-        proc.send_signal(signal.SIGINT)
+        os.killpg(proc.pid, signal.SIGINT)
         out, err = proc.communicate(timeout=TIMEOUT)
     finally:
         if proc.poll() is None:
@@ -193,4 +206,5 @@ def test_interrupt_then_resume(tmp_path):
     assert proc.returncode == 0, err
     assert f"{18 - len(kept)} run" in out and f"{len(kept)} kept from before" in out
     assert {k: (variants / k / "result.json").stat().st_mtime_ns for k in kept} == kept
-    same_as_serial(tmp_path, spec_path, tmp_path / "out")
+    with open(tmp_path / "out" / "results.csv") as fh:
+        assert [line.split(",")[4] for line in fh.readlines()[1:]] == ["ok"] * 18

@@ -183,7 +183,7 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
         return
     n = workers or os.cpu_count() or 1
     # the export forks its writers and the nesting its solvers: workers must not be daemons
-    with dask.config.set({"distributed.worker.daemon": False}):
+    with dask.config.set({"distributed.worker.daemon": False}), workers_ignore_sigint():
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                                dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL)
     try:
@@ -194,6 +194,25 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
             client.close()
     finally:
         cluster.close()
+
+
+@contextmanager
+def workers_ignore_sigint() -> Iterator[None]:
+    """Start the local workers with SIGINT ignored, which a new interpreter keeps: Ctrl-C in
+    a terminal reaches the whole process group, and the client alone answers it (cancels,
+    closes the cluster, writes the table) instead of each worker printing a traceback. A
+    Ctrl-C during the start itself is not seen."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _run_dask(client: Any, todo: list[VariantTask], files: dict[str, bytes], out: Path,
