@@ -176,3 +176,27 @@ def test_resume_reruns_nothing(swept, tmp_path):
     assert (again.ran, again.reused) == (0, 4)
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
     assert [r["metrics"] for r in again.rows] == [r["metrics"] for r in outcome.rows]
+
+
+def test_unduloid_t_closed_form(tmp_path):
+    """Over neck x step, the kept t is the unduloid's sqrt(1 + (a - a^2) e^2) (the ODCP
+    constant matching the smooth surface), and the variants' order is the SPEC's."""
+    (tmp_path / "u.toml").write_text("""
+stages = ["generate", "check"]
+[generate]
+surface = "unduloid"
+neck = 0.3
+cells = [6, 6]
+step = 0.1
+[axes]
+"generate.neck" = [0.15, 0.3, 0.45]
+"generate.step" = [0.05, 0.12]
+""", encoding="utf-8")
+    outcome = run_sweep(read_spec(tmp_path / "u.toml"), tmp_path / "out", serial=True)
+    assert [(r["params"]["generate.neck"], r["params"]["generate.step"]) for r in outcome.rows] == \
+        [(a, e) for a in (0.15, 0.3, 0.45) for e in (0.05, 0.12)]
+    for r in outcome.rows:
+        a, e = r["params"]["generate.neck"], r["params"]["generate.step"]
+        assert r["status"] == "ok"
+        assert abs(r["metrics"]["t"] - np.sqrt(1 + (a - a * a) * e * e)) <= 1e-14
+        assert r["metrics"]["nodes"] == 49 and r["metrics"]["quads"] == 36   # (6+1)^2, 6^2

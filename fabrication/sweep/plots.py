@@ -62,19 +62,24 @@ def _metric_figure(spec: SweepSpec, rows: list[dict[str, Any]], metric: str, pat
         groups: dict[tuple, list[int]] = {}
         for k, r in enumerate(rows):
             groups.setdefault(tuple(r[a] for a in others), []).append(k)
-        lines = len(groups) <= MAX_LINES
-        for label, ks in groups.items():
-            ks = sorted(ks, key=lambda k: x[k])
-            text = ", ".join(f"{a.split('.', 1)[1]}={v}" for a, v in zip(others, label))
-            ax.plot(x[ks], y[ks], "o-" if lines else "o", ms=4, lw=1.2, label=text if lines else None,
-                    alpha=1.0 if lines else 0.6)
-        if lines and others:
-            ax.legend(fontsize=7)
+        if len(groups) <= MAX_LINES:
+            for label, ks in groups.items():
+                ks = sorted(ks, key=lambda k: x[k])
+                text = ", ".join(f"{a.split('.', 1)[1]}={v}" for a, v in zip(others, label))
+                ax.plot(x[ks], y[ks], "o-", ms=4, lw=1.2, label=text if others else None)
+            if others:
+                ax.legend(fontsize=7)
+        else:   # too many lines to tell apart: points coloured by the first other axis
+            colour = _numeric(rows, others[0])
+            dots = ax.scatter(x, y, c=colour if np.all(np.isfinite(colour)) else None, s=14,
+                              cmap="viridis")
+            if np.all(np.isfinite(colour)):
+                fig.colorbar(dots, ax=ax, label=others[0])
         ax.set_xlabel(axis)
         ax.set_ylabel(metric)
         ax.grid(alpha=0.3)
     fig.suptitle(f"{metric}: {METRICS[metric][1]}", fontsize=10)
-    fig.subplots_adjust(left=0.16 / len(axes), right=0.98, bottom=0.15, top=0.86, wspace=0.32)
+    fig.subplots_adjust(left=0.22 / len(axes), right=0.92, bottom=0.15, top=0.86, wspace=0.35)
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
 
@@ -104,7 +109,7 @@ def _pareto_figure(spec: SweepSpec, rows: list[dict[str, Any]], path: Path) -> l
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"{len(front)} non-dominated of {int(ok.sum())} finished variants", fontsize=10)
-    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.12, top=0.92)
+    fig.subplots_adjust(left=0.15, right=0.95, bottom=0.12, top=0.92)
     fig.savefig(path, dpi=110, format="png")
     plt.close(fig)
     return [int(k) for k in front]
