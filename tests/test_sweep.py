@@ -200,3 +200,49 @@ step = 0.1
         assert r["status"] == "ok"
         assert abs(r["metrics"]["t"] - np.sqrt(1 + (a - a * a) * e * e)) <= 1e-14
         assert r["metrics"]["nodes"] == 49 and r["metrics"]["quads"] == 36   # (6+1)^2, 6^2
+
+
+def test_failed_film_and_nest_as_the_command_line(tmp_path):
+    """A film the inflation cannot reach fails with the line ``scmc-fab inflate`` prints for
+    it and the other variant goes on; the nest stage gives the sheets and the nesting.csv
+    that ``scmc-fab nest`` gives for the same export."""
+    (tmp_path / "film.toml").write_text(f"""
+stages = ["inflate"]
+[inflate]
+boundary = "{WINDOW}"
+edge_length = 0.2
+[axes]
+"inflate.height" = [0.3, 50.0]
+""", encoding="utf-8")
+    films = run_sweep(read_spec(tmp_path / "film.toml"), tmp_path / "films", serial=True)
+    cli = run_cli("inflate", str(WINDOW), "--height", "50", "--edge-length", "0.2",
+                  "-o", str(tmp_path / "f.ply"), "-q")
+    assert cli.returncode == 2 and [r["status"] for r in films.rows] == ["ok", "failed"]
+    assert films.rows[1]["stage"] == "inflate"
+    assert cli.stderr.strip() == f"scmc-fab: error: {films.rows[1]['error']}".replace(
+        "window.json", str(WINDOW))
+    (tmp_path / "nest.toml").write_text("""
+stages = ["generate", "export", "nest"]
+keep = ["export", "nest"]
+[generate]
+surface = "trinoid"
+cells = [4, 8]
+scale = 4.0
+half = true
+[export]
+formats = "dxf"
+[nest]
+method = "shelf"
+[axes]
+"generate.end_angle" = [30.0]
+""", encoding="utf-8")
+    (row,) = run_sweep(read_spec(tmp_path / "nest.toml"), tmp_path / "nest", serial=True).rows
+    assert row["status"] == "ok", row["error"]
+    folder = tmp_path / "nest" / "variants" / row["variant"]
+    res = run_cli("nest", str(folder / "export"), "--method", "shelf", "--out", str(tmp_path / "ref"),
+                  "--no-preview", "-q")
+    assert res.returncode == 0, res.stderr
+    ref = (tmp_path / "ref" / "nesting.csv").read_text()
+    assert (folder / "nesting" / "nesting.csv").read_text() == ref
+    assert row["metrics"]["sheets"] == len({line.split(",")[1] for line in ref.splitlines()[1:]})
+    assert row["metrics"]["panels"] == len(ref.splitlines()) - 1

@@ -50,8 +50,8 @@ class SweepOutcome:
         return sum(r["status"] != "ok" for r in self.rows)
 
 
-def read_inputs(spec: SweepSpec) -> tuple[dict[str, bytes], dict[str, str]]:
-    """The input files' bytes by digest, and "stage.option" -> digest."""
+def read_inputs(spec: SweepSpec) -> tuple[dict[str, tuple[str, bytes]], dict[str, str]]:
+    """The input files (name, bytes) by digest, and "stage.option" -> digest."""
     files, names = {}, {}
     for name, path in spec.inputs.items():
         try:
@@ -59,7 +59,7 @@ def read_inputs(spec: SweepSpec) -> tuple[dict[str, bytes], dict[str, str]]:
         except OSError as exc:
             raise SCMCError(f"{spec.path}: {name}: cannot read {path}: {exc.strerror}") from None
         names[name] = digest(data)
-        files[names[name]] = data
+        files[names[name]] = (path.name, data)
     return files, names
 
 
@@ -147,7 +147,7 @@ def collect_rows(out: Path, tasks: list[VariantTask], lost: dict[str, str]) -> l
     return rows
 
 
-def _run_serial(todo: list[VariantTask], files: dict[str, bytes], out: Path,
+def _run_serial(todo: list[VariantTask], files: dict[str, tuple[str, bytes]], out: Path,
                 outcome: SweepOutcome, say: Callable[[str], None]) -> None:
     """The same tasks one after the other in this process (the reference for the cluster)."""
     films: dict[str, dict[str, Any]] = {}
@@ -215,7 +215,7 @@ def workers_ignore_sigint() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
-def _run_dask(client: Any, todo: list[VariantTask], files: dict[str, bytes], out: Path,
+def _run_dask(client: Any, todo: list[VariantTask], files: dict[str, tuple[str, bytes]], out: Path,
               outcome: SweepOutcome, say: Callable[[str], None]) -> None:
     """Submit the film and variant tasks; take the rows as they finish."""
     from distributed import as_completed

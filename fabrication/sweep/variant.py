@@ -82,27 +82,28 @@ def one_line(exc: BaseException) -> str:
     return " ".join(text.split()) or type(exc).__name__
 
 
-def run_film(options: dict[str, Any], files: dict[str, bytes]) -> dict[str, Any]:
+def run_film(options: dict[str, Any], files: dict[str, tuple[str, bytes]]) -> dict[str, Any]:
     """Inflate the film of ``options`` (``boundary`` is a digest into ``files``) in a
-    temporary folder; its files come back as bytes, or the error as one line."""
+    temporary folder; its files come back as bytes, or the error as one line (naming the
+    boundary file as the SPEC did, not the temporary copy)."""
     from scmc.film import inflate_file
 
     clock = time.perf_counter()
     opts = dict(options)
-    boundary = files[opts.pop("boundary")]
+    name, boundary = files[opts.pop("boundary")]
     with tempfile.TemporaryDirectory(prefix="scmc-film-") as tmp:
-        suffix = ".dxf" if boundary[:1] != b"{" else ".json"
-        (Path(tmp) / f"boundary{suffix}").write_bytes(boundary)
+        (Path(tmp) / name).write_bytes(boundary)
         try:
-            inflate_file(Path(tmp) / f"boundary{suffix}", Path(tmp) / "film.ply", preview=False,
+            inflate_file(Path(tmp) / name, Path(tmp) / "film.ply", preview=False,
                          progress=False, **opts)
         except Exception as exc:   # recorded as the variant's error, the sweep goes on
-            return {"error": one_line(exc), "time": time.perf_counter() - clock}
+            error = one_line(exc).replace(f"{tmp}/", "")
+            return {"error": error, "time": time.perf_counter() - clock}
         out = {name: (Path(tmp) / name).read_bytes() for name in ("film.ply", "film.json")}
     return {"files": out, "time": time.perf_counter() - clock}
 
 
-def run_variant(task: VariantTask, film: dict[str, Any] | None, files: dict[str, bytes],
+def run_variant(task: VariantTask, film: dict[str, Any] | None, files: dict[str, tuple[str, bytes]],
                 root: str) -> dict[str, Any]:
     """Run the variant's stages in a staging folder renamed to ``root/variants/<key>``;
     returns its row (also written there as ``result.json``). A stage that fails ends the
@@ -127,7 +128,8 @@ def run_variant(task: VariantTask, film: dict[str, Any] | None, files: dict[str,
                     row["metrics"].update(STAGE_RUNNERS[stage](tmp, task.options, files))
                     row["times"][stage] = time.perf_counter() - start
         except Exception as exc:   # recorded as the variant's error, the sweep goes on
-            row.update(status="failed", stage=stage, error=one_line(exc))
+            # files named by where they are kept, not by the staging folder's passing name
+            row.update(status="failed", stage=stage, error=one_line(exc).replace(str(tmp), str(folder)))
         _drop_unkept(tmp, task.keep)
         row["times"]["total"] = time.perf_counter() - clock
         row["worker"] = f"{os.uname().nodename}:{os.getpid()}"
@@ -153,7 +155,7 @@ def _drop_unkept(tmp: Path, keep: tuple[str, ...]) -> None:
                 path.unlink()
 
 
-def _generate(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, bytes]) -> dict[str, Any]:
+def _generate(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, tuple[str, bytes]]) -> dict[str, Any]:
     """The S-CMC mesh of the surface, written as ``mesh.json``."""
     opts = dict(options["generate"])
     surface = opts.pop("surface")
@@ -177,15 +179,17 @@ def _generate(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, by
 
         source = tmp / "film.ply"
         if "file" in opts:
-            source = tmp / "surface.ply"
-            source.write_bytes(files[opts.pop("file")])
+            name, data = files[opts.pop("file")]
+            source = tmp / "input" / name   # the file's own name (and suffix: its format)
+            source.parent.mkdir()
+            source.write_bytes(data)
         generate_mesh_file(source, out, preview=False, progress=False, **opts)
-        if source.name == "surface.ply":
-            source.unlink()
+        if source.parent.name == "input":
+            shutil.rmtree(source.parent)
     return m.mesh_metrics(out)
 
 
-def _check(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, bytes]) -> dict[str, Any]:
+def _check(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, tuple[str, bytes]]) -> dict[str, Any]:
     """``scmc-fab check`` on the mesh: every invariant (and the offsets for a beam height)."""
     from scmc.checks import check_mesh
     from scmc.codec import read_scmc_mesh
@@ -216,7 +220,7 @@ def may_fork(stage: str) -> None:
                         "workers with --no-nanny or DASK_DISTRIBUTED__WORKER__DAEMON=False")
 
 
-def _export(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, bytes]) -> dict[str, Any]:
+def _export(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, tuple[str, bytes]]) -> dict[str, Any]:
     """:func:`fabrication.export.export_gridshell` into ``export/``."""
     from scmc.codec import read_scmc_mesh
 
@@ -232,7 +236,7 @@ def _export(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, byte
     return m.export_metrics(tmp / "export")
 
 
-def _nest(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, bytes]) -> dict[str, Any]:
+def _nest(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, tuple[str, bytes]]) -> dict[str, Any]:
     """The panels of the export (or of the mesh) nested on stock sheets, into ``nesting/``."""
     from scmc.errors import CheckFailed
 
