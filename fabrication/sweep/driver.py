@@ -11,6 +11,7 @@ from the variant folders on disk, which are the record.
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import sys
@@ -84,8 +85,6 @@ def prepare_out(real: Path) -> None:
 
 def finished(out: Path, key: str) -> dict[str, Any] | None:
     """The row of a finished variant, or None."""
-    import json
-
     try:
         return json.loads((out / VARIANTS / key / RESULT).read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -151,6 +150,7 @@ def _run_serial(todo: list[VariantTask], files: dict[str, tuple[str, bytes]], ou
                 outcome: SweepOutcome, say: Callable[[str], None]) -> None:
     """The same tasks one after the other in this process (the reference for the cluster)."""
     films: dict[str, dict[str, Any]] = {}
+    lines = _Lines(say, len(todo))
     for task in todo:
         film = None
         if task.film_key is not None:
@@ -159,7 +159,7 @@ def _run_serial(todo: list[VariantTask], files: dict[str, tuple[str, bytes]], ou
             film = films[task.film_key]
         row = run_variant(task, film, files, str(out))
         outcome.ran += 1
-        _say_row(say, row, outcome.ran, len(todo))
+        lines.row(row)
 
 
 @contextmanager
@@ -232,6 +232,7 @@ def _run_dask(client: Any, todo: list[VariantTask], files: dict[str, tuple[str, 
             film = films[task.film_key]
         fut = client.submit(run_variant, task, film, files_f, str(out), key=f"variant-{task.key}")
         futures[fut.key] = (fut, task)
+    lines = _Lines(say, len(todo))
     try:
         for fut in as_completed([f for f, _ in futures.values()], loop=client.loop):
             task = futures[fut.key][1]
@@ -242,18 +243,31 @@ def _run_dask(client: Any, todo: list[VariantTask], files: dict[str, tuple[str, 
                 row = {"variant": task.key, "params": task.params, "status": "lost",
                        "error": outcome.lost[task.key], "times": {}}
             outcome.ran += 1
-            _say_row(say, row, outcome.ran, len(todo))
+            lines.row(row)
             fut.release()
     finally:
         client.cancel([f for f, _ in futures.values()])
 
 
-def _say_row(say: Callable[[str], None], row: dict[str, Any], k: int, n: int) -> None:
-    params = " ".join(f"{name}={value}" for name, value in row["params"].items())
-    status = row["status"] if row["status"] == "ok" else f"{row['status']} ({row.get('stage')}): {row['error']}"
-    total = row.get("times", {}).get("total")
-    took = f" {total:.2f} s" if total is not None else ""
-    say(f"[{k}/{n}] {row['variant'][:10]} {params}{took} {status}")
+class _Lines:
+    """One progress line per finished variant: how many, time so far and left (at the mean
+    pace so far), failures, then the variant's key, parameters, time and status."""
+
+    def __init__(self, say: Callable[[str], None], total: int) -> None:
+        self.say, self.total, self.done, self.bad = say, total, 0, 0
+        self.start = time.perf_counter()
+
+    def row(self, row: dict[str, Any]) -> None:
+        self.done += 1
+        self.bad += row["status"] != "ok"
+        elapsed = time.perf_counter() - self.start
+        left = elapsed / self.done * (self.total - self.done)
+        params = " ".join(f"{name}={value}" for name, value in row["params"].items())
+        status = row["status"] if row["status"] == "ok" else \
+            f"{row['status']} ({row.get('stage')}): {row['error']}"
+        took = row.get("times", {}).get("total")
+        self.say(f"[{self.done}/{self.total} {elapsed:.0f} s, ~{left:.0f} s left, {self.bad} not ok] "
+                 f"{row['variant'][:10]} {params}{f' {took:.2f} s' if took is not None else ''} {status}")
 
 
 def stderr_report(quiet: bool) -> Callable[[str], None]:
