@@ -134,6 +134,14 @@ def real_cluster(folder: Path, workers: int) -> Iterator[str]:
         log.close()
 
 
+def cpu_seconds() -> float:
+    """User + system CPU of this process and of its finished children."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def window(folder: Path, workers: int, repeat: int) -> None:
     """The three runs, ``repeat`` times in turn (the machine is shared: the best of each is
     the least disturbed), each into a fresh folder."""
@@ -143,9 +151,12 @@ def window(folder: Path, workers: int, repeat: int) -> None:
     load = os.getloadavg()[0]
     local, tcp = f"LocalCluster, {workers} workers", f"dask scheduler + {workers} dask workers"
     runs: dict[str, list] = {"serial, this process": [], local: [], tcp: []}
+    cpu = []
     with real_cluster(folder, workers) as address:
         for k in range(repeat):
+            before = cpu_seconds()
             runs["serial, this process"].append(run_sweep(spec, folder / f"serial-{k}", serial=True))
+            cpu.append((cpu_seconds() - before) / runs["serial, this process"][-1].wall_s)
             runs[local].append(run_sweep(spec, folder / f"local-{k}", workers=workers))
             runs[tcp].append(run_sweep(spec, folder / f"tcp-{k}", scheduler=address))
     reference = runs["serial, this process"][0]
@@ -162,6 +173,8 @@ def window(folder: Path, workers: int, repeat: int) -> None:
         print(f"| {name} | {ok} / {n - ok} | {same} of {n * len(rs)} | "
               f"{', '.join(f'{r.run_s:.1f}' for r in rs)} | {best[name]:.1f} | "
               f"{min(r.wall_s for r in rs):.1f} | {best['serial, this process'] / best[name]:.2f} |")
+    print(f"the serial run keeps {', '.join(f'{c:.2f}' for c in cpu)} cores busy (CPU s / wall s, "
+          "its forked writers included): what a second worker can add is the rest of a core")
     for e in sorted({r['error'] for r in reference.rows if r['status'] != 'ok'}):
         print(f"  failed: {e}")
     for name, rs in runs.items():
