@@ -165,3 +165,10 @@ def test_daemonic_worker_is_told_how_to_start():
     proc.join(timeout=60)
     assert message.startswith("export forks processes") and "--no-nanny" in message
     may_fork("export")   # this process is no daemon: nothing to say
+
+
+def test_scheduler_address_dask_cannot_parse(tmp_path):
+    res = run_cli("sweep", str(write(tmp_path, UNDULOID)), "-o", str(tmp_path / "out"),
+                  "--scheduler", "nonsense://x")
+    assert (res.returncode, res.stderr.count("\n")) == (2, 1)
+    assert "cannot reach the scheduler nonsense://x: ValueError: unknown address scheme" in res.stderr

@@ -172,6 +172,7 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     for name in ("distributed", "tornado", "bokeh"):
         logging.getLogger(name).setLevel(logging.CRITICAL)   # the sweep's own lines only
     if scheduler is not None:
+        check_address(scheduler)
         try:
             client = Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
@@ -194,6 +195,17 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
             client.close()
     finally:
         cluster.close()
+
+
+def check_address(address: str) -> None:
+    """Refuse an address Dask cannot even parse (a half-made client would hang at exit)."""
+    from distributed.comm.addressing import parse_address
+    from distributed.comm.registry import get_backend
+
+    try:
+        get_backend(parse_address(address)[0])
+    except (ValueError, TypeError) as exc:
+        raise SCMCError(f"cannot reach the scheduler {address}: {one_line(exc)}") from None
 
 
 @contextmanager
