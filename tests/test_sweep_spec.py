@@ -142,29 +142,34 @@ def test_folder_of_another_kind_is_refused(tmp_path):
     assert sorted(p.name for p in folder.iterdir()) == [".scmc-fab"]
 
 
-def test_daemonic_worker_is_told_how_to_start():
-    """A daemonic process may not fork the export's writers: the variant's error says how
-    to start the workers instead of multiprocessing's assertion."""
+def test_daemonic_worker_is_told_how_to_start(tmp_path):
+    """A daemonic process may not fork the export's writers: the variant is not written (it
+    is lost, not failed, so --resume runs it again) and the error says how to start the
+    workers instead of multiprocessing's assertion."""
     import multiprocessing
 
-    from fabrication.sweep.variant import may_fork
+    from fabrication.sweep.variant import WorkerUnfit, run_variant
 
+    spec = read_spec(write(tmp_path, UNDULOID.replace('stages = ["generate", "check"]',
+                                                      'stages = ["generate", "export"]')))
+    task = plan(spec, {})[0]
+    (tmp_path / "out" / "variants").mkdir(parents=True)
     ctx = multiprocessing.get_context("fork")
     queue = ctx.Queue()
 
     def child() -> None:
         try:
-            may_fork("export")
+            run_variant(task, None, {}, str(tmp_path / "out"))
             queue.put("no error")
-        except SCMCError as exc:
+        except WorkerUnfit as exc:
             queue.put(str(exc))
 
     proc = ctx.Process(target=child, daemon=True)
     proc.start()
-    message = queue.get(timeout=60)
+    message = queue.get(timeout=120)
     proc.join(timeout=60)
     assert message.startswith("export forks processes") and "--no-nanny" in message
-    may_fork("export")   # this process is no daemon: nothing to say
+    assert not any((tmp_path / "out" / "variants").iterdir())
 
 
 def test_scheduler_address_dask_cannot_parse(tmp_path):

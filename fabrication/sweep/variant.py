@@ -76,6 +76,11 @@ def plan(spec: SweepSpec, inputs: dict[str, str]) -> list[VariantTask]:
     return tasks
 
 
+class WorkerUnfit(SCMCError):
+    """The worker cannot run this stage at all (not the variant's fault): nothing is written,
+    the variant is 'lost' and ``--resume`` runs it again on fitter workers."""
+
+
 def one_line(exc: BaseException) -> str:
     """An error as one line: the library's own message, or the exception's type and text."""
     text = str(exc) if isinstance(exc, SCMCError) else f"{type(exc).__name__}: {exc}"
@@ -127,6 +132,8 @@ def run_variant(task: VariantTask, film: dict[str, Any] | None, files: dict[str,
                     start = time.perf_counter()
                     row["metrics"].update(STAGE_RUNNERS[stage](tmp, task.options, files))
                     row["times"][stage] = time.perf_counter() - start
+        except WorkerUnfit:
+            raise
         except Exception as exc:   # recorded as the variant's error, the sweep goes on
             # files named by where they are kept, not by the staging folder's passing name
             row.update(status="failed", stage=stage, error=one_line(exc).replace(str(tmp), str(folder)))
@@ -216,7 +223,7 @@ def may_fork(stage: str) -> None:
     import multiprocessing
 
     if multiprocessing.current_process().daemon:
-        raise SCMCError(f"{stage} forks processes, which a daemonic Dask worker may not: start the "
+        raise WorkerUnfit(f"{stage} forks processes, which a daemonic Dask worker may not: start the "
                         "workers with --no-nanny or DASK_DISTRIBUTED__WORKER__DAEMON=False")
 
 
