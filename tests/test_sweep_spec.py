@@ -177,3 +177,15 @@ def test_scheduler_address_dask_cannot_parse(tmp_path):
                   "--scheduler", "nonsense://x")
     assert (res.returncode, res.stderr.count("\n")) == (2, 1)
     assert "cannot reach the scheduler nonsense://x: ValueError: unknown address scheme" in res.stderr
+
+
+def test_the_documented_spec_parses():
+    """The SPEC of docs/sweep.md, read as if it stood in docs/: 4 x 8 variants."""
+    import tomllib
+
+    text = (ROOT / "docs" / "sweep.md").read_text(encoding="utf-8")
+    block = text.split("```toml\n", 1)[1].split("```", 1)[0]
+    spec = parse_spec(tomllib.loads(block), ROOT / "docs" / "sweep.toml")
+    assert spec.axes["generate.edge_length"] == [0.2, 0.22, 0.24, 0.26, 0.28, 0.3, 0.32, 0.34]
+    assert len(spec.variants()) == 32 and spec.inputs["inflate.boundary"].is_file()
+    assert spec.stages == ("inflate", "generate", "check", "export") and spec.keep == ("export",)
