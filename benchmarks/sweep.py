@@ -173,8 +173,8 @@ def window(folder: Path, workers: int, repeat: int) -> None:
         print(f"| {name} | {ok} / {n - ok} | {same} of {n * len(rs)} | "
               f"{', '.join(f'{r.run_s:.1f}' for r in rs)} | {best[name]:.1f} | "
               f"{min(r.wall_s for r in rs):.1f} | {best['serial, this process'] / best[name]:.2f} |")
-    print(f"the serial run keeps {', '.join(f'{c:.2f}' for c in cpu)} cores busy (CPU s / wall s, "
-          "its forked writers included): what a second worker can add is the rest of a core")
+    print(f"the serial run got {', '.join(f'{c:.2f}' for c in cpu)} cores (CPU s / wall s, its "
+          "forked writers included); the machine's other jobs had the rest")
     for e in sorted({r['error'] for r in reference.rows if r['status'] != 'ok'}):
         print(f"  failed: {e}")
     for name, rs in runs.items():
