@@ -67,8 +67,8 @@ def tree(folder: Path) -> dict[str, str]:
 
 def by_cli(tmp: Path, volume: float, edge: float) -> tuple[Path, str | None]:
     """One variant through the command line, as a designer would run it (one film per
-    volume, copied into each variant's folder); its folder and the error line of a stage
-    that refuses it."""
+    volume, copied into each variant's folder; the export verifies the mesh as ``check``
+    does); its folder and the error line of a stage that refuses it."""
     film = tmp.parent / f"film-{volume}"
     if not film.is_dir():
         film.mkdir()
@@ -80,7 +80,6 @@ def by_cli(tmp: Path, volume: float, edge: float) -> tuple[Path, str | None]:
         (tmp / name).write_bytes((film / name).read_bytes())
     for args in (["generate", "mesh", str(tmp / "film.ply"), "--edge-length", repr(edge), "--hopf-fit",
                   "-o", str(tmp / "mesh.json"), "--no-preview", "-q"],
-                 ["check", str(tmp / "mesh.json")],
                  ["export", str(tmp / "mesh.json"), "--out", str(tmp / "export"), "--formats", "dxf",
                   "--beam-height", "0.03", "--beam-width", "0.015", "--no-preview", "--no-glb", "-q"]):
         res = run_cli(*args)
