@@ -30,7 +30,7 @@ _UNDULOID = {"neck": "float", "cells": "int2", "step": "float", "scale": "float"
 _NOID = {"ends": "int", "cells": "int2", "end_angle": "float", "t": "float", "scale": "float",
          "units": ("m", "mm"), "half": "bool", "folds": "bool"}
 _MESH = {"file": "path", "cells": "int", "edge_length": "float", "step": "float", "t": "float",
-         "max_h_spread": "float", "units": ("m", "mm"), "hopf_fit": "bool"}
+         "max_h_spread": "float", "units": ("m", "mm"), "hopf_fit": "bool", "synclastic_core": "bool"}
 OPTIONS: dict[str, dict[str, Any]] = {
     "inflate": {"boundary": "path", "volume": "float", "mean_curvature": "float", "height": "float",
                 "edge_length": "float"},

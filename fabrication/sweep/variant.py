@@ -184,6 +184,8 @@ def _generate(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, tu
     else:
         from scmc.net.pipeline import generate_mesh_file
 
+        if "synclastic_core" in opts:
+            opts["core_only"] = opts.pop("synclastic_core")
         source = tmp / "film.ply"
         if "file" in opts:
             name, data = files[opts.pop("file")]
