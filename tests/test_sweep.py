@@ -7,6 +7,7 @@ the schedule, the film's volume against its constraint)."""
 from __future__ import annotations
 
 import csv
+import os
 import hashlib
 import json
 from pathlib import Path
@@ -245,3 +246,23 @@ method = "shelf"
     assert (folder / "nesting" / "nesting.csv").read_text() == ref
     assert row["metrics"]["sheets"] == len({line.split(",")[1] for line in ref.splitlines()[1:]})
     assert row["metrics"]["panels"] == len(ref.splitlines()) - 1
+
+
+def test_table_rewritten_while_running(tmp_path, monkeypatch):
+    """With the table due after every variant, each progress line finds the variants before
+    it in results.csv (ok) and the rest pending."""
+    import fabrication.sweep.driver as driver
+
+    monkeypatch.setattr(driver, "TABLE_EVERY_S", 0.0)
+    (tmp_path / "u.toml").write_text(
+        'stages = ["generate"]\n[generate]\nsurface = "unduloid"\nneck = 0.3\ncells = [4, 4]\n'
+        'step = 0.1\n[axes]\n"generate.neck" = [0.2, 0.3, 0.4]\n', encoding="utf-8")
+    seen = []
+
+    def report(line: str) -> None:
+        table = tmp_path / "out" / "results.csv"
+        with open(table) if table.exists() else open(os.devnull) as fh:
+            seen.append([row["status"] for row in csv.DictReader(fh)])
+
+    run_sweep(read_spec(tmp_path / "u.toml"), tmp_path / "out", serial=True, report=report)
+    assert seen == [[], ["ok", "pending", "pending"], ["ok", "ok", "pending"]]

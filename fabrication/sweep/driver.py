@@ -29,6 +29,7 @@ from .spec import SweepSpec
 from .variant import RESULT, VARIANTS, VariantTask, digest, one_line, plan, run_film, run_variant
 
 CONNECT_TIMEOUT_S = 10.0   # an unreachable scheduler is reported after this long
+TABLE_EVERY_S = 30.0       # the results table is rewritten this often while a sweep runs
 
 
 @dataclass
@@ -105,6 +106,10 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, scheduler: str | None = N
     todo = [t for t in tasks if t.key not in done]
     outcome = SweepOutcome(real, tasks, [], reused=len(done))
     say = report or (lambda line: None)
+    from .table import write_tables
+
+    lines = _Lines(say, len(todo),
+                   lambda: write_tables(spec, collect_rows(real, tasks, outcome.lost), real))
     clock = time.perf_counter()
     try:
         with (nullcontext() if serial or not todo else dask_client(scheduler, workers)) as client:
@@ -112,13 +117,13 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, scheduler: str | None = N
             start = time.perf_counter()
             if client is None:
                 outcome.workers = 1 if todo else 0
-                _run_serial(todo, files, real, outcome, say)
+                _run_serial(todo, files, real, outcome, lines)
             else:
                 outcome.workers = len(client.scheduler_info(n_workers=-1)["workers"])
                 outcome.dashboard = client.dashboard_link
                 say(f"sweep: {len(tasks)} variants, {len(done)} finished before, {len(todo)} to "
                     f"run on {outcome.workers} workers; dashboard {outcome.dashboard}")
-                _run_dask(client, todo, files, real, outcome, say)
+                _run_dask(client, todo, files, real, outcome, lines)
             outcome.run_s = time.perf_counter() - start
     finally:   # after the cluster is closed: no variant is still being written meanwhile
         outcome.wall_s = time.perf_counter() - clock
@@ -147,10 +152,9 @@ def collect_rows(out: Path, tasks: list[VariantTask], lost: dict[str, str]) -> l
 
 
 def _run_serial(todo: list[VariantTask], files: dict[str, tuple[str, bytes]], out: Path,
-                outcome: SweepOutcome, say: Callable[[str], None]) -> None:
+                outcome: SweepOutcome, lines: _Lines) -> None:
     """The same tasks one after the other in this process (the reference for the cluster)."""
     films: dict[str, dict[str, Any]] = {}
-    lines = _Lines(say, len(todo))
     for task in todo:
         film = None
         if task.film_key is not None:
@@ -228,7 +232,7 @@ def workers_ignore_sigint() -> Iterator[None]:
 
 
 def _run_dask(client: Any, todo: list[VariantTask], files: dict[str, tuple[str, bytes]], out: Path,
-              outcome: SweepOutcome, say: Callable[[str], None]) -> None:
+              outcome: SweepOutcome, lines: _Lines) -> None:
     """Submit the film and variant tasks; take the rows as they finish."""
     from distributed import as_completed
 
@@ -244,7 +248,6 @@ def _run_dask(client: Any, todo: list[VariantTask], files: dict[str, tuple[str, 
             film = films[task.film_key]
         fut = client.submit(run_variant, task, film, files_f, str(out), key=f"variant-{task.key}")
         futures[fut.key] = (fut, task)
-    lines = _Lines(say, len(todo))
     try:
         for fut in as_completed([f for f, _ in futures.values()], loop=client.loop):
             task = futures[fut.key][1]
@@ -263,11 +266,14 @@ def _run_dask(client: Any, todo: list[VariantTask], files: dict[str, tuple[str, 
 
 class _Lines:
     """One progress line per finished variant: how many, time so far and left (at the mean
-    pace so far), failures, then the variant's key, parameters, time and status."""
+    pace so far), failures, then the variant's key, parameters, time and status; and the
+    results table rewritten every :data:`TABLE_EVERY_S` (``checkpoint``), so that it can be
+    read while a long sweep runs."""
 
-    def __init__(self, say: Callable[[str], None], total: int) -> None:
+    def __init__(self, say: Callable[[str], None], total: int, checkpoint: Callable[[], None]) -> None:
         self.say, self.total, self.done, self.bad = say, total, 0, 0
-        self.start = time.perf_counter()
+        self.start = self.written = time.perf_counter()
+        self.checkpoint = checkpoint
 
     def row(self, row: dict[str, Any]) -> None:
         self.done += 1
@@ -280,6 +286,9 @@ class _Lines:
         took = row.get("times", {}).get("total")
         self.say(f"[{self.done}/{self.total} {elapsed:.0f} s, ~{left:.0f} s left, {self.bad} not ok] "
                  f"{row['variant'][:10]} {params}{f' {took:.2f} s' if took is not None else ''} {status}")
+        if time.perf_counter() - self.written >= TABLE_EVERY_S and self.done < self.total:
+            self.checkpoint()
+            self.written = time.perf_counter()
 
 
 def stderr_report(quiet: bool) -> Callable[[str], None]:
