@@ -363,8 +363,18 @@ def test_millimetre_mesh(mesh, exported, tmp_path):
     assert math.isclose(res.sizes.height, 120.0) and math.isclose(res.sizes.width, 60.0)
     text = (out / "gridshell.step").read_text()
     assert "SI_UNIT(.MILLI.,.METRE.)" in text
+    # the schedule stays in SI units: every figure equals the metre mesh's (same sizes)
     rows_mm = list(csv.DictReader((out / "schedule.csv").open()))
-    assert math.isclose(float(rows_mm[0]["length_m"]), 0.431415, rel_tol=1e-4)
+    rows_m = list(csv.DictReader((exported[0] / "schedule.csv").open()))
+    assert [r["id"] for r in rows_mm] == [r["id"] for r in rows_m]
+    for r_mm, r_m in zip(rows_mm, rows_m):
+        for key, value in r_m.items():
+            if key.endswith(("_m", "_m2", "_m3", "_kg")) and value:
+                assert math.isclose(float(r_mm[key]), float(value), rel_tol=1e-9), (r_m["id"], key)
+    # and a beam is its edge of M measured in metres, shortened at its two node connectors
+    edge_m = np.linalg.norm(np.diff(mm.vertices[mm.edges], axis=1)[:, 0], axis=1) / 1000
+    beam_m = np.array([float(r["length_m"]) for r in rows_mm if r["kind"] == "beam"])
+    assert np.all(beam_m < edge_m) and np.all(beam_m > 0.5 * edge_m)
     glb_m, glb_mm = _glb_meshes(exported[0] / "gridshell.glb"), _glb_meshes(out / "gridshell.glb")
     for name, (g, matrix) in glb_m.items():
         g_mm, matrix_mm = glb_mm[name]

@@ -35,6 +35,31 @@ def plane_residual(P: np.ndarray) -> float:
     return float(np.linalg.svd(c, compute_uv=False)[-1] / np.sqrt(len(P)))
 
 
+def measured_t(mesh) -> float:
+    """t read off the geometry of G: its family-2 edge lines lie at distance t from the
+    centre (family 1 at distance 1), whatever t the file states."""
+    G, (a, b) = mesh.gauss, mesh.edges.T
+    d = np.linalg.norm(np.cross(G[a], G[b] - G[a]), axis=1) / np.linalg.norm(G[b] - G[a], axis=1)
+    fam2 = mesh.family == 2
+    assert np.ptp(d[fam2]) < 1e-12 and np.abs(d[~fam2] - 1).max() < 1e-12
+    return float(d[fam2].mean())
+
+
+def measured_scale(mesh) -> np.ndarray:
+    """Per face, 1/|H_f| from the Steiner polynomial of the parallel faces M + εG: the area
+    A(M + εG) = A(M) + 2ε A(M, G) + ε² A(G), so A(M, G) = (A(M + G) − A(M − G)) / 4 and
+    H_f = −A(M, G) / A(M) (Bobenko, Pottmann & Wallner 2010)."""
+    X, G, F = mesh.vertices, mesh.gauss, mesh.faces
+
+    def area(P: np.ndarray, n: np.ndarray) -> np.ndarray:
+        return 0.5 * np.sum(np.cross(P, np.roll(P, -1, axis=1)).sum(axis=1) * n, axis=1)
+
+    n = np.cross(X[F[:, 2]] - X[F[:, 0]], X[F[:, 3]] - X[F[:, 1]])
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    mixed = (area(X[F] + G[F], n) - area(X[F] - G[F], n)) / 4
+    return np.abs(area(X[F], n) / mixed)
+
+
 def test_invariants_valences_and_boundaries(trinoid):
     mesh, sol = trinoid
     report = check_mesh(mesh)
@@ -81,7 +106,7 @@ def test_morphologies_pass_the_same_checks(kwargs):
         P = mesh.vertices[loop] - mesh.vertices[loop].mean(axis=0)
         assert np.abs(P @ np.linalg.svd(P)[2][-1]).max() / span < 1e-9
     assert symmetry_error(mesh.vertices, rot_z(2 * np.pi / 3)) < 1e-9
-    assert mesh.t == pytest.approx(kwargs["t"], rel=0, abs=1e-15)
+    assert measured_t(mesh) == pytest.approx(kwargs["t"], rel=0, abs=1e-12)
 
 
 def test_tilted_ends_only_close_as_a_cut_sphere():
@@ -134,7 +159,16 @@ def test_cli_generate_trinoid(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert out.with_suffix(".png").exists()
     mesh = read_scmc_mesh(out)
-    assert mesh.meta["source"]["surface"] == "trinoid" and mesh.meta["t"] == mesh.t
+    # a trinoid read back from the file: three planar ends, the 3-fold symmetry, two
+    # valence-6 umbilics; its t measured on G, its scale as 1/|H| of every face
+    span = np.ptp(mesh.vertices, axis=0).max()
+    q = mesh.combinatorics
+    assert len(q.boundary_loops) == 3 and all(plane_residual(mesh.vertices[loop]) / span < 1e-9
+                                              for loop in q.boundary_loops)
+    assert symmetry_error(mesh.vertices, rot_z(2 * np.pi / 3)) < 1e-9
+    assert np.sum(q.valence[~q.is_boundary_vertex] == 6) == 2
+    assert measured_t(mesh) == pytest.approx(mesh.t, abs=1e-12)
+    assert np.abs(measured_scale(mesh) - 8.0).max() < 1e-9 * 8.0
     assert run_cli("check", str(out)).returncode == 0
     for bad, needle in ((["--end-angle", "70"], "end angle"), (["--cells", "1", "4"], "cells"),
                         (["--t", "0.5"], "t"), (["--end-angle", "30", "--t", "1.001"], "not allowed")):

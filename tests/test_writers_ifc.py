@@ -81,10 +81,36 @@ def test_spatial_structure_and_counts(dome, dome_ifc):
     assert len(ids) == len(set(ids))
 
 
-def test_quantities_and_steel_mass_match_schedule(dome_ifc):
+def _beam_heights(mesh, model) -> dict[int, np.ndarray]:
+    """Per family, each re-read IfcMember's height: the farthest corner of its brep from the
+    M edge, across the edge in the beam plane (through the edge, containing G_v + G_w)."""
+    X, G = mesh.vertices, mesh.gauss
+    heights: dict[int, list[float]] = {1: [], 2: []}
+    for element in model.by_type("IfcMember"):
+        e = int(element.Name[1:].split("-")[0])
+        v, w = mesh.edges[e]
+        brep = element.Representation.Representations[0].Items[0]
+        pts = np.array([p.Coordinates for face in brep.Outer.CfsFaces for p in face.Bounds[0].Bound.Polygon])
+        u = (X[w] - X[v]) / np.linalg.norm(X[w] - X[v])
+        across = G[v] + G[w] - np.dot(G[v] + G[w], u) * u
+        heights[int(mesh.family[e])].append(np.abs((pts - X[v]) @ across).max() / np.linalg.norm(across))
+    return {f: np.array(h) for f, h in heights.items()}
+
+
+def test_quantities_and_steel_mass_match_schedule(dome, dome_ifc):
     import ifcopenshell.util.element as ue
 
+    mesh, _ = dome
     model, rows, _ = dome_ifc
+    # t measured on G (its family-2 edge lines lie at distance t from the centre), h and t·h
+    # measured on the re-read solids: the property set must carry those, not other numbers
+    a, b = mesh.gauss[mesh.edges[:, 0]], mesh.gauss[mesh.edges[:, 1]]
+    line_distance = np.linalg.norm(np.cross(a, b - a), axis=1) / np.linalg.norm(b - a, axis=1)
+    t_measured = line_distance[mesh.family == 2].mean()
+    heights = _beam_heights(mesh, model)
+    h_measured = heights[1].mean()
+    assert np.ptp(heights[1]) < 1e-12 and np.ptp(heights[2]) < 1e-12
+    assert heights[2].mean() / h_measured == pytest.approx(t_measured, abs=1e-12)
     by_name = {row["id"]: row for row in rows}
     steel = 0.0
     columns = {"Length": ("length_m", "axis_length_m"), "NetVolume": ("volume_m3",),
@@ -99,7 +125,8 @@ def test_quantities_and_steel_mass_match_schedule(dome_ifc):
             (col,) = [c for c in columns[q] if c in row]
             assert value == row[col]  # the same double, not just close
         pset = ue.get_psets(element, psets_only=True)["SCMC_Gridshell"]
-        assert pset["t"] == pytest.approx(1.0011949377738552, abs=1e-12) and pset["h"] == 0.12
+        assert pset["t"] == pytest.approx(t_measured, abs=1e-12)
+        assert pset["h"] == pytest.approx(h_measured, abs=1e-12)
         assert pset["part type"] == element.Tag
         if row["kind"] == "beam":
             assert pset["family"] == row["family"]

@@ -46,8 +46,9 @@ def test_every_object_named_on_its_layer(dome, reread):
                for v in range(mesh.n_vertices))
     assert all(layer_of[f"P{f}"] == "panels" for f in range(mesh.n_faces))
     assert model.Settings.ModelUnitSystem == rhino3dm.UnitSystem.Meters
-    colours = {layer.FullPath: layer.Color for layer in model.Layers}
-    assert colours["beams::family 1"] != colours["beams::family 2"] != colours["panels"]
+    colours = {layer.FullPath: tuple(layer.Color) for layer in model.Layers}
+    parts = ("beams::family 1", "beams::family 2", "nodes", "panels")
+    assert len({colours[p] for p in parts}) == len(parts), colours   # pairwise different
 
 
 def test_user_text_matches_schedule(reread):
