@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import base64
+import dataclasses
+import html
 import os
 import re
 import shutil
@@ -13,7 +15,7 @@ import pytest
 
 from fabrication.export import ExportOptions
 from fabrication.families import gridshell_families
-from fabrication.offsets import check_offsets
+from fabrication.offsets import PROPERTIES, check_offsets
 from fabrication.schedule import schedule_rows
 from fabrication.writers.report import report_html
 from scmc.checks import check_mesh
@@ -60,8 +62,35 @@ def test_figures(page, dome):
     for name in ("M faces planar", "incircle touching", "mean curvature", "edge-line distance h / t·h",
                  "beam plane ∋ node axis"):
         assert any(name in line for line in text.splitlines()), name
-    assert "FAIL" not in text and text.count("PASS") >= 5
     assert "128 panel" in text and "PT1" in text
+    statuses = [row[-1] for head in ("Geometry checks", "Orthotropic offset check")
+                for row in _table_rows(text, head)]
+    assert len(statuses) == len(check_mesh(mesh).rows) + len(PROPERTIES)
+    assert all(s.endswith(">PASS</span>") for s in statuses)
+    assert text.count("PASS") == len(statuses) and "FAIL" not in text
+
+
+def _table_rows(text: str, heading: str) -> list[list[str]]:
+    """The cells of the first table under ``<h2>heading</h2>``, header row left out."""
+    section = text.split(f"<h2>{heading}</h2>", 1)[1].split("</table>", 1)[0]
+    return [re.findall(r"<td>(.*?)</td>", row) for row in re.findall(r"<tr>(.*?)</tr>", section)[1:]]
+
+
+def test_a_moved_node_shows_as_fail(dome):
+    """One vertex of M moved off its faces' planes (G untouched): the page marks the M
+    properties it breaks FAIL and keeps those of G alone PASS."""
+    mesh, shell = dome
+    X = mesh.vertices.copy()
+    v = int(np.argmax(mesh.combinatorics.valence))      # an interior node
+    X[v] += 1e-5 * np.ptp(X, axis=0).max() * mesh.gauss[v] / np.linalg.norm(mesh.gauss[v])
+    moved = dataclasses.replace(mesh, vertices=X)
+    rows = schedule_rows(mesh, shell, ExportOptions().resolved(mesh.units))
+    text = report_html(moved, rows, check_offsets(moved, 0.12), check_mesh(moved))
+    status = {row[0]: row[-1] for row in _table_rows(text, "Geometry checks")}
+    for name in ("M faces planar", "|M_a - M_b| = |rho_a + rho_b|", "incircle touching at |rho|"):
+        assert status[html.escape(name)].endswith(">FAIL</span>"), name
+    for name in ("G faces planar", "G family-1 lines at distance 1", "G family-2 lines at distance t"):
+        assert status[name].endswith(">PASS</span>"), name
 
 
 def _chromium() -> str | None:

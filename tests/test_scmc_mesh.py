@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from oracles import measured_scale, measured_t, quad_flatness, sphere_gaps
 
 from scmc.checks import check_mesh
 from scmc.pipeline import generate_unduloid
@@ -16,7 +17,12 @@ def test_every_invariant_holds(neck, cells, step, scale, branch):
     mesh, sol = generate_unduloid(neck, cells, step, scale=scale, branch=branch)
     report = check_mesh(mesh, tol=1e-9)
     assert report.ok, report.table()
-    assert len(report.rows) == 11
+    # the same invariants measured here by other formulas, against the stated t and scale
+    L = np.linalg.norm(np.diff(mesh.vertices[mesh.edges], axis=1), axis=2).mean()
+    assert quad_flatness(mesh.vertices, mesh.faces).max() < 1e-9 * L
+    assert sphere_gaps(mesh).max() < 1e-9 * L
+    assert measured_t(mesh, tol=1e-9) == pytest.approx(mesh.t, abs=1e-9)
+    assert np.abs(measured_scale(mesh) / scale - 1).max() < 1e-9
     assert sol.layout.closure < 1e-13 and sol.layout.frame_closure < 1e-13
     rho = mesh.sphere_radius / scale
     if branch == "plus":

@@ -5,6 +5,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from conftest import run_cli
+from oracles import measured_scale, measured_t
 from scmc.boundary import PlanarBoundary, solve_planar_boundaries
 from scmc.checks import check_mesh
 from scmc.errors import SCMCError
@@ -33,31 +34,6 @@ def symmetry_error(X: np.ndarray, g: np.ndarray) -> float:
 def plane_residual(P: np.ndarray) -> float:
     c = P - P.mean(axis=0)
     return float(np.linalg.svd(c, compute_uv=False)[-1] / np.sqrt(len(P)))
-
-
-def measured_t(mesh) -> float:
-    """t read off the geometry of G: its family-2 edge lines lie at distance t from the
-    centre (family 1 at distance 1), whatever t the file states."""
-    G, (a, b) = mesh.gauss, mesh.edges.T
-    d = np.linalg.norm(np.cross(G[a], G[b] - G[a]), axis=1) / np.linalg.norm(G[b] - G[a], axis=1)
-    fam2 = mesh.family == 2
-    assert np.ptp(d[fam2]) < 1e-12 and np.abs(d[~fam2] - 1).max() < 1e-12
-    return float(d[fam2].mean())
-
-
-def measured_scale(mesh) -> np.ndarray:
-    """Per face, 1/|H_f| from the Steiner polynomial of the parallel faces M + εG: the area
-    A(M + εG) = A(M) + 2ε A(M, G) + ε² A(G), so A(M, G) = (A(M + G) − A(M − G)) / 4 and
-    H_f = −A(M, G) / A(M) (Bobenko, Pottmann & Wallner 2010)."""
-    X, G, F = mesh.vertices, mesh.gauss, mesh.faces
-
-    def area(P: np.ndarray, n: np.ndarray) -> np.ndarray:
-        return 0.5 * np.sum(np.cross(P, np.roll(P, -1, axis=1)).sum(axis=1) * n, axis=1)
-
-    n = np.cross(X[F[:, 2]] - X[F[:, 0]], X[F[:, 3]] - X[F[:, 1]])
-    n /= np.linalg.norm(n, axis=1)[:, None]
-    mixed = (area(X[F] + G[F], n) - area(X[F] - G[F], n)) / 4
-    return np.abs(area(X[F], n) / mixed)
 
 
 def test_invariants_valences_and_boundaries(trinoid):

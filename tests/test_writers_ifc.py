@@ -7,6 +7,7 @@ import uuid
 
 import numpy as np
 import pytest
+from oracles import measured_t
 
 from fabrication.export import ExportOptions
 from fabrication.families import gridshell_families, prism_corners
@@ -104,9 +105,7 @@ def test_quantities_and_steel_mass_match_schedule(dome, dome_ifc):
     model, rows, _ = dome_ifc
     # t measured on G (its family-2 edge lines lie at distance t from the centre), h and t·h
     # measured on the re-read solids: the property set must carry those, not other numbers
-    a, b = mesh.gauss[mesh.edges[:, 0]], mesh.gauss[mesh.edges[:, 1]]
-    line_distance = np.linalg.norm(np.cross(a, b - a), axis=1) / np.linalg.norm(b - a, axis=1)
-    t_measured = line_distance[mesh.family == 2].mean()
+    t_measured = measured_t(mesh)
     heights = _beam_heights(mesh, model)
     h_measured = heights[1].mean()
     assert np.ptp(heights[1]) < 1e-12 and np.ptp(heights[2]) < 1e-12
