@@ -8,12 +8,13 @@ half-circle.json half of the unit circle, the diameter a free edge sliding on th
 courtyard-quarter.json  a quarter of the courtyard between its two symmetry planes x = 0 and
                  y = 0, on which its straight edges slide (reflected twice it is the courtyard)
 
-Run:  python examples/film_boundaries.py
+Run:  python examples/film_boundaries.py [OUT_DIR]      (default: examples/boundaries/)
 """
 
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -54,8 +55,8 @@ def courtyard_quarter(n_arc: int) -> dict:
                             {"point": [0.0, 0.0, 0.0], "normal": [0.0, -1.0, 0.0]}])
 
 
-def main() -> None:
-    HERE.mkdir(exist_ok=True)
+def main(out: Path = HERE) -> None:
+    out.mkdir(parents=True, exist_ok=True)
     files = {
         "circle.json": document([circle(1.0, 128)]),
         "window.json": document([rectangle(2.0, 2.0)]),
@@ -65,9 +66,9 @@ def main() -> None:
         "courtyard-quarter.json": courtyard_quarter(24),
     }
     for name, doc in files.items():
-        (HERE / name).write_text(json.dumps(doc) + "\n", encoding="utf-8")
-        print(HERE / name)
+        (out / name).write_text(json.dumps(doc) + "\n", encoding="utf-8")
+        print(out / name)
 
 
 if __name__ == "__main__":
-    main()
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE)

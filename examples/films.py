@@ -3,13 +3,15 @@
     python examples/films.py [NAME ...] [--out out/films]
 
 NAME is one of the recipes below (default: all). Each writes NAME.ply, NAME.json and NAME.png.
-The boundaries are made by ``examples/film_boundaries.py``.
+The boundaries are made by ``examples/film_boundaries.py``. With SCMC_EXAMPLES_SMALL=1 every
+film is meshed four times coarser (a quick run; the figures are then coarse too).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -35,6 +37,12 @@ RECIPES = {
 }
 
 
+def coarse(options: list[str], factor: float) -> list[str]:
+    """The inflate options with the edge length multiplied by ``factor``."""
+    at = options.index("--edge-length") + 1
+    return options[:at] + [repr(factor * float(options[at]))] + options[at + 1:]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("names", nargs="*", choices=[[]] + sorted(RECIPES), metavar="NAME")
@@ -42,8 +50,10 @@ def main() -> int:
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    factor = 4.0 if os.environ.get("SCMC_EXAMPLES_SMALL") == "1" else 1.0
     for name in args.names or list(RECIPES):
         boundary, options = RECIPES[name]
+        options = coarse(options, factor) if factor != 1.0 else options
         cmd = [sys.executable, "-m", "fabrication.cli", "inflate", str(BOUNDARIES / boundary), *options,
                "-o", str(out / f"{name}.ply")]
         print("$", " ".join(cmd[1:]), flush=True)

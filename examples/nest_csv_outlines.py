@@ -2,7 +2,8 @@
 vertex, in order around the panel).
 
     python examples/nest_csv_outlines.py my_panels.csv --out out/my_nesting
-    python examples/nest_csv_outlines.py            # writes and nests a small sample CSV
+    python examples/nest_csv_outlines.py            # writes and nests a sample CSV of 60 panels
+    SCMC_EXAMPLES_SMALL=1 python examples/nest_csv_outlines.py   # a sample of 12 panels
 
 The same job from the command line: ``scmc-fab nest my_panels.csv --out out/my_nesting``.
 """
@@ -10,6 +11,7 @@ The same job from the command line: ``scmc-fab nest my_panels.csv --out out/my_n
 from __future__ import annotations
 
 import argparse
+import os
 import csv
 import sys
 from pathlib import Path
@@ -47,7 +49,7 @@ def main() -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     source = Path(args.csv) if args.csv else out.parent / "sample_outlines.csv"
     if not args.csv:
-        write_sample_csv(source)
+        write_sample_csv(source, n=12 if os.environ.get("SCMC_EXAMPLES_SMALL") == "1" else 60)
     try:
         parts = read_outline_csv(source)
         length, height = (float(v) for v in args.sheet.lower().split("x"))

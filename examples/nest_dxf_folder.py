@@ -2,7 +2,8 @@
 e.g. the ``panels/`` folder of ``scmc-fab export``, with quarter-turn rotations only.
 
     python examples/nest_dxf_folder.py path/to/export --out out/nest_dxf
-    python examples/nest_dxf_folder.py            # builds a sample folder of DXFs first
+    python examples/nest_dxf_folder.py            # builds a sample folder of 24 DXFs first
+    SCMC_EXAMPLES_SMALL=1 python examples/nest_dxf_folder.py   # a sample folder of 8 DXFs
 
 From the command line: ``scmc-fab nest path/to/export --rotations 90``.
 """
@@ -10,6 +11,7 @@ From the command line: ``scmc-fab nest path/to/export --rotations 90``.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -46,7 +48,7 @@ def main() -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     folder = Path(args.folder) if args.folder else out.parent / "sample_export"
     if not args.folder:
-        write_sample_folder(folder)
+        write_sample_folder(folder, n=8 if os.environ.get("SCMC_EXAMPLES_SMALL") == "1" else 24)
     try:
         parts = read_panel_folder(folder)
         sheet = Sheet(3210.0, 2250.0, trim=15.0)   # a split jumbo sheet

@@ -5,10 +5,12 @@ total inner Newton iterations, the worst scmc-mesh invariant, the face types, th
 symmetry error over the group's generators, and the CPU time; writes pictures of a folded
 4-noid and a folded trinoid, faces coloured by curvature sign, with a close-up of one neck.
 Usage: python examples/noid_folds.py [OUT_DIR]
+With SCMC_EXAMPLES_SMALL=1 only the folded 4-noid at 40° and its picture (a quick run).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -23,6 +25,7 @@ from scmc.noid import generate_noid
 CASES = ((4, (8, 16), 30.0), (4, (8, 16), 40.0), (4, (16, 16), 60.0), (3, (8, 16), 40.0),
          (3, (8, 16), 45.0), (3, (8, 8), 70.0), (4, (8, 16), 64.0),
          (3, (8, 8), 109.0))
+SMALL_CASES = ((4, (8, 16), 40.0),)
 PICTURES = {(4, (8, 16), 40.0): "noid-folds.png", (3, (8, 8), 70.0): "trinoid-folds.png",
             (4, (8, 16), 64.0): "noid-waist.png", (3, (8, 8), 109.0): "trinoid-waist.png"}
 COLOURS = {"synclastic": "#9ecae1", "anticlastic": "#fdae6b", "A": "#d62728", "B": "#2ca02c",
@@ -85,7 +88,7 @@ def main(out: Path) -> None:
     print(f"{'n':>2} {'cells':>7} {'end angle':>9} {'t':>9} {'steps':>5} {'outer':>5} {'inner':>5} "
           f"{'invariant':>9} {'symmetry':>8} {'CPU s':>6}  face types")
     out.mkdir(parents=True, exist_ok=True)
-    for n, cells, psi in CASES:
+    for n, cells, psi in SMALL_CASES if os.environ.get("SCMC_EXAMPLES_SMALL") == "1" else CASES:
         cpu = time.process_time()
         mesh, sol = generate_noid(n, cells, psi, folds=True)
         cpu = time.process_time() - cpu

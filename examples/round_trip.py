@@ -8,13 +8,15 @@ umbilics with order and position, the share of the film with K < 0), then ``gene
 as far as the chain goes; a stage that refuses ends the row with its one-line reason. Prints
 two Markdown tables (the films; the chain with its figures and CPU times) and writes
 round_trip.png (the films from above coloured by the sign of K, the net of M+ drawn on them,
-umbilics as stars).
+umbilics as stars). With SCMC_EXAMPLES_SMALL=1 only the square window, its film and net
+about twice as coarse, the panels exported as DXF only (a quick run).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -40,6 +42,8 @@ CASES = {
     "courtyard quarter (sliding edges)": ("courtyard-quarter.json", ["--height", "8", "--edge-length", "1.0"],
                                           ["--edge-length", "4"], []),
 }
+SMALL_CASES = {"square window": ("window.json", ["--volume", "1.0", "--edge-length", "0.1"],
+                                 ["--edge-length", "0.12", "--hopf-fit"], SMALL_BEAMS + ["--formats", "dxf"])}
 
 
 def cli(*args: str) -> tuple[subprocess.CompletedProcess, float]:
@@ -68,7 +72,7 @@ def reason(proc: subprocess.CompletedProcess) -> str:
 
 
 def chain(name: str, out: Path) -> dict:
-    boundary, inflate_opts, mesh_opts, export_opts = CASES[name]
+    boundary, inflate_opts, mesh_opts, export_opts = cases()[name]
     stem = out / Path(boundary).stem
     row: dict = {"case": name}
     proc, dt = cli("inflate", str(BOUNDARIES / boundary), *inflate_opts, "-o", f"{stem}.ply", "--no-preview", "-q")
@@ -116,6 +120,10 @@ def chain(name: str, out: Path) -> dict:
     return {**row, "stops at": "— (complete)"}
 
 
+def cases() -> dict:
+    return SMALL_CASES if os.environ.get("SCMC_EXAMPLES_SMALL") == "1" else CASES
+
+
 def picture(rows: list[dict], path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -153,7 +161,7 @@ def main() -> int:
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    rows = [chain(name, out) for name in CASES]
+    rows = [chain(name, out) for name in cases()]
     tables = (["case", "triangles", "film Newton", "H spread (90 % / max)", "K < 0 (area)",
                "umbilics (order @ x, y)"],
               ["case", "net umbilic", "valences", "net cells", "cut away (cells / film area)", "t",

@@ -3,10 +3,12 @@
 Prints, for each morphology, t, the solved end angle, the solver iterations, the worst
 scmc-mesh invariant, the planarity of the three ends and the 3-fold symmetry error, and writes
 a PNG per morphology. Usage: python examples/trinoid_morphologies.py [OUT_DIR]
+With SCMC_EXAMPLES_SMALL=1 only the two extreme morphologies (a quick run).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -15,6 +17,9 @@ from scipy.spatial import cKDTree
 
 from scmc.checks import check_mesh
 from scmc.noid import generate_noid, write_noid_preview
+
+
+T_VALUES = (1.0001, 1.0006, 1.0012)
 
 
 def end_planarity(mesh) -> float:
@@ -38,7 +43,8 @@ def main(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     print(f"{'t':>8} {'end angle':>9} {'Newton':>6} {'boundary':>8} {'invariant':>9} "
           f"{'end planes':>10} {'120° sym.':>9} {'faces':>5}")
-    for t in (1.0001, 1.0006, 1.0012):
+    small = os.environ.get("SCMC_EXAMPLES_SMALL") == "1"
+    for t in (T_VALUES[0], T_VALUES[-1]) if small else T_VALUES:
         mesh, sol = generate_noid(3, (8, 16), None, t=t, scale=8.0)
         rep = check_mesh(mesh)
         assert rep.ok, rep.table()

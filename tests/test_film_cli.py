@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import run_cli
+from oracles import film_balance
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "boundaries"
 
@@ -23,31 +24,6 @@ def write_boundary(path: Path, curves, **extra) -> Path:
 def circle(n=48, r=1.0, z=0.0, cx=0.0):
     t = 2 * np.pi * np.arange(n) / n
     return np.column_stack([cx + r * np.cos(t), r * np.sin(t), np.full(n, z)]).tolist()
-
-
-def film_balance(X: np.ndarray, F: np.ndarray) -> tuple[float, float, float]:
-    """The discrete CMC condition re-assembled from a film's triangles (Pinkall & Polthier
-    1993): area gradient dA/dx_a = 1/2 m^ x e_a, volume gradient x_j x x_k / 6 (the cone from
-    the origin, which the flat window at z = 0 closes with no volume). At the interior vertices,
-    along the volume gradient, least squares gives the multiplier lambda = 2H; returns lambda,
-    the relative residual ||n.(grad A - lambda grad V)|| / ||grad A|| and the volume."""
-    corners = [X[F[:, k]] for k in range(3)]
-    m = np.cross(corners[1] - corners[0], corners[2] - corners[0])
-    m_hat = m / np.linalg.norm(m, axis=1)[:, None]
-    grad_a, grad_v = np.zeros_like(X), np.zeros_like(X)
-    for k in range(3):
-        nxt, prv = corners[(k + 1) % 3], corners[(k + 2) % 3]
-        np.add.at(grad_a, F[:, k], 0.5 * np.cross(m_hat, prv - nxt))
-        np.add.at(grad_v, F[:, k], np.cross(nxt, prv) / 6)
-    edges = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    unique, count = np.unique(edges, axis=0, return_counts=True)
-    inner = np.setdiff1d(np.arange(len(X)), unique[count == 1])
-    n = grad_v[inner] / np.linalg.norm(grad_v[inner], axis=1)[:, None]
-    a_n, v_n = np.sum(grad_a[inner] * n, axis=1), np.sum(grad_v[inner] * n, axis=1)
-    lam = float(a_n @ v_n / (v_n @ v_n))
-    rho = float(np.linalg.norm(a_n - lam * v_n) / np.linalg.norm(grad_a))
-    volume = float(np.sum(corners[0] * np.cross(corners[1], corners[2])) / 6)
-    return lam, rho, volume
 
 
 def test_window_outputs_read_back(tmp_path):
