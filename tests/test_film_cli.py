@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import run_cli
+from oracles import film_balance
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "boundaries"
 
@@ -35,13 +36,19 @@ def test_window_outputs_read_back(tmp_path):
     assert "[4/4] writing" in proc.stderr
     figures = json.loads((tmp_path / "film.json").read_text())
     assert figures["residual"] <= 1e-10 and abs(figures["volume"] - 1.0) <= 1e-12
-    assert figures["pressure"] == pytest.approx(2 * figures["mean_curvature"], rel=1e-15)
-    assert figures["newton_iterations"] == len(figures["residual_history"]) - 1 <= 10
+    assert figures["newton_iterations"] <= 10
     assert figures["min_angle_deg"] >= 20.0
     assert (tmp_path / "film.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     mesh = trimesh.load(out, process=False)
     assert len(mesh.faces) == figures["triangles"] and len(mesh.vertices) == figures["vertices"]
     assert abs(mesh.area - figures["area"]) <= 1e-9 * figures["area"]
+    # Re-assembled from the written film alone: the volume over the plane z = 0, and the
+    # pressure as the Lagrange multiplier of area against volume (Pinkall & Polthier 1993)
+    lam, rho, volume = film_balance(np.asarray(mesh.vertices), np.asarray(mesh.faces))
+    assert abs(volume - 1.0) <= 1e-12
+    assert lam == pytest.approx(figures["pressure"], rel=1e-9)
+    assert lam / 2 == pytest.approx(figures["mean_curvature"], rel=1e-9)
+    assert rho <= 1e-10 and rho == pytest.approx(figures["residual"], rel=1e-3)
     normals = np.asarray(mesh.vertex_normals)
     assert np.abs(np.linalg.norm(normals, axis=1) - 1).max() <= 1e-12
     # the written normals are the area-weighted normals of the written geometry

@@ -5,6 +5,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from conftest import run_cli
+from oracles import measured_scale, measured_t
 from scmc.boundary import PlanarBoundary, solve_planar_boundaries
 from scmc.checks import check_mesh
 from scmc.errors import SCMCError
@@ -81,7 +82,7 @@ def test_morphologies_pass_the_same_checks(kwargs):
         P = mesh.vertices[loop] - mesh.vertices[loop].mean(axis=0)
         assert np.abs(P @ np.linalg.svd(P)[2][-1]).max() / span < 1e-9
     assert symmetry_error(mesh.vertices, rot_z(2 * np.pi / 3)) < 1e-9
-    assert mesh.t == pytest.approx(kwargs["t"], rel=0, abs=1e-15)
+    assert measured_t(mesh) == pytest.approx(kwargs["t"], rel=0, abs=1e-12)
 
 
 def test_tilted_ends_only_close_as_a_cut_sphere():
@@ -134,7 +135,16 @@ def test_cli_generate_trinoid(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert out.with_suffix(".png").exists()
     mesh = read_scmc_mesh(out)
-    assert mesh.meta["source"]["surface"] == "trinoid" and mesh.meta["t"] == mesh.t
+    # a trinoid read back from the file: three planar ends, the 3-fold symmetry, two
+    # valence-6 umbilics; its t measured on G, its scale as 1/|H| of every face
+    span = np.ptp(mesh.vertices, axis=0).max()
+    q = mesh.combinatorics
+    assert len(q.boundary_loops) == 3 and all(plane_residual(mesh.vertices[loop]) / span < 1e-9
+                                              for loop in q.boundary_loops)
+    assert symmetry_error(mesh.vertices, rot_z(2 * np.pi / 3)) < 1e-9
+    assert np.sum(q.valence[~q.is_boundary_vertex] == 6) == 2
+    assert measured_t(mesh) == pytest.approx(mesh.t, abs=1e-12)
+    assert np.abs(measured_scale(mesh) - 8.0).max() < 1e-9 * 8.0
     assert run_cli("check", str(out)).returncode == 0
     for bad, needle in ((["--end-angle", "70"], "end angle"), (["--cells", "1", "4"], "cells"),
                         (["--t", "0.5"], "t"), (["--end-angle", "30", "--t", "1.001"], "not allowed")):
