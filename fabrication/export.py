@@ -68,6 +68,7 @@ class ExportOptions:
     formats: str | None = None           # comma-separated (formats.py); None: all installed
     type_tol_mm: float = DEFAULT_TOL_MM  # congruence tolerance of the part types
     nesting: str | None = None           # nesting folder summarised in report.html
+    analysis: str | None = None          # 'scmc-fab analyse' folder shown in report.html
 
     def resolved(self, units: str) -> dict[str, float]:
         """All sizes in ``units``, validated (positive and finite)."""
@@ -195,6 +196,17 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
                                "site_origin": origin.tolist()})
 
 
+def analysis_folder(given: str | None) -> Path | None:
+    """The analysis folder for the report (``scmc-fab analyse`` output), checked to hold its
+    ``analysis.json``."""
+    if given is None:
+        return None
+    folder = Path(given)
+    if not (folder / "analysis.json").is_file():
+        raise SCMCError(f"--analysis {given}: no analysis.json in that folder")
+    return folder
+
+
 def nesting_folder(out_dir: Path, given: str | None, n_faces: int) -> Path | None:
     """The nesting folder for the report: ``given``, or a ``nesting`` folder beside ``out_dir``
     that holds a ``nesting.csv`` of as many panels as the mesh has faces."""
@@ -253,7 +265,7 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
             writers["IFC"] = fork_call(_write_ifc, mesh, shell, rows, families, tmp, items, origin)
         if "report" in formats:
             writers["report"] = fork_call(_write_report, mesh, shell, rows, families, reports, tmp,
-                                          options.type_tol_mm, nesting)
+                                          options.type_tol_mm, nesting, analysis_folder(options.analysis))
         forked += writers.values()
         if "step" in formats:
             _write_step(items, tmp / "gridshell.step", mesh.units, options.step_writer, stages)
@@ -333,7 +345,8 @@ def _write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Fam
 
 
 def _write_report(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families,
-                  reports: tuple, folder: Path, tol_mm: float, nesting: Path | None) -> None:
+                  reports: tuple, folder: Path, tol_mm: float, nesting: Path | None,
+                  analysis: Path | None = None) -> None:
     """``render.png``, ``node.png`` and ``report.html``, which embeds them."""
     from .writers.render import render_gridshell, render_node
     from .writers.report import write_report
@@ -346,7 +359,14 @@ def _write_report(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: 
                  f"node N{v} from inside: the torsion-free connector, its fins in the beam planes, "
                  "the beams and the glass above")]
     write_report(folder / "report.html", mesh, rows, reports[0], reports[1], families,
-                 tol_mm=tol_mm, pictures=pictures, nesting=nesting)
+                 tol_mm=tol_mm, pictures=pictures, nesting=nesting,
+                 sections=[] if analysis is None else [_analysis_section(analysis)])
+
+
+def _analysis_section(folder: Path) -> str:
+    from .analysis.outputs import report_section
+
+    return report_section(folder)
 
 
 def _refuse_invalid(bad: list[str]) -> None:

@@ -326,3 +326,24 @@ def test_supports_file_as_the_wires(dome_file, tmp_path):
     assert np.abs(runs["pinned"].u - runs["wires"].u).max() < 1e-12 * np.abs(runs["wires"].u).max()
     assert runs["fixed"].deflection.max() < runs["wires"].deflection.max()
     assert runs["fixed"].buckling[0] > runs["wires"].buckling[0]
+
+
+def test_export_report_shows_the_analysis(dome_file, tmp_path):
+    """`export --analysis DIR` puts the analysis section into report.html: its ULS figures are
+    those of analysis.json, read back from the page's table; a folder without analysis.json is
+    refused in one line."""
+    ana = tmp_path / "ana"
+    assert run_cli("analyse", str(dome_file), "-o", str(ana), "-q").returncode == 0
+    data = json.loads((ana / "analysis.json").read_text())
+    uls = next(r for r in data["results"] if r["name"] == "ULS 1.35 G + 1.5 snow")
+    fab = tmp_path / "fab"
+    done = run_cli("export", str(dome_file), "--out", str(fab), "--formats", "report", "--analysis",
+                   str(ana), "--no-preview", "-q")
+    assert done.returncode == 0, done.stderr
+    page = (fab / "report.html").read_text()
+    assert "<h2>Structural analysis</h2>" in page
+    row = next(r for r in table_cells(page) if r and r[0] == "ULS 1.35 G + 1.5 snow")
+    assert float(row[3]) == pytest.approx(uls["max_utilisation"], rel=1e-5)
+    bad = run_cli("export", str(dome_file), "--out", str(tmp_path / "fab2"), "--formats", "report",
+                  "--analysis", str(tmp_path), "-q")
+    assert bad.returncode == 2 and "no analysis.json" in bad.stderr and bad.stderr.count("\n") == 1

@@ -55,6 +55,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     exp.add_argument("--type-tol", type=positive_float, default=0.1, metavar="MM",
                      help="parts congruent by a rigid motion within MM millimetres share a part "
                           "type (types.csv, DXF and schedule labels; default 0.1)")
+    exp.add_argument("--analysis", default=None, metavar="DIR",
+                     help="structural analysis folder ('scmc-fab analyse' output) shown in report.html")
     exp.add_argument("--nesting", default=None, metavar="DIR",
                      help="nesting folder ('scmc-fab nest' output) summarised in report.html "
                           "(default: a 'nesting' folder beside --out, if it fits the mesh)")
@@ -77,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
                             joint=args.joint, glass_thickness=args.glass_thickness,
                             force=args.force, preview=not args.no_preview,
                             glb=not args.no_glb, step_writer=args.step_writer,
-                            formats=args.formats, type_tol_mm=args.type_tol, nesting=args.nesting)
+                            formats=args.formats, type_tol_mm=args.type_tol, nesting=args.nesting,
+                            analysis=args.analysis)
     progress = Progress(STAGES, enabled=not args.quiet)
     result = export_gridshell(mesh, args.out, options, progress=progress, inputs=(args.mesh,))
     if not args.quiet:

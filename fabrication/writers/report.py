@@ -165,8 +165,9 @@ def nesting_section(folder: Path) -> str:
 def report_html(mesh: SCMCMesh, rows: list[dict], offsets: OffsetReport, check: CheckReport,
                 families: Families | None = None, tol_mm: float = 0.1,
                 pictures: Sequence[tuple[bytes, str]] = (), nesting: Path | None = None,
-                title: str = "S-CMC gridshell") -> str:
-    """The whole page as text (``pictures``: (PNG bytes, caption) pairs)."""
+                title: str = "S-CMC gridshell", sections: Sequence[str] = ()) -> str:
+    """The whole page as text (``pictures``: (PNG bytes, caption) pairs; ``sections``: more
+    ``<h2>`` sections as HTML, e.g. a structural analysis's)."""
     from scmc.model import METRES_PER_UNIT
 
     source = mesh.meta.get("source", {}) if isinstance(mesh.meta, dict) else {}
@@ -186,6 +187,7 @@ def report_html(mesh: SCMCMesh, rows: list[dict], offsets: OffsetReport, check: 
                                       METRES_PER_UNIT[mesh.units] / METRES_PER_UNIT["mm"]))
     if nesting is not None:
         parts.append(nesting_section(Path(nesting)))
+    parts += list(sections)
     if len(pictures) > 1:
         parts.append("<h2>Pictures</h2>")
         parts += [_image(png, caption) for png, caption in pictures[1:]]
