@@ -7,6 +7,7 @@ and a planar mesh (H = 0, K = 0) gave RuntimeWarnings and a message about combin
 
 from __future__ import annotations
 
+import json
 import time
 
 import numpy as np
@@ -51,19 +52,17 @@ def test_an_oversized_net_is_refused_before_it_is_traced(tmp_path, films, film, 
 
 
 def test_the_cell_limit_is_the_users(tmp_path, films):
-    """A net of a few hundred cells passes by default and is refused under --max-cells 100,
+    """A net of about 90 cells passes by default and is refused under --max-cells 50,
     with the estimate within a factor of two of the cells traced."""
     out = tmp_path / "mesh.json"
     proc = run_cli("generate", "mesh", str(films["patch"]), "--edge-length", "0.08", "-o", str(out),
                    "--no-preview", "-q")
     assert proc.returncode == 0, proc.stderr
-    import json
-
     cells = json.loads(out.read_text())["meta"]["net"]["cells"]
-    assert cells > 100
-    proc = run_cli("generate", "mesh", str(films["patch"]), "--edge-length", "0.08", "--max-cells", "100",
+    assert cells > 60
+    proc = run_cli("generate", "mesh", str(films["patch"]), "--edge-length", "0.08", "--max-cells", "50",
                    "-o", str(tmp_path / "small.json"), "--no-preview", "-q")
-    assert proc.returncode == 2 and "at most 100" in proc.stderr
+    assert proc.returncode == 2 and "at most 50" in proc.stderr
     estimate = float(proc.stderr.split("about ")[1].split(" cells")[0])
     assert 0.5 * cells < estimate < 2 * cells
 

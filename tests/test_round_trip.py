@@ -175,7 +175,7 @@ def test_triangle_film_exports_and_nests(tmp_path):
 
 
 def test_hopf_fit_refuses_a_film_without_rotational_symmetry(tmp_path):
-    boundary = tmp_path / "rectangle.json"
+    boundary = tmp_path / "rectangle-wire.json"
     boundary.write_text(json.dumps({"format": "scmc-boundary", "version": 1, "units": "m",
                                     "curves": [[[-1, -0.5, 0], [1, -0.5, 0], [1, 0.5, 0], [-1, 0.5, 0]]]}))
     film = tmp_path / "rectangle.ply"
