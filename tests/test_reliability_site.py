@@ -83,7 +83,9 @@ def test_site_dome_exports_the_same_files(domes):
 
     folder, near, far = domes
     for path, out in ((near, "near"), (far, "far")):
-        run = run_cli("export", str(path), "--out", str(folder / out), "-q", timeout=600)
+        # the formats that carry coordinates (the report's pictures and the glTF add time only)
+        run = run_cli("export", str(path), "--out", str(folder / out), "--formats", "step,dxf,3dm,ifc",
+                      "--no-preview", "-q", timeout=600)
         assert run.returncode == 0, run.stderr
     offsets = json.loads((folder / "far" / "offset-check.json").read_text())
     assert offsets["site_origin"] == [450e3, 5400e3, 0.0]
