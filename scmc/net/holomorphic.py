@@ -180,7 +180,7 @@ def mirror_check(points: np.ndarray, reference: np.ndarray) -> dict:
     from scipy.spatial import cKDTree
 
     c = reference.mean(axis=0)
-    _, _, Vt = np.linalg.svd(reference - c)
+    _, _, Vt = np.linalg.svd(reference - c, full_matrices=False)
     axis = Vt[2]
     tree = cKDTree(reference)
     best = (np.inf, None)

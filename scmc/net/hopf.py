@@ -81,7 +81,7 @@ def boundary_symmetry(surf: TriSurface) -> Symmetry | None:
     a, b = X[loop], X[np.roll(loop, -1)]
     length = np.linalg.norm(b - a, axis=1)
     centre = np.sum(0.5 * (a + b) * length[:, None], axis=0) / length.sum()
-    _, _, Vt = np.linalg.svd(a - centre)
+    _, _, Vt = np.linalg.svd(a - centre, full_matrices=False)
     axis = Vt[2]
     # the boundary polyline, densely sampled
     s = np.linspace(0, 1, 16, endpoint=False)

@@ -50,7 +50,7 @@ def snap_planar_sides(mesh: QuadMesh, points: np.ndarray, normals: np.ndarray
         P = points[side]
         length = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
         centre = P.mean(axis=0)
-        _, sv, Vt = np.linalg.svd(P - centre)
+        _, sv, Vt = np.linalg.svd(P - centre, full_matrices=False)
         a = Vt[2]
         if np.max(np.abs((P - centre) @ a)) > PLANARITY * length:
             continue

@@ -149,7 +149,7 @@ def write_whole_film_preview(res: Any, path: str | os.PathLike) -> None:
 
 def _plan_axes(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two orthonormal axes of the film's best plane (x and y when it is horizontal)."""
-    _, _, Vt = np.linalg.svd(X - X.mean(axis=0))
+    _, _, Vt = np.linalg.svd(X - X.mean(axis=0), full_matrices=False)
     n = Vt[2] if Vt[2][2] >= 0 else -Vt[2]
     if abs(n[2]) > 0.9:
         e1 = np.array([1.0, 0, 0]) - n[0] * n
