@@ -10,7 +10,10 @@
    there (:func:`scmc.dirichlet.solve_signed_odcp_fixed_boundary`) instead of angles read off the
    measured normals: where a parabolic line meets a wire the Gauss image's step across the
    boundary vanishes and its direction is noise, and with angles alone Newton reaches the
-   packing without folds, another solution of the same equations.
+   packing without folds, another solution of the same equations. From that packing a second
+   Newton makes the boundary vertices' edges as long as the film's chords between the same
+   nodes (:func:`scmc.dirichlet.solve_signed_odcp_edge_lengths`, through
+   :func:`scmc.pipeline.solve_net`).
 
 ``core_only`` keeps only the synclastic cells (the largest connected set whose four nodes have
 fitted K ≥ CORE_K · H²), solved without folds.
