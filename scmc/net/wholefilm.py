@@ -194,6 +194,8 @@ def exact_cone_fans(chart: ConeChart, hopf: WholeHopf, z: np.ndarray, H: float, 
     from .isothermic import signed_areas
 
     w = chart.w
+    dup = np.nonzero(chart.original != np.arange(len(w)))[0]
+    cut_vertices = np.r_[dup, chart.original[dup]]       # both banks of every cut
     for k, (c, zero) in enumerate(zip(chart.cone_vertices, hopf.zeros)):
         rel = w - w[c]
         dist = np.linalg.norm(rel, axis=1)
@@ -207,7 +209,15 @@ def exact_cone_fans(chart: ConeChart, hopf: WholeHopf, z: np.ndarray, H: float, 
                         np.sqrt(z[chart.original[near]] - zero.z))
         phi = np.clip(2.0 - 2.0 * dist[near] / radius, 0.0, 1.0)
         blend = phi * best + (1 - phi) * lsq
-        w[near] = w[c] + np.column_stack([blend.real, blend.imag])
+        # the banks of the cuts keep their transitions exactly: only vertices off every cut
+        # and this cone's own left bank take the exact values; its right bank follows
+        own = next((p for p in chart.info["paths"] if p[0] == c), [])
+        keep = ~np.isin(near, cut_vertices) | np.isin(near, own[1:])
+        w[near[keep]] = w[c] + np.column_stack([blend.real, blend.imag])[keep]
+        if len(own) > 1:
+            sigma = chart.info["transitions"][chart.info["paths"].index(own)]
+            bank = np.nonzero(np.isin(chart.original, own[1:]) & (np.arange(len(w)) != chart.original))[0]
+            w[bank] = sigma * w[chart.original[bank]] + (1 - sigma) * w[c]
     chart.info["flipped_faces"] = int(np.sum(signed_areas(w, chart.faces) <= 0))
 
 
