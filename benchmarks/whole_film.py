@@ -21,7 +21,8 @@ import numpy as np
 
 from scmc.checks import check_mesh
 from scmc.errors import SCMCError
-from scmc.film.boundary import boundary_from_json_dict, read_boundary
+from scmc.film import read_boundary
+from scmc.film.boundary import boundary_from_json_dict
 from scmc.film.solve import solve_film
 from scmc.folds import face_type_counts, face_types
 from scmc.net.pipeline import generate_mesh
