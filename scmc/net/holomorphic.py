@@ -113,11 +113,21 @@ def relative_period(Q, a: complex, b: complex) -> float:
     """|∫_a^b √Q dz| along the segment (Gauss–Legendre, √Q continued along it)."""
     x, wt = np.polynomial.legendre.leggauss(PERIOD_NODES)
     s = 0.5 * (x + 1)
-    r = np.sqrt(np.asarray(Q(a + s * (b - a)), complex))
-    for i in range(1, len(r)):                       # continue the branch of the root
-        if abs(r[i] + r[i - 1]) < abs(r[i] - r[i - 1]):
-            r[i] = -r[i]
+    r = continued_sqrt(Q(a + s * (b - a)))
     return float(abs(0.5 * np.sum(wt * r) * (b - a)))
+
+
+def continued_sqrt(values: np.ndarray, start: np.ndarray | complex | None = None) -> np.ndarray:
+    """√ of ``values`` (…, G) continued along the last axis: each root takes the sign nearer to
+    the previous one, the first the sign nearer to ``start`` (if given)."""
+    root = np.sqrt(np.asarray(values, complex))
+    prev = None if start is None else np.asarray(start, complex)
+    for k in range(root.shape[-1]):
+        if prev is not None:
+            col = root[..., k]
+            root[..., k] = np.where(np.abs(col + prev) < np.abs(col - prev), -col, col)
+        prev = root[..., k]
+    return root
 
 
 def merged_zeros(fit: HopfFit, boundary_z: np.ndarray, H: float, step: float) -> list[HopfZero]:
@@ -161,7 +171,7 @@ def whole_hopf(surf: TriSurface, curv: Curvature, z: np.ndarray, H: float, step_
     zeros = merged_zeros(fit, z[loop], H, step)
     whole = WholeHopf(fit=fit, zeros=zeros, centre=c,
                       info={"terms": len(fit.coef), "residual_rms": fit.residual_rms,
-                            "residuals_tried": tried, "chart_area": area_w})
+                            "residuals_tried": tried, "chart_area": area_w, "step": step})
     # the orders again from the argument principle on a circle of a fraction of the distance
     # to the next zero or root
     for zr in zeros:

@@ -266,6 +266,7 @@ def _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, optio
 def _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options, max_cells, progress,
                    timings, stage, start) -> MeshNetSolution:
     """The route of :func:`generate_mesh` with the fitted holomorphic Hopf differential."""
+    from .whole_route import quad_area
     from .hopf import (boundary_symmetry, fitted_boundary_angles, fitted_shape_operators,
                        hopf_core_chart, restrict_grid, symmetric_core_cells)
 
@@ -310,11 +311,7 @@ def _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options,
                   progress, timings, start, extra,
                   phi_fn=lambda mesh, P, N: fitted_boundary_angles(mesh, P, N, shape))
     net = out.mesh.meta["net"]
-    P = out.mesh.vertices
-    quads = out.mesh.faces
-    a = np.linalg.norm(np.cross(P[quads[:, 1]] - P[quads[:, 0]], P[quads[:, 2]] - P[quads[:, 0]]), axis=1)
-    b = np.linalg.norm(np.cross(P[quads[:, 2]] - P[quads[:, 0]], P[quads[:, 3]] - P[quads[:, 0]]), axis=1)
-    net_area = 0.5 * float(np.sum(a + b))
+    net_area = quad_area(out.mesh.vertices, out.mesh.faces)
     net["cut_cells"] = max(0, int(round(film_cells)) - net["cells"])
     net["uncovered_fraction"] = float(max(0.0, 1.0 - net_area / float(surf.face_areas.sum())))
     return out

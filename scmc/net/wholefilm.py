@@ -28,7 +28,7 @@ from ..errors import SCMCError
 from .cones import ConeChart, cone_chart
 from .curvature import Curvature
 from .hopf import conformal_map, insert_vertex, refine_fan
-from .holomorphic import WholeHopf, whole_hopf
+from .holomorphic import WholeHopf, continued_sqrt, whole_hopf
 from .surface import TriSurface, surface_from_arrays
 from .umbilics import Umbilic
 
@@ -120,7 +120,7 @@ def whole_film_chart(surf: TriSurface, curv: Curvature, H: float, step_fn) -> Wh
                         "loops; the whole-film chart needs a disc (cut a hole open along a mirror)")
     z0 = conformal_map(surf)
     hopf, z, area_w = whole_hopf(surf, curv, z0, H, step_fn)
-    step = float(step_fn(area_w))
+    step = hopf.info["step"]
     full, zf, cone_ids, umbilics = insert_zeros(surf, z, hopf)
 
     def fitted(s: TriSurface, c: Curvature) -> np.ndarray:
@@ -172,12 +172,8 @@ def cone_integral(hopf: WholeHopf, k: int, z: np.ndarray, H: float) -> np.ndarra
     if m % 2:
         wt, t = 2 * t * wt, t ** 2
     d = np.asarray(z, complex) - zero.z
-    root = np.sqrt(R(zero.z + t[None, :] * d[:, None]))
-    ref = np.sqrt(R(np.array([zero.z])))[0]
-    for c in range(len(t)):                                  # continue √R from its value at z_k
-        prev = ref if c == 0 else root[:, c - 1]
-        flip = np.abs(root[:, c] + prev) < np.abs(root[:, c] - prev)
-        root[flip, c] *= -1
+    # √R continued along each segment from its value at z_k
+    root = continued_sqrt(R(zero.z + t[None, :] * d[:, None]), np.sqrt(R(np.array([zero.z])))[0])
     J = np.sum(wt * t ** (m / 2) * root, axis=1)
     return np.sqrt(H) * d ** ((m + 2) / 2) * J
 
