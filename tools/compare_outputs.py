@@ -67,6 +67,13 @@ CASES: list[tuple[str, list[str]]] = [
     ("nest-shelf", ["nest", "{out}/u12-fab", "--method", "shelf", "--out", "{out}/nest-shelf", "-q"]),
     ("nest-sparrow", ["nest", "{out}/u12-fab", "--evaluations", "40", "--time-limit", "3600",
                       "--out", "{out}/nest-sparrow", "-q"]),
+    # the film chain: a drawn window inflated, the whole-film net on it, checked and exported
+    ("film-inflate", ["inflate", "{root}/examples/boundaries/window.json", "--volume", "1",
+                      "--edge-length", "0.1", "-o", "{out}/window.ply", "-q"]),
+    ("film-mesh", ["generate", "mesh", "{out}/window.ply", "--edge-length", "0.1",
+                   "-o", "{out}/window-net.json", "-q"]),
+    ("film-check", ["check", "{out}/window-net.json"]),
+    ("film-export", ["export", "{out}/window-net.json", "--out", "{out}/window-fab", "-q"]),
     # errors: one line on stderr, exit code
     ("error-cells", ["generate", "unduloid", "--neck", "0.3", "--cells", "0", "4", "--step", "0.1",
                      "-o", "{out}/bad.json"]),
@@ -85,8 +92,9 @@ NEST_TIME = re.compile(r"^(\d+ panels on .*), [0-9.]+ s$", re.M)
 
 
 def cli_module(tree: Path) -> str:
-    """The command-line module of a checkout: the package ``fabrication.cli`` where it exists."""
-    return "fabrication.cli" if (tree / "fabrication" / "cli" / "__init__.py").is_file() else "scmc.cli"
+    """The command-line module of a checkout: ``scmc.cli`` where it exists (else the older
+    ``fabrication.cli``)."""
+    return "scmc.cli" if (tree / "scmc" / "cli" / "__init__.py").is_file() else "fabrication.cli"
 
 
 def run_cases(tree: Path, out: Path, python: str) -> None:
@@ -95,7 +103,7 @@ def run_cases(tree: Path, out: Path, python: str) -> None:
     env = dict(os.environ, PYTHONPATH=str(tree), PYTHONHASHSEED="0", MPLBACKEND="Agg")
     module = cli_module(tree)
     for name, args in CASES:
-        argv = [a.replace("{out}", str(out)) for a in args]
+        argv = [a.replace("{out}", str(out)).replace("{root}", str(ROOT)) for a in args]
         proc = subprocess.run([python, "-m", module, *argv], cwd=out, env=env,
                               capture_output=True, text=True)
         # paths in messages name the case folder: make them comparable
