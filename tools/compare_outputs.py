@@ -115,9 +115,10 @@ def run_cases(tree: Path, out: Path, python: str) -> None:
 
 def _mesh_text(path: Path) -> str:
     data = json.loads(path.read_text(encoding="utf-8"))
-    for key in TIMING_KEYS:
-        if key in data.get("meta", {}):
-            data["meta"][key] = "<timings>"
+    for record in (data.get("meta", {}), data):   # an scmc-mesh's meta; a film's figures
+        for key in TIMING_KEYS:
+            if key in record:
+                record[key] = "<timings>"
     return json.dumps(data, allow_nan=True)
 
 
