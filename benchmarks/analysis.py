@@ -44,7 +44,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for label, generate in MESHES:
             path = os.path.join(folder, "mesh.json")
-            subprocess.run([sys.executable, "-m", "fabrication.cli", "generate", *generate,
+            subprocess.run([sys.executable, "-m", "scmc.cli", "generate", *generate,
                             "-o", path, "--no-preview"], check=True, capture_output=True)
             mesh = read_scmc_mesh(path)
             model, loads = build(mesh, AnalysisOptions(loads=LOADS))

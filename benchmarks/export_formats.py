@@ -24,7 +24,7 @@ def run(mesh: str, formats: str, out: str) -> tuple[float, float, float]:
     """(wall s, CPU s, load average at the start) of one export."""
     load = os.getloadavg()[0]
     start = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "fabrication.cli", "export", mesh, "--out", out, "-q",
+    proc = subprocess.Popen([sys.executable, "-m", "scmc.cli", "export", mesh, "--out", out, "-q",
                              "--formats", formats], stderr=subprocess.PIPE, text=True)
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
@@ -40,7 +40,7 @@ def main(argv: list[str]) -> int:
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as folder:
         mesh = os.path.join(folder, "mesh.json")
-        subprocess.run([sys.executable, "-m", "fabrication.cli", "generate", "unduloid", "--neck", "0.3",
+        subprocess.run([sys.executable, "-m", "scmc.cli", "generate", "unduloid", "--neck", "0.3",
                         "--cells", str(args.cells), str(args.cells), "--step", "0.03", "--scale", "40",
                         "-o", mesh, "--no-preview"], check=True, capture_output=True)
         print(f"{'formats':<26} {'wall s':>7} {'CPU s':>7} {'load':>5}")

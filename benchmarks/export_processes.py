@@ -36,7 +36,7 @@ def log(**kw):
     with open(LOG, "a") as fh:
         fh.write(json.dumps(kw) + "\n")
 
-import fabrication.cli as cli
+import scmc.cli as cli
 from fabrication import export as ex
 
 fork = ex.fork_call
@@ -103,7 +103,7 @@ def main(argv: list[str]) -> int:
     with tempfile.TemporaryDirectory() as folder:
         base = Path(folder)
         mesh = base / "mesh.json"
-        subprocess.run([args.python, "-m", "fabrication.cli", "generate", "unduloid", "--neck", "0.3",
+        subprocess.run([args.python, "-m", "scmc.cli", "generate", "unduloid", "--neck", "0.3",
                         "--cells", str(args.cells), str(args.cells), "--step", "0.03", "--scale", "40",
                         "-o", str(mesh), "--no-preview", "-q"], check=True, cwd=base,
                        env=dict(os.environ, PYTHONPATH=str(ROOT)))

@@ -17,11 +17,11 @@ import time
 
 CHILD = r"""
 import json, sys, time
-from scmc.pipeline import generate_unduloid
+from scmc.routes import Options, UnduloidSpec, generate
 from fabrication.export import ExportOptions, export_gridshell
 M, out = int(sys.argv[1]), sys.argv[2]
 t0 = time.perf_counter()
-mesh, _ = generate_unduloid(0.3, (M, M), 1.2 / M, scale=float(M))
+mesh = generate(UnduloidSpec(0.3, (M, M), 1.2 / M), Options(scale=float(M))).mesh
 t1 = time.perf_counter()
 res = export_gridshell(mesh, out, ExportOptions())
 t2 = time.perf_counter()

@@ -30,8 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from scmc.film import energy
-from scmc.film.boundary import boundary_from_json_dict
-from scmc.film.mesh import FIXED, initial_mesh, vertex_normals
+from scmc.film.wires import boundary_from_json_dict
+from scmc.film.triangulation import FIXED, initial_mesh, vertex_normals
 from scmc.film.solve import _Film, solve_film
 
 SQUARE = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]]

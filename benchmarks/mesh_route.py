@@ -15,11 +15,11 @@ import time
 
 import numpy as np
 
+from scmc.routes import MeshSpec, generate
 from scmc.checks import check_mesh
-from scmc.net.pipeline import generate_mesh
 from scmc.net.samples import unduloid_triangulation
-from scmc.net.surface import surface_from_arrays
-from scmc.pipeline import solve_net
+from scmc.net.trisurface import surface_from_arrays
+from scmc.reconstruct import solve_net
 from scmc.surfaces.unduloid import Unduloid, unduloid_patch
 
 
@@ -36,13 +36,13 @@ def main(sizes: list[int]) -> None:
         start = time.perf_counter()
         surf = surface_from_arrays(X, T)
         t_read = time.perf_counter() - start
-        res = generate_mesh(surf, step=np.sqrt(q) * 0.08)
+        res = generate(MeshSpec(surf, step=np.sqrt(q) * 0.08))
         t1 = time.perf_counter()
         ok = check_mesh(res.mesh).ok
         t_check = time.perf_counter() - t1
         total = time.perf_counter() - start
         tm = res.timings
-        core = sum(res.solution.timings.get(k, 0.0) for k in ("odcp_s", "layout_s", "mesh_s"))
+        core = sum(res.route.unplaced.timings.get(k, 0.0) for k in ("odcp_s", "layout_s", "mesh_s"))
         print(f"{surf.n_faces:9d} {t_read:13.2f} {tm['curvature_s']:9.2f} {tm['chart_s']:6.2f} "
               f"{tm['round_s']:6.2f} {core:7.2f} {t_check:6.2f} {total:7.2f} {base:10.2f} "
               f"{res.mesh.n_faces:5d} {res.mesh.meta['distance_to_input']['max_over_span']:9.1e}"

@@ -39,6 +39,7 @@ import tarfile
 import tempfile
 import time
 from pathlib import Path
+from scmc.routes import NoidSpec, Options, UnduloidSpec, generate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -60,15 +61,13 @@ def gridshell_parts(kind: str, *spec) -> list:
     default combinatorics, or an unduloid patch."""
     from fabrication.nesting import make_part
     from fabrication.panels import panel_outlines
-    from scmc.noid import generate_noid
-    from scmc.pipeline import generate_unduloid
 
     if kind == "noid":
         half, scale = spec
-        mesh, _ = generate_noid(half=half, scale=scale)
+        mesh = generate(NoidSpec(half=half), Options(scale=scale)).mesh
     else:
         neck, cells, step, scale = spec
-        mesh, _ = generate_unduloid(neck, tuple(cells), step, scale=scale)
+        mesh = generate(UnduloidSpec(neck, tuple(cells), step), Options(scale=scale)).mesh
     return [make_part(p.name, p.outline_mm) for p in panel_outlines(mesh, joint=0.02)]
 
 

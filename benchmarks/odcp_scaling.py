@@ -15,11 +15,12 @@ SPAN = 1.28
 
 CHILD = r"""
 import json, resource, sys, time
-from scmc.pipeline import generate_unduloid
+from scmc.routes import Options, UnduloidSpec, generate
 from scmc.checks import check_mesh
 M = int(sys.argv[1]); span = float(sys.argv[2])
 t0 = time.perf_counter()
-mesh, sol = generate_unduloid(0.3, (M, M), span / M)
+sol = generate(UnduloidSpec(0.3, (M, M), span / M))
+mesh = sol.mesh
 total = time.perf_counter() - t0
 rep = check_mesh(mesh)
 print(json.dumps({"cells": M, "unknowns": mesh.n_vertices + mesh.n_faces, "t": mesh.t,

@@ -19,14 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
+from scmc.routes import MeshSpec, generate
 from scmc.checks import check_mesh
 from scmc.errors import SCMCError
 from scmc.film import read_boundary
-from scmc.film.boundary import boundary_from_json_dict
+from scmc.film.wires import boundary_from_json_dict
 from scmc.film.solve import solve_film
 from scmc.folds import face_type_counts, face_types
-from scmc.net.pipeline import generate_mesh
-from scmc.net.surface import surface_from_arrays
+from scmc.net.trisurface import surface_from_arrays
 
 ROOT = Path(__file__).resolve().parent.parent
 R3 = 2 / np.sqrt(3)
@@ -54,18 +54,18 @@ def film(corners, how, edge):
 def run(surf, cell, **kw) -> dict:
     t0 = time.perf_counter()
     try:
-        res = generate_mesh(surf, edge_length=cell, **kw)
+        res = generate(MeshSpec(surf, edge_length=cell, **kw))
     except SCMCError as exc:
         return {"error": str(exc)[:60]}
     seconds = time.perf_counter() - t0
     rep = check_mesh(res.mesh, tol=1e-9)
     net = res.mesh.meta["net"]
-    types = face_types(res.grid.mesh, res.mesh.curvature_sign)
+    types = face_types(res.route.grid.mesh, res.mesh.curvature_sign)
     return {"covered": 1 - net["uncovered_fraction"],
             "distance": res.mesh.meta["distance_to_input"]["max_over_span"],
             "checked": all(r.residual <= r.tol for r in rep.rows),
             "cells": net["cells"],
-            "umbilics": " ".join(f"{u.order}@({u.position[0]:.3g},{u.position[1]:.3g})" for u in res.umbilics),
+            "umbilics": " ".join(f"{u.order}@({u.position[0]:.3g},{u.position[1]:.3g})" for u in res.route.umbilics),
             "folds": face_type_counts(types).replace("synclastic", "syn").replace("anticlastic", "anti"),
             "seconds": seconds}
 

@@ -54,7 +54,7 @@ def main() -> int:
     for name in args.names or list(RECIPES):
         boundary, options = RECIPES[name]
         options = coarse(options, factor) if factor != 1.0 else options
-        cmd = [sys.executable, "-m", "fabrication.cli", "inflate", str(BOUNDARIES / boundary), *options,
+        cmd = [sys.executable, "-m", "scmc.cli", "inflate", str(BOUNDARIES / boundary), *options,
                "-o", str(out / f"{name}.ply")]
         print("$", " ".join(cmd[1:]), flush=True)
         if subprocess.run(cmd).returncode:

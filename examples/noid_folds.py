@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
+from scmc.routes import NoidSpec, generate
 from scmc.checks import check_mesh
 from scmc.folds import FACE_TYPES, face_types
-from scmc.noid import generate_noid
 
 CASES = ((4, (8, 16), 30.0), (4, (8, 16), 40.0), (4, (16, 16), 60.0), (3, (8, 16), 40.0),
          (3, (8, 16), 45.0), (3, (8, 8), 70.0), (4, (8, 16), 64.0),
@@ -90,7 +90,8 @@ def main(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     for n, cells, psi in SMALL_CASES if os.environ.get("SCMC_EXAMPLES_SMALL") == "1" else CASES:
         cpu = time.process_time()
-        mesh, sol = generate_noid(n, cells, psi, folds=True)
+        sol = generate(NoidSpec(ends=n, cells=cells, end_angle=psi, folds=True))
+        mesh = sol.mesh
         cpu = time.process_time() - cpu
         rep = check_mesh(mesh)
         assert rep.ok, rep.table()

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from scmc.net.curvature import cmc_report, curvature
-from scmc.net.surface import read_surface
+from scmc.net.trisurface import read_surface
 from scmc.net.umbilics import find_umbilics
 
 BOUNDARIES = Path(__file__).resolve().parent / "boundaries"
@@ -49,7 +49,7 @@ SMALL_CASES = {"square window": ("window.json", ["--volume", "1.0", "--edge-leng
 def cli(*args: str) -> tuple[subprocess.CompletedProcess, float]:
     """Run scmc-fab; the CPU time (user + sys) it took."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    proc = subprocess.run([sys.executable, "-m", "fabrication.cli", *args], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "scmc.cli", *args], capture_output=True, text=True)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return proc, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 

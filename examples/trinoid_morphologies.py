@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
+from scmc.routes import NoidSpec, Options, generate
 from scmc.checks import check_mesh
-from scmc.noid import generate_noid, write_noid_preview
+from scmc.routes.noid import write_preview as write_noid_preview
 
 
 T_VALUES = (1.0001, 1.0006, 1.0012)
@@ -45,7 +46,8 @@ def main(out: Path) -> None:
           f"{'end planes':>10} {'120° sym.':>9} {'faces':>5}")
     small = os.environ.get("SCMC_EXAMPLES_SMALL") == "1"
     for t in (T_VALUES[0], T_VALUES[-1]) if small else T_VALUES:
-        mesh, sol = generate_noid(3, (8, 16), None, t=t, scale=8.0)
+        sol = generate(NoidSpec(ends=3, cells=(8, 16)), Options(t=t, scale=8.0))
+        mesh = sol.mesh
         rep = check_mesh(mesh)
         assert rep.ok, rep.table()
         s = mesh.meta["solver"]

@@ -31,7 +31,7 @@ import numpy as np
 from scmc.checks import check_mesh
 from scmc.errors import CheckFailed, SCMCError
 from scmc.interrupts import deferred_signals
-from scmc.model import METRES_PER_UNIT, SCMCMesh
+from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
 from scmc.progress import Progress
 from scmc.staging import output_folder, staged_folder
 from scmc.validation import length_for_mesh

@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from scmc.model import METRES_PER_UNIT, SCMCMesh
+from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
 
 from .style import beam_name, node_name, panel_name
 

@@ -22,7 +22,7 @@ from functools import lru_cache
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.model import SCMCMesh
+from scmc.scmc_mesh import SCMCMesh
 
 
 def unit(x: np.ndarray) -> np.ndarray:

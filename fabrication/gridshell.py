@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.model import SCMCMesh
+from scmc.scmc_mesh import SCMCMesh
 from scmc.validation import length_for_mesh
 
 from .geometry import (BeamSet, NodeSet, Sizes, beam_prisms, connector_sizes, node_prisms, oriented,

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.model import SCMCMesh
+from scmc.scmc_mesh import SCMCMesh
 from scmc.validation import length_for_mesh
 
 from .geometry import rowdot

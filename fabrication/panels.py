@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.model import METRES_PER_UNIT, SCMCMesh
+from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
 from scmc.validation import length_for_mesh
 
 from .geometry import polygon_area_vector, rowdot, signed_area, unit

@@ -6,7 +6,7 @@ below); :mod:`fabrication.writers.schedule_csv` writes the rows as ``schedule.cs
 
 from __future__ import annotations
 
-from scmc.model import METRES_PER_UNIT, SCMCMesh
+from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
 
 from .families import Families
 from .gridshell import Gridshell

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from scmc.model import SCMCMesh
+from scmc.scmc_mesh import SCMCMesh
 
 
 def site_origin(vertices: np.ndarray) -> np.ndarray:

@@ -14,7 +14,7 @@ import numpy as np
 from .geometry import oriented, polygon_area_vector, prism_loops, rowdot
 
 if TYPE_CHECKING:
-    from scmc.model import SCMCMesh
+    from scmc.scmc_mesh import SCMCMesh
 
     from .gridshell import Gridshell
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .folds import face_type_counts, face_types
-from .model import SCMCMesh
+from .scmc_mesh import SCMCMesh
 from .mesh import QuadMesh
 
 

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .errors import CombinatoricsError, MeshFormatError
-from .model import UNITS, SCMCMesh
+from .scmc_mesh import UNITS, SCMCMesh
 from .staging import atomic_write_text
 from .validation import MAX_MAGNITUDE, magnitude_problem, parse_json, read_text
 

@@ -4,7 +4,7 @@ The ODCP of :mod:`scmc.odcp` prescribes the angle sum Φ_v at every boundary ver
 traced on a measured film those angles are read off neighbouring normals, and where a
 parabolic line meets a wire the Gauss image's step across the boundary vanishes: its
 direction, and Φ with it, is noise. Here the boundary vertices' small radii are prescribed
-instead (from the fitted Hopf field, :mod:`scmc.net.whole_route`); the interior vertex and the
+instead (from the fitted Hopf field, :mod:`scmc.net.whole_film`); the interior vertex and the
 face sums are the equations. The system stays square, and every S-CMC invariant, being local
 to faces and interior vertices, holds exactly; the boundary angles become outputs.
 """

@@ -9,7 +9,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from .layout import SphereLayout
-    from .model import SCMCMesh
+    from .scmc_mesh import SCMCMesh
     from .odcp import Packing
     from .solution import Solution
 

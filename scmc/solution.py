@@ -1,5 +1,6 @@
-"""What a generator returns: the S-CMC mesh, the packing and layout it came from, and the
-diagnostics that ``meta`` records — one type for every generator (unduloid patches, n-noids).
+"""What every route of :mod:`scmc.routes` returns: the S-CMC mesh, the packing and layout
+it came from, the record of its stages and the diagnostics that ``meta`` records — one type
+for every route, with the route's own typed diagnostics in ``route``.
 """
 
 from __future__ import annotations
@@ -12,13 +13,11 @@ import numpy as np
 from . import __version__
 from .discrete import Branch
 from .layout import SphereLayout
-from .model import SCMCMesh
+from .scmc_mesh import SCMCMesh
 from .odcp import ODCPResult
 
 if TYPE_CHECKING:
-    from .boundary import BoundaryResult
     from .surfaces import CurvatureNet
-    from .surfaces.noid import NoidPiece
 
 METHOD = "S-CMC (Tellier, Hauswirth, Douthe, Baverel, AAG 2018)"
 
@@ -28,9 +27,12 @@ class Solution:
     """One solved S-CMC surface and how it was obtained.
 
     ``odcp`` and ``layout`` are the packing that was solved and its placement on S² (for an
-    n-noid: those of the fundamental piece, which ``symmetry`` maps onto the whole surface).
-    ``diagnostics`` holds the generator's own entries of ``meta`` (solver figures, end planes…),
-    in file order; :meth:`to_meta` assembles ``meta`` from the fields.
+    n-noid: those of the fundamental piece, which ``route.symmetry`` maps onto the whole
+    surface). ``diagnostics`` holds the route's own entries of ``meta`` (solver figures, end
+    planes…), in file order; :meth:`to_meta` assembles ``meta`` from the fields. ``timings``
+    is the record of the stages (seconds by key, in the order they ran); ``spec`` the route's
+    input and ``route`` its typed diagnostics (:class:`scmc.routes.noid.NoidDiagnostics`,
+    :class:`scmc.routes.mesh.MeshDiagnostics`; None for the unduloid, whose ``net`` is all).
     """
 
     mesh: SCMCMesh
@@ -44,10 +46,18 @@ class Solution:
     deviation: np.ndarray | None = None              # per-vertex distance to the smooth surface
     deviation_summary: dict[str, float] | None = None  # its maxima, as written to meta
     net: CurvatureNet | None = None                  # the smooth input net, when there is one
-    boundary: BoundaryResult | None = None           # the planar-boundary solve (n-noids)
-    piece: NoidPiece | None = None                   # the fundamental piece (n-noids)
-    piece_vertices: np.ndarray | None = None         # M of the piece at H = 1 (n-noids)
-    symmetry: list[np.ndarray] = field(default_factory=list)  # copies of the piece (n-noids)
+    spec: Any = None                                 # the route's frozen input
+    route: Any = None                                # the route's typed diagnostics
+
+    @property
+    def success(self) -> bool:
+        """Whether the packing converged (a returned solution always has; failures raise)."""
+        return bool(self.odcp.success)
+
+    @property
+    def message(self) -> str:
+        """The solver's own account of how it ended."""
+        return self.odcp.message
 
     def to_meta(self) -> dict[str, Any]:
         """The ``meta`` object of the scmc-mesh file (see ``docs/scmc-mesh.md``)."""

@@ -157,3 +157,12 @@ def length_for_mesh(value: float, name: str, vertices, edges, units: str) -> flo
         raise InputRangeError(f"{name} {value:g} {units} is larger than the whole mesh "
                               f"({span:.3g} {units} across)")
     return float(value)
+
+
+MAX_SCALE = 1e6   # a scale factor from H = 1 to real units, at most a thousand kilometres
+
+
+def check_scale(scale: float) -> None:
+    """Refuse a scale factor outside (0, MAX_SCALE]."""
+    if not (0 < scale <= MAX_SCALE):
+        raise SCMCError(f"scale must lie in (0, {MAX_SCALE:g}], got {scale}")

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scmc.routes import NoidSpec, Options, UnduloidSpec, generate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -12,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def run_cli(*args: str, cwd: str | os.PathLike | None = None) -> subprocess.CompletedProcess:
     """Run ``scmc-fab`` as a user would (a fresh interpreter), capturing output; the one way
     the tests start the command line."""
-    return subprocess.run([sys.executable, "-m", "fabrication.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "scmc.cli", *args], capture_output=True,
                           text=True, cwd=cwd, timeout=600)
 
 
@@ -28,9 +29,9 @@ def central_differences(residual, x, h: float):
 
 @pytest.fixture(scope="session")
 def unduloid_16():
-    from scmc.pipeline import generate_unduloid
 
-    return generate_unduloid(0.3, (16, 16), 0.08)
+    sol = generate(UnduloidSpec(0.3, (16, 16), 0.08))
+    return sol.mesh, sol
 
 
 @pytest.fixture(scope="session")
@@ -38,7 +39,6 @@ def dome():
     """The half trinoid dome (scale 8 m, 384 panels) and its gridshell at the default sizes."""
     from fabrication.export import ExportOptions
     from fabrication.gridshell import build_gridshell
-    from scmc.noid import generate_noid
 
-    mesh, _ = generate_noid(half=True, scale=8.0)
+    mesh = generate(NoidSpec(half=True), Options(scale=8.0)).mesh
     return mesh, build_gridshell(mesh, ExportOptions().resolved(mesh.units))

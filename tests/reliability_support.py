@@ -15,9 +15,10 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from scmc.routes import Options, UnduloidSpec, generate
 
 ROOT = Path(__file__).resolve().parents[1]
-CLI_MODULE = "fabrication.cli"
+CLI_MODULE = "scmc.cli"
 CLI = [sys.executable, "-m", CLI_MODULE]
 # Markers of output that must never reach a user's terminal.
 FORBIDDEN = ("Traceback", "Warning:", "warnings.warn", "Exception ignored")
@@ -166,9 +167,8 @@ _CACHE: dict[str, str] = {}
 def _small_mesh_text() -> str:
     if "mesh" not in _CACHE:
         from scmc.codec import mesh_to_json_dict
-        from scmc.pipeline import generate_unduloid
 
-        mesh = generate_unduloid(0.3, (6, 6), 0.1, scale=10)[0]
+        mesh = generate(UnduloidSpec(0.3, (6, 6), 0.1), Options(scale=10)).mesh
         data = mesh_to_json_dict(mesh)
         data["meta"] = {}   # no timings: files made from it are the same on every run
         _CACHE["mesh"] = json.dumps(data, separators=(",", ":"))

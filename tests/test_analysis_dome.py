@@ -222,7 +222,7 @@ def test_refusals(dome_file, tmp_path):
 
 def half_with_mirror(mesh):
     """The part y ≥ 0 of the dome (symmetric about y = 0), its cut declared a mirror plane."""
-    from scmc.model import SCMCMesh
+    from scmc.scmc_mesh import SCMCMesh
 
     keep = mesh.vertices[:, 1] >= -1e-9
     index = np.cumsum(keep) - 1

@@ -73,9 +73,9 @@ def graph() -> dict[str, set[str]]:
 def test_the_walk_sees_the_imports(graph):
     # the walk itself: known edges at module level, in a function and through a relative import
     assert "scmc.odcp" in graph["scmc.layout"]
-    assert "fabrication.offsets" in graph["fabrication.cli.check"]      # inside run()
+    assert "fabrication.offsets" in graph["scmc.cli.check"]      # inside run()
     assert "fabrication.writers.step_direct" in graph["fabrication.export"]
-    assert "scmc.model" in graph["fabrication.gridshell"]
+    assert "scmc.scmc_mesh" in graph["fabrication.gridshell"]
 
 
 def test_scmc_imports_nothing_from_fabrication(graph):

@@ -12,15 +12,15 @@ import pytest
 from ezdxf import recover
 
 from conftest import ROOT, run_cli
+from scmc.routes import Options, UnduloidSpec, generate
 
 
 @pytest.fixture(scope="module")
 def small(tmp_path_factory):
     from scmc.codec import write_scmc_mesh
-    from scmc.pipeline import generate_unduloid
 
     path = tmp_path_factory.mktemp("mesh") / "mesh.json"
-    write_scmc_mesh(generate_unduloid(0.3, (8, 6), 0.1, scale=10)[0], path)
+    write_scmc_mesh(generate(UnduloidSpec(0.3, (8, 6), 0.1), Options(scale=10)).mesh, path)
     return path
 
 
@@ -30,7 +30,7 @@ def _cli_blocking(package: str, tmp_path, *args: str) -> subprocess.CompletedPro
     (block / package).mkdir(parents=True)
     (block / package / "__init__.py").write_text(f"raise ImportError('{package} blocked')\n")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(block), str(ROOT)])}
-    return subprocess.run([sys.executable, "-m", "fabrication.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "scmc.cli", *args], capture_output=True, text=True,
                           env=env, timeout=600)
 
 

@@ -11,18 +11,18 @@ import numpy as np
 import pytest
 
 from fabrication.export import ExportOptions, export_gridshell
+from scmc.routes import Options, UnduloidSpec, generate
 from scmc.errors import CheckFailed, SCMCError
 from scmc.codec import write_scmc_mesh
-from scmc.model import SCMCMesh
+from scmc.scmc_mesh import SCMCMesh
 
 from conftest import run_cli
 
 
 @pytest.fixture(scope="module")
 def mesh():
-    from scmc.pipeline import generate_unduloid
 
-    return generate_unduloid(0.3, (6, 6), 0.1, scale=10)[0]
+    return generate(UnduloidSpec(0.3, (6, 6), 0.1), Options(scale=10)).mesh
 
 
 @pytest.fixture()
@@ -194,7 +194,7 @@ def test_help_lists_every_option():
 
 
 def test_top_level_help_is_light():
-    code = ("import sys; from fabrication.cli import build_parser; build_parser(); "
+    code = ("import sys; from scmc.cli import build_parser; build_parser(); "
             "print(any(m.startswith(('OCP', 'matplotlib', 'ezdxf')) for m in sys.modules))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.stdout.strip() == "False", proc.stderr

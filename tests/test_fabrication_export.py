@@ -14,15 +14,15 @@ from ezdxf import recover
 from fabrication.export import ExportOptions, export_gridshell
 from fabrication.geometry import signed_area
 from fabrication.panels import panel_outlines
+from scmc.routes import Options, UnduloidSpec, generate
 
 H, W, J, T = 0.12, 0.06, 0.02, 0.012
 
 
 @pytest.fixture(scope="module")
 def mesh():
-    from scmc.pipeline import generate_unduloid
 
-    return generate_unduloid(0.3, (12, 8), 0.1, scale=10)[0]
+    return generate(UnduloidSpec(0.3, (12, 8), 0.1), Options(scale=10)).mesh
 
 
 @pytest.fixture(scope="module")

@@ -8,15 +8,15 @@ import pytest
 from fabrication.export import ExportOptions
 from fabrication.gridshell import build_gridshell
 from fabrication.geometry import incident, polygon_area_vector
+from scmc.routes import Options, UnduloidSpec, generate
 
 H, W = 0.12, 0.06
 
 
 @pytest.fixture(scope="module", params=["plus", "minus"])
 def case(request):
-    from scmc.pipeline import generate_unduloid
 
-    mesh = generate_unduloid(0.3, (12, 8), 0.1, scale=10, branch=request.param)[0]
+    mesh = generate(UnduloidSpec(0.3, (12, 8), 0.1), Options(scale=10, sheet=request.param)).mesh
     return mesh, build_gridshell(mesh, ExportOptions(beam_height=H, beam_width=W).resolved("m"))
 
 

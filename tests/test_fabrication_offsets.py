@@ -8,21 +8,20 @@ import numpy as np
 import pytest
 
 from fabrication.offsets import PROPERTIES, check_offsets
+from scmc.routes import Options, UnduloidSpec, generate
 from scmc.errors import SCMCError
 
 
 @pytest.fixture(scope="module")
 def acceptance_mesh():
-    from scmc.pipeline import generate_unduloid
 
-    return generate_unduloid(0.3, (12, 8), 0.1, scale=10)[0]
+    return generate(UnduloidSpec(0.3, (12, 8), 0.1), Options(scale=10)).mesh
 
 
 @pytest.fixture(scope="module")
 def minus_mesh():
-    from scmc.pipeline import generate_unduloid
 
-    return generate_unduloid(0.3, (10, 10), 0.08, scale=5, branch="minus")[0]
+    return generate(UnduloidSpec(0.3, (10, 10), 0.08), Options(scale=5, sheet="minus")).mesh
 
 
 def perturbed(mesh, vertex: int, amount: float):

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from scmc.film import energy
-from scmc.film.boundary import boundary_from_json_dict
-from scmc.film.mesh import min_angle_deg
+from scmc.film.wires import boundary_from_json_dict
+from scmc.film.triangulation import min_angle_deg
 from scmc.film.solve import FilmNotConverged, NoSolution, _Film, solve_film
 
 H_CAP = 0.5                                   # cap height on the unit circle

@@ -141,7 +141,7 @@ def test_non_convergence_exits_1_and_writes_nothing(tmp_path, monkeypatch, capsy
     import functools
 
     import scmc.film
-    from fabrication.cli import main
+    from scmc.cli import main
 
     monkeypatch.setattr(scmc.film, "solve_film", functools.partial(scmc.film.solve_film, max_newton=0))
     code = main(["inflate", str(EXAMPLES / "window.json"), "--volume", "1", "--edge-length", "0.2",

@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from scmc.film.boundary import boundary_from_json_dict
+from scmc.film.wires import boundary_from_json_dict
 from scmc.film.solve import solve_film
 
 HALF = 0.5          # rings of radius 1 at z = -0.5 and z = +0.5

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from scmc.film import energy
-from scmc.film.boundary import boundary_from_json_dict
-from scmc.film.mesh import LINE, PLANE, vertex_normals
+from scmc.film.wires import boundary_from_json_dict
+from scmc.film.triangulation import LINE, PLANE, vertex_normals
 from scmc.film.solve import solve_film
 
 H_CAP = 0.5
@@ -106,7 +106,7 @@ def test_quarter_window_with_a_corner_sliding_on_the_line_of_two_planes():
 
 
 def test_free_run_off_its_plane_is_refused():
-    from scmc.film.boundary import BoundaryError
+    from scmc.film.wires import BoundaryError
     with pytest.raises(BoundaryError, match="off plane 0"):
         boundary_from_json_dict({
             "format": "scmc-boundary", "version": 1,
@@ -122,7 +122,7 @@ def test_courtyard_and_its_quarter_on_the_symmetry_planes():
     import json
     from pathlib import Path
 
-    from scmc.film.mesh import corner_angles
+    from scmc.film.triangulation import corner_angles
 
     here = Path(__file__).resolve().parents[1] / "examples" / "boundaries"
     whole = solve_film(boundary_from_json_dict(json.loads((here / "courtyard.json").read_text())),

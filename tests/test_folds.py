@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from scmc.routes import Options, UnduloidSpec, generate
 from scmc.checks import check_mesh
 from scmc.errors import SCMCError
 from scmc.folds import FACE_TYPES, curvature_signs, face_type_counts, face_types, signed_boundary_angles
-from scmc.model import SCMCMesh
+from scmc.scmc_mesh import SCMCMesh
 from scmc.odcp import signed_residual_and_jacobian, signed_targets, solve_odcp
 from scmc.gauss_map import boundary_angles, initial_radii
-from scmc.pipeline import _refuse_coincident_rows, generate_unduloid
+from scmc.reconstruct import _refuse_coincident_rows
 from scmc.surfaces.unduloid import Unduloid, _grid_mesh, unduloid_patch
 from conftest import central_differences, run_cli
 
@@ -222,7 +223,8 @@ def test_signed_solve_is_the_unsigned_one_for_one_sign():
 
 @pytest.fixture(scope="module")
 def through_fold():
-    return generate_unduloid(0.3, (48, 8), 0.08)
+    sol = generate(UnduloidSpec(0.3, (48, 8), 0.08))
+    return sol.mesh, sol
 
 
 def test_unduloid_through_its_fold_is_the_rotational_orbit(through_fold):
@@ -258,7 +260,8 @@ def test_folded_patch_converges_to_the_smooth_unduloid(neck, centre):
     """Across the parabolic lines the error to the smooth unduloid is O(ε²)."""
     dev, steps = [], (0.08, 0.04, 0.02)
     for k, eps in enumerate(steps):
-        mesh, sol = generate_unduloid(neck, (48 * 2 ** k, 8 * 2 ** k), eps, centre=centre)
+        sol = generate(UnduloidSpec(neck, (48 * 2 ** k, 8 * 2 ** k), eps, centre=centre))
+        mesh = sol.mesh
         assert check_mesh(mesh).ok and sol.odcp.iterations <= 6
         assert (mesh.curvature_sign < 0).any() and (mesh.curvature_sign > 0).any()
         dev.append(sol.deviation_summary["max_over_span"])
@@ -329,7 +332,8 @@ def test_other_branch_of_a_folded_patch(through_fold):
     """--sheet minus on a folded patch: every sign reversed, still an S-CMC (the point
     reflection of M − G), with ρ ρ' = (t² − 1)/4 at every vertex against the plus branch."""
     plus, _ = through_fold
-    minus, sol = generate_unduloid(0.3, (48, 8), 0.08, branch="minus")
+    sol = generate(UnduloidSpec(0.3, (48, 8), 0.08), Options(sheet="minus"))
+    minus = sol.mesh
     assert check_mesh(minus).ok
     assert np.array_equal(minus.curvature_sign, -plus.curvature_sign)
     prod = plus.sphere_radius * minus.sphere_radius

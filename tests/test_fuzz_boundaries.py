@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from fuzz_support import examples, nasty_scalar, nasty_value
 from scmc.errors import SCMCError
 from scmc.film import read_boundary
-from scmc.film.boundary import Boundary, BoundaryError, boundary_from_json_dict
+from scmc.film.wires import Boundary, BoundaryError, boundary_from_json_dict
 from test_fuzz_readers import assert_reader_contract, fresh_file
 
 # --- scmc-boundary documents ---------------------------------------------------------------
@@ -66,7 +66,7 @@ def grid_polygons(draw):
 def verdict(q2: np.ndarray, scale: float = 1.0, shift=(0.0, 0.0, 0.0)) -> str:
     pts = np.column_stack([q2, np.zeros(len(q2))]) * scale + np.asarray(shift)
     try:
-        from scmc.film.boundary import validate_boundary
+        from scmc.film.wires import validate_boundary
 
         validate_boundary(Boundary([pts]))
         return "accepted"
@@ -108,12 +108,12 @@ def star_polygons(draw):
 @examples(default=15, long=300)
 @given(pts=star_polygons(), fraction=st.sampled_from([1 / 20, 1 / 40]))
 def test_triangle_estimate_bounds_the_mesh(pts, fraction):
-    from scmc.film.budget import estimated_triangles
-    from scmc.film.mesh import initial_mesh
+    from scmc.film.limits import estimated_triangles
+    from scmc.film.triangulation import initial_mesh
 
     b = Boundary([pts])
     try:
-        from scmc.film.boundary import validate_boundary
+        from scmc.film.wires import validate_boundary
 
         validate_boundary(b)
     except BoundaryError:

@@ -11,14 +11,15 @@ import pytest
 import trimesh
 from scipy.spatial import Delaunay, cKDTree
 
+from scmc.routes import MeshSpec, generate
 from scmc.checks import check_mesh
 from scmc.errors import SCMCError
 from scmc.film.io import ply_bytes
 from scmc.net import curvature as curvature_module
 from scmc.net.curvature import cmc_report, curvature, two_ring
-from scmc.net.pipeline import generate_mesh, place_mesh
+from scmc.routes.mesh import place_mesh
 from scmc.net.samples import unduloid_triangulation
-from scmc.net.surface import read_surface, surface_from_arrays
+from scmc.net.trisurface import read_surface, surface_from_arrays
 from scmc.net.umbilics import find_umbilics
 from scmc.surfaces.unduloid import Unduloid
 
@@ -68,10 +69,10 @@ def test_delaunay_corners_in_single_triangles_get_curvature_like_the_closed_form
 
 def test_delaunay_patch_to_a_checked_scmc():
     surf, _ = delaunay_patch(2000, 100, seed=2)
-    res = generate_mesh(surf, edge_length=0.08)
+    res = generate(MeshSpec(surf, edge_length=0.08))
     assert check_mesh(res.mesh, tol=1e-9).ok
     assert res.mesh.meta["distance_to_input"]["max_over_span"] < 2e-3
-    assert abs(res.grid.info["rows"] - 16) <= 5 and abs(res.grid.info["columns"] - 16) <= 5
+    assert abs(res.route.grid.info["rows"] - 16) <= 5 and abs(res.route.grid.info["columns"] - 16) <= 5
 
 
 def regular_grid(kind: str, n: int):
@@ -176,8 +177,8 @@ def bulge6k():
 @pytest.mark.parametrize("shift", [(1000.0, -500.0, 30.0), (450e3, 5.4e6, 120.0)])
 def test_a_film_in_site_coordinates_gives_the_same_net(tmp_path, bulge6k, shift):
     X, T = bulge6k
-    ref = generate_mesh(read_surface(write_ply(tmp_path / "a.ply", X, T)), edge_length=0.08)
-    far = generate_mesh(read_surface(write_ply(tmp_path / "b.ply", X + shift, T)), edge_length=0.08)
+    ref = generate(MeshSpec(read_surface(write_ply(tmp_path / "a.ply", X, T)), edge_length=0.08))
+    far = generate(MeshSpec(read_surface(write_ply(tmp_path / "b.ply", X + shift, T)), edge_length=0.08))
     a, b = ref.mesh, far.mesh
     assert np.array_equal(a.faces, b.faces) and np.array_equal(a.edges, b.edges)
     # the input is itself rounded to u = ulp(|shift|) (1e-13 m at 1 km, 1e-9 m at 5,400 km):
@@ -185,12 +186,12 @@ def test_a_film_in_site_coordinates_gives_the_same_net(tmp_path, bulge6k, shift)
     # (before the local origin: t differed by 1e-6 and M by 2e-4 m at 1 km)
     h = float(np.mean(np.linalg.norm(np.diff(X[T][:, [0, 1]], axis=1)[:, 0], axis=1)))
     rel = 100 * np.spacing(max(np.abs(shift))) / h                # 6e-10 and 5e-6
-    span = ref.surface.span
+    span = ref.route.surface.span
     assert np.max(np.abs(b.vertices - np.array(shift) - a.vertices)) < rel * span
     assert abs(b.t - a.t) < rel and abs(b.scale / a.scale - 1) < rel
     # the S-CMC before placement passes the check; placed at 5,400 km its coordinates are
     # rounded to 1e-9 m, so only a check relative to the local size can pass it there
-    assert check_mesh(far.solution.mesh, tol=1e-9).ok
+    assert check_mesh(far.route.unplaced.mesh, tol=1e-9).ok
     if max(np.abs(shift)) < 1e4:
         assert check_mesh(place_mesh(b, 1.0, np.eye(3), -np.array(shift), b.units), tol=1e-9).ok
 
@@ -208,11 +209,10 @@ def test_single_precision_site_coordinates_are_refused_in_one_line(tmp_path, bul
 
 def test_a_film_in_millimetres_gives_the_same_net_scaled(tmp_path, bulge6k):
     X, T = bulge6k
-    m = generate_mesh(read_surface(write_ply(tmp_path / "m.ply", X, T), "m"), edge_length=0.08)
-    mm = generate_mesh(read_surface(write_ply(tmp_path / "mm.ply", 1000 * X, T), "mm"),
-                       edge_length=80.0)
+    m = generate(MeshSpec(read_surface(write_ply(tmp_path / "m.ply", X, T), "m"), edge_length=0.08))
+    mm = generate(MeshSpec(read_surface(write_ply(tmp_path / "mm.ply", 1000 * X, T), "mm"), edge_length=80.0))
     assert mm.mesh.units == "mm" and np.array_equal(m.mesh.faces, mm.mesh.faces)
-    assert np.max(np.abs(mm.mesh.vertices - 1000 * m.mesh.vertices)) < 1e-6 * 1000 * m.surface.span
+    assert np.max(np.abs(mm.mesh.vertices - 1000 * m.mesh.vertices)) < 1e-6 * 1000 * m.route.surface.span
     assert mm.mesh.t == pytest.approx(m.mesh.t, abs=1e-9)
     assert check_mesh(mm.mesh, tol=1e-9).ok
 
@@ -236,7 +236,7 @@ def test_sampled_disc_centres_agree_with_every_vertex(monkeypatch, bulge6k):
 LARGE = """
 import resource, sys, time
 from scmc.net.samples import unduloid_triangulation
-from scmc.net.surface import surface_from_arrays
+from scmc.net.trisurface import surface_from_arrays
 from scmc.net.curvature import curvature, cmc_report
 X, T, _ = unduloid_triangulation(0.3, (-0.64, 0.64), (-0.64, 0.64), 400_000, seed=3)
 surf = surface_from_arrays(X, T)
@@ -276,7 +276,7 @@ def test_evolver_film_by_default_is_one_folded_scmc_with_its_umbilic_on_the_axis
     order 2 on the axis, where the square's symmetry puts it, both curvature signs, check at
     1e-9 and more than 90 % of the film covered."""
     surf = read_surface(evolver_film.obj)
-    res = generate_mesh(surf, edge_length=0.1)
+    res = generate(MeshSpec(surf, edge_length=0.1))
     net = res.mesh.meta["net"]
     assert net["route"] == "whole-film"
     [u] = net["umbilics"]

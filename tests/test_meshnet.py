@@ -4,16 +4,16 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from scmc.routes import MeshSpec, NoidSpec, Options, generate
 from scmc.checks import check_mesh
 from scmc.errors import SCMCError
 from scmc.net import DEFAULT_MAX_H_SPREAD
 from scmc.net.curvature import cmc_report, curvature
 from scmc.net.isothermic import isothermic_chart
-from scmc.net.pipeline import generate_mesh
 from scmc.net.samples import jittered_rectangle, unduloid_triangulation
-from scmc.net.surface import surface_from_arrays
+from scmc.net.trisurface import surface_from_arrays
 from scmc.net.umbilics import find_umbilics, line_field_index
-from scmc.pipeline import solve_net
+from scmc.reconstruct import solve_net
 from scmc.surfaces.unduloid import Unduloid, unduloid_patch
 
 NECK, CELLS, STEP = 0.3, 16, 0.08          # the analytic net: 16 x 16 cells of step 0.08
@@ -33,7 +33,7 @@ def bulge():
 def bulge_scmc(bulge):
     surf, _ = bulge
     q = Unduloid(NECK).hopf
-    return generate_mesh(surf, step=np.sqrt(q) * STEP)
+    return generate(MeshSpec(surf, step=np.sqrt(q) * STEP))
 
 
 def test_mesh_curvature_against_the_unduloid(bulge):
@@ -75,7 +75,7 @@ def test_bulge_patch_acceptance(bulge_scmc):
     mesh = res.mesh
     report = check_mesh(mesh, tol=1e-9)
     assert report.ok, report.summary()
-    info = res.grid.info
+    info = res.route.grid.info
     assert abs(info["rows"] - CELLS) <= 1 and abs(info["columns"] - CELLS) <= 1
     assert info["cut_cells"] == 0                    # curvature-line sides: whole cells
     assert abs(mesh.n_faces - ref.mesh.n_faces) <= 2 * CELLS + 1
@@ -87,7 +87,7 @@ def test_bulge_patch_acceptance(bulge_scmc):
     assert d.max() / span < 1e-3
     assert mesh.meta["distance_to_input"]["max_over_span"] < 1e-3
     assert mesh.scale == pytest.approx(1.0, abs=2e-3)          # H = 1 input, placed at H ≈ 1
-    assert res.umbilics == []
+    assert res.route.umbilics == []
     # the two parallels are planar curvature lines, the two meridians mirror planes
     assert mesh.meta["net"]["planar_sides"] == 4 and mesh.meta["net"]["mirror_sides"] == 2
 
@@ -104,9 +104,9 @@ def test_a_boundary_that_is_no_curvature_line_keeps_whole_cells():
     ang = np.linspace(0, 2 * np.pi, 300, endpoint=False)
     P = np.r_[P, 0.6 * np.column_stack([np.cos(ang), np.sin(ang)])]
     surf = surface_from_arrays(Unduloid(NECK).point(P[:, 0], P[:, 1]), Delaunay(P).simplices)
-    res = generate_mesh(surf, step=np.sqrt(Unduloid(NECK).hopf) * STEP)
-    assert res.chart.sides == []
-    info = res.grid.info
+    res = generate(MeshSpec(surf, step=np.sqrt(Unduloid(NECK).hopf) * STEP))
+    assert res.route.chart.sides == []
+    info = res.route.grid.info
     assert info["cut_cells"] > 0 and 0.05 < info["uncovered_fraction"] < 0.3
     # whole cells of the inscribed staircase: at most the disk's area in cells
     assert info["cells"] <= np.pi * 0.6 ** 2 / STEP ** 2
@@ -120,8 +120,8 @@ def test_mesh_route_is_scale_and_orientation_free(bulge):
     surf, _ = bulge
     big = surface_from_arrays(3.0 * surf.vertices, surf.faces[:, ::-1].copy())
     q = Unduloid(NECK).hopf
-    a = generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()), step=np.sqrt(q) * STEP)
-    b = generate_mesh(big, step=np.sqrt(q) * STEP)
+    a = generate(MeshSpec(surface_from_arrays(surf.vertices, surf.faces.copy()), step=np.sqrt(q) * STEP))
+    b = generate(MeshSpec(big, step=np.sqrt(q) * STEP))
     assert b.mesh.n_faces == a.mesh.n_faces
     assert b.mesh.t == pytest.approx(a.mesh.t, abs=1e-12)
     assert b.mesh.scale == pytest.approx(3 * a.mesh.scale, rel=1e-6)
@@ -130,11 +130,11 @@ def test_mesh_route_is_scale_and_orientation_free(bulge):
 
 def test_cells_and_edge_length_choose_the_step(bulge):
     surf, _ = bulge
-    res = generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()), cells=100)
-    assert res.grid.info["rows"] == 10 and res.grid.info["columns"] == 10
+    res = generate(MeshSpec(surface_from_arrays(surf.vertices, surf.faces.copy()), cells=100))
+    assert res.route.grid.info["rows"] == 10 and res.route.grid.info["columns"] == 10
     L = np.sqrt(np.sum(surf.face_areas) / 64)
-    res = generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()), edge_length=L)
-    assert res.grid.info["rows"] == 8 and res.grid.info["columns"] == 8
+    res = generate(MeshSpec(surface_from_arrays(surf.vertices, surf.faces.copy()), edge_length=L))
+    assert res.route.grid.info["rows"] == 8 and res.route.grid.info["columns"] == 8
 
 
 # --------------------------------------------------------------------------- umbilics
@@ -278,7 +278,7 @@ def test_refuses_what_is_not_a_cmc(bulge):
     bump = np.exp(-((uv[:, 0] - 0.1) ** 2 + uv[:, 1] ** 2) / 0.05)
     X = surf.vertices + 0.02 * bump[:, None] * curvature(surf).normals
     with pytest.raises(SCMCError, match=r"not a CMC: H \(averaged over discs of radius"):
-        generate_mesh(surface_from_arrays(X, surf.faces.copy()), cells=50)
+        generate(MeshSpec(surface_from_arrays(X, surf.faces.copy()), cells=50))
 
 
 def _piece(kind: str) -> tuple[np.ndarray, np.ndarray]:
@@ -306,13 +306,13 @@ def test_refuses_surfaces_whose_h_varies(kind):
     rep = cmc_report(surf, curvature(surf))
     assert rep.spread > 1.5 * DEFAULT_MAX_H_SPREAD
     with pytest.raises(SCMCError, match=r"not a CMC: H .* varies by .* at vertex \d+ \("):
-        generate_mesh(surf, cells=50)
+        generate(MeshSpec(surf, cells=50))
 
 
 @pytest.mark.parametrize("kind", ["enneper", "catenoid"])
 def test_refuses_minimal_surfaces(kind):
     with pytest.raises(SCMCError, match=r"not a CMC with H ≠ 0: .*a minimal surface"):
-        generate_mesh(surface_from_arrays(*_piece(kind)), cells=50)
+        generate(MeshSpec(surface_from_arrays(*_piece(kind)), cells=50))
 
 
 def test_disc_averaged_h_of_the_analytic_cmcs(bulge, dome):
@@ -329,13 +329,13 @@ def test_refuses_a_spherical_cap():
     P, T = jittered_rectangle((-0.6, -0.6), (0.6, 0.6), 4000, seed=2)
     X = np.column_stack([P, np.sqrt(1.0 - np.sum(P ** 2, axis=1))])
     with pytest.raises(SCMCError, match="totally umbilic.*no curvature lines"):
-        generate_mesh(surface_from_arrays(X, T), cells=50)
+        generate(MeshSpec(surface_from_arrays(X, T), cells=50))
 
 
 def test_refuses_a_step_too_coarse(bulge):
     surf, _ = bulge
     with pytest.raises(SCMCError, match="no grid cell of step"):
-        generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()), step=2.0)
+        generate(MeshSpec(surface_from_arrays(surf.vertices, surf.faces.copy()), step=2.0))
 
 
 # --------------------------------------------------------------------------- cone points
@@ -343,9 +343,8 @@ def test_refuses_a_step_too_coarse(bulge):
 def dome():
     """The S-CMC trinoid dome (12 x 12 cells per sixth), its quads split into triangles: a
     discrete CMC with one umbilic of order 1 on its 3-fold axis and curvature-line sides."""
-    from scmc.noid import generate_noid
 
-    mesh, _ = generate_noid(3, cells=(12, 24), half=True)
+    mesh = generate(NoidSpec(ends=3, cells=(12, 24), half=True)).mesh
     Q = mesh.faces
     return mesh, surface_from_arrays(mesh.vertices, np.r_[Q[:, [0, 1, 2]], Q[:, [0, 2, 3]]])
 
@@ -357,17 +356,16 @@ def test_dome_umbilic_and_its_valence_6_node(dome):
     top = src.vertices[np.argmax(np.bincount(src.edges.ravel()))]      # the valence-6 node
     assert [u.order for u in umb] == [1]
     assert np.linalg.norm(umb[0].position - top) < 1e-9
-    res = generate_mesh(surface_from_arrays(surf.vertices, surf.faces.copy()),
-                        cells=src.n_faces)
-    net = res.grid.mesh
+    res = generate(MeshSpec(surface_from_arrays(surf.vertices, surf.faces.copy()), cells=src.n_faces))
+    net = res.route.grid.mesh
     assert net.n_faces == src.n_faces                           # the input's own combinatorics
     inner = ~net.is_boundary_vertex
     assert sorted(np.unique(net.valence[inner]).tolist()) == [4, 6]
     v6 = np.nonzero(inner & (net.valence == 6))[0]
     assert len(v6) == 1
-    assert np.linalg.norm(res.net.points[v6[0]] / res.cmc.H_mean - top) < 1e-9    # at H = 1
+    assert np.linalg.norm(res.net.points[v6[0]] / res.route.cmc.H_mean - top) < 1e-9    # at H = 1
     # the Hopf constant's t for that net is the t the exact S-CMC was built with
-    assert np.sqrt(1 + res.grid.step ** 2) - 1 == pytest.approx(src.t - 1, rel=0.05)
+    assert np.sqrt(1 + res.route.grid.step ** 2) - 1 == pytest.approx(src.t - 1, rel=0.05)
     # 3-fold symmetric net
     c, s = np.cos(2 * np.pi / 3), np.sin(2 * np.pi / 3)
     rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
@@ -382,16 +380,15 @@ def test_four_noid_dome_gives_a_valence_8_node():
     """The 4-noid dome (an exact S-CMC of 800 quads, valence 8 at the top): an umbilic of
     order 2 there, a net with one valence-8 node, the input's t from the Hopf constant, and
     a checked S-CMC at that t."""
-    from scmc.noid import generate_noid
 
-    src, _ = generate_noid(4, cells=(10, 20), half=True, end_angle=None, t=1.0003)
+    src = generate(NoidSpec(ends=4, cells=(10, 20), half=True), Options(t=1.0003)).mesh
     Q = src.faces
     surf = surface_from_arrays(src.vertices, np.r_[Q[:, [0, 1, 2]], Q[:, [0, 2, 3]]])
-    res = generate_mesh(surf, cells=src.n_faces)
+    res = generate(MeshSpec(surf, cells=src.n_faces))
     top = src.vertices[np.argmax(np.bincount(src.edges.ravel()))]
-    assert [u.order for u in res.umbilics] == [2]
-    assert np.linalg.norm(res.umbilics[0].position - top) < 1e-9
-    net = res.grid.mesh
+    assert [u.order for u in res.route.umbilics] == [2]
+    assert np.linalg.norm(res.route.umbilics[0].position - top) < 1e-9
+    net = res.route.grid.mesh
     inner = ~net.is_boundary_vertex
     assert sorted(np.unique(net.valence[inner]).tolist()) == [4, 8]
     assert np.sum(inner & (net.valence == 8)) == 1
@@ -406,7 +403,7 @@ def test_four_noid_dome_gives_a_valence_8_node():
 def test_surface_files_round_trip_through_trimesh(tmp_path, ext):
     import trimesh
 
-    from scmc.net.surface import read_surface
+    from scmc.net.trisurface import read_surface
 
     X, T, _ = unduloid_triangulation(NECK, (-0.3, 0.3), (-0.3, 0.3), 2000, seed=5)
     path = tmp_path / f"film.{ext}"
@@ -424,7 +421,7 @@ def test_surface_files_round_trip_through_trimesh(tmp_path, ext):
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no triangles"),
 ])
 def test_bad_surface_files(tmp_path, text, match):
-    from scmc.net.surface import read_surface
+    from scmc.net.trisurface import read_surface
 
     path = tmp_path / "bad.obj"
     path.write_text(text)
@@ -433,7 +430,7 @@ def test_bad_surface_files(tmp_path, text, match):
 
 
 def test_unknown_units_and_format(tmp_path):
-    from scmc.net.surface import read_surface, unit_name
+    from scmc.net.trisurface import read_surface, unit_name
 
     assert unit_name("Millimeters") == "mm"
     with pytest.raises(SCMCError, match="units 'inch'"):

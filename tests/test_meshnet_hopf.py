@@ -8,7 +8,7 @@ from scipy.spatial import Delaunay, cKDTree
 from scmc.net import hopf
 from scmc.net.curvature import cmc_report, curvature
 from scmc.net.samples import unduloid_triangulation
-from scmc.net.surface import surface_from_arrays
+from scmc.net.trisurface import surface_from_arrays
 from scmc.surfaces.unduloid import Unduloid
 
 NECK, HALF = 0.3, 0.64

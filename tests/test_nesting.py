@@ -13,6 +13,7 @@ import pytest
 from shapely.geometry import Polygon
 
 from conftest import run_cli
+from scmc.routes import NoidSpec, Options, UnduloidSpec, generate
 from scmc.errors import SCMCError
 from fabrication.nesting import (NestingOptions, Sheet, layout_problems, make_part,
                                  nest_panels, read_outline_csv, read_panel_folder,
@@ -196,9 +197,8 @@ def test_default_dome_nests_within_two_of_the_area_bound():
     benchmarks/nesting.py --strip). The budget comes from the job alone, so this is the
     layout on any machine, idle or loaded, as long as the time limit does not bind."""
     from fabrication.panels import panel_outlines
-    from scmc.noid import generate_noid
 
-    mesh, _ = generate_noid(half=True, scale=8.0)
+    mesh = generate(NoidSpec(half=True), Options(scale=8.0)).mesh
     dome = [make_part(p.name, p.outline_mm) for p in panel_outlines(mesh, joint=0.02)]
     res = nest_panels(dome, SHEET, NestingOptions())
     assert res.reproducible and not res.diagnostics, res.diagnostics
@@ -210,9 +210,8 @@ def test_default_dome_nests_within_two_of_the_area_bound():
 
 def test_unduloid_gridshell_meets_bounds():
     import fabrication.panels as panels_mod
-    from scmc.pipeline import generate_unduloid
 
-    mesh, _ = generate_unduloid(0.3, (12, 8), 0.1, scale=10)
+    mesh = generate(UnduloidSpec(0.3, (12, 8), 0.1), Options(scale=10)).mesh
     gparts = [make_part(p.name, p.outline_mm) for p in panels_mod.panel_outlines(mesh, joint=0.02)]
     res = nest_panels(gparts, SHEET, NestingOptions(time_limit=30.0, evaluations=8000))
     base = shelf_nest(gparts, SHEET)
@@ -237,9 +236,8 @@ def test_thousand_panels_within_time_limit():
 
 def test_cli_on_mesh(tmp_path):
     from scmc.codec import write_scmc_mesh
-    from scmc.pipeline import generate_unduloid
 
-    mesh, _ = generate_unduloid(0.3, (6, 4), 0.1, scale=10)
+    mesh = generate(UnduloidSpec(0.3, (6, 4), 0.1), Options(scale=10)).mesh
     write_scmc_mesh(mesh, tmp_path / "m.json")
     res = run_cli("nest", str(tmp_path / "m.json"), "--time-limit", "10", "--rotations", "90")
     assert res.returncode == 0, res.stderr
@@ -254,9 +252,8 @@ def test_mesh_in_millimetres_gets_the_metre_joint(tmp_path):
 
     from fabrication.panels import panel_outlines
     from scmc.codec import write_scmc_mesh
-    from scmc.pipeline import generate_unduloid
 
-    mesh, _ = generate_unduloid(0.3, (6, 4), 0.1, scale=10)
+    mesh = generate(UnduloidSpec(0.3, (6, 4), 0.1), Options(scale=10)).mesh
     mm = replace(mesh, vertices=mesh.vertices * 1000, scale=mesh.scale * 1000,
                  sphere_radius=mesh.sphere_radius * 1000, units="mm")
     for a, b in zip(panel_outlines(mesh), panel_outlines(mm)):

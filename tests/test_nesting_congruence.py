@@ -12,6 +12,7 @@ import pytest
 
 from fabrication.nesting import NestingOptions, Sheet, layout_problems, make_part, nest_panels
 from fabrication.nesting.congruence import CONGRUENCE_TOL, congruent_classes, rigid_match
+from scmc.routes import NoidSpec, Options, generate
 
 QUAD = np.array([[0.0, 0.0], [900.0, 40.0], [830.0, 610.0], [60.0, 700.0]])  # no symmetry
 
@@ -58,9 +59,8 @@ def test_dome_panels_come_in_threes():
     """The trinoid dome has 3-fold rotational symmetry and no panel on an axis: 384 panels,
     128 shapes of three."""
     from fabrication.panels import panel_outlines
-    from scmc.noid import generate_noid
 
-    mesh, _ = generate_noid(half=True, scale=8.0)
+    mesh = generate(NoidSpec(half=True), Options(scale=8.0)).mesh
     dome = [make_part(p.name, p.outline_mm) for p in panel_outlines(mesh, joint=0.02)]
     classes = congruent_classes(dome)
     assert Counter(Counter(rep for rep, _ in classes.values()).values()) == {3: 128}

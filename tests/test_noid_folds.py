@@ -12,19 +12,21 @@ import pytest
 from scipy.spatial import cKDTree
 
 from conftest import central_differences, run_cli
-from scmc.boundary import _Unknowns, _conditions, _outer_jacobian
+from scmc.routes import NoidSpec, Options, generate
+from scmc.planar_boundary import _Unknowns, _conditions, _outer_jacobian
 from scmc.checks import check_mesh
 from scmc.codec import read_scmc_mesh
 from scmc.errors import SCMCError
 from scmc.folds import FACE_TYPES, face_types
-from scmc.noid import _end_plane, generate_noid
+from scmc.routes.noid import _end_plane
 from scmc.odcp import (angles_from_signed_targets, signed_residual_and_jacobian, signed_targets,
                        solve_signed_odcp)
 
 
 @pytest.fixture(scope="module")
 def four_noid():
-    return generate_noid(4, (8, 16), 30.0, folds=True)
+    sol = generate(NoidSpec(ends=4, cells=(8, 16), end_angle=30.0, folds=True))
+    return sol.mesh, sol
 
 
 def rot_z(angle: float) -> np.ndarray:
@@ -91,7 +93,7 @@ def test_ends_stay_planar_in_the_necks(four_noid):
 
 def test_signed_targets_round_trip(four_noid):
     _, sol = four_noid
-    mesh, br = sol.piece.mesh, sol.boundary
+    mesh, br = sol.route.piece.mesh, sol.route.boundary
     sigma = br.odcp.packing.sigma_vertex
     rhs = signed_targets(mesh, br.boundary_angles, sigma)
     assert np.max(np.abs(rhs - br.signed_targets)) < 1e-14
@@ -104,7 +106,7 @@ def test_signed_piece_jacobian_matches_finite_differences(four_noid):
     """The signed system's Jacobian on the piece (corners of valence 1, mirror sides, both
     signs) against central differences."""
     _, sol = four_noid
-    mesh, br = sol.piece.mesh, sol.boundary
+    mesh, br = sol.route.piece.mesh, sol.route.boundary
     x = br.odcp.packing.signed_all()
     assert (x < 0).any()
     _, J = signed_residual_and_jacobian(x, mesh, br.signed_targets, br.t)
@@ -118,11 +120,11 @@ def test_signed_boundary_jacobian_matches_complete_resolves(four_noid):
     """∂(planar and closing conditions)/∂(end targets, t) of the signed boundary solve against
     central differences in which every point is a complete signed ODCP solve and layout."""
     _, sol = four_noid
-    piece, br = sol.piece, sol.boundary
+    piece, br = sol.route.piece, sol.route.boundary
     mesh, root = piece.mesh, piece.corners["U_top"]
     free = np.unique(piece.sides["end"])
     planar = _end_plane(piece, float(br.offsets[0]))
-    from scmc.noid import _closing_conditions
+    from scmc.routes.noid import _closing_conditions
     closes = _closing_conditions(piece, False)
     unk = _Unknowns(len(free), True, 0)
     J = _outer_jacobian(mesh, br.odcp.packing, unk, free, root, planar, br.offsets, closes,
@@ -147,7 +149,8 @@ def test_noid_through_folds_with_an_anticlastic_waist(n, cells, psi, t_min):
     types A, B and D, is a planar convex quad and the beam offset holds."""
     from fabrication.offsets import check_offsets
 
-    mesh, sol = generate_noid(n, cells, psi, folds=True)
+    sol = generate(NoidSpec(ends=n, cells=cells, end_angle=psi, folds=True))
+    mesh = sol.mesh
     report = check_mesh(mesh)
     assert report.ok, report.table()
     assert max(r.residual for r in report.rows) < 1e-11
@@ -159,7 +162,7 @@ def test_noid_through_folds_with_an_anticlastic_waist(n, cells, psi, t_min):
         assert pos < 1e-12 and gauss < 2e-12 and signs
     # the waist: the piece's vertex on the mirror at azimuth π/n, on the equator
     m, k = cells
-    piece = sol.boundary.odcp.packing.sigma_vertex.reshape(m + 1, k + 1)
+    piece = sol.route.boundary.odcp.packing.sigma_vertex.reshape(m + 1, k + 1)
     assert piece[0, k // 2] == -1 and piece[0, 0] == 1 and np.all(piece[m - 3:] == -1)
     types = face_types(q, mesh.curvature_sign)
     fold = np.isin(types, [FACE_TYPES.index(c) for c in "ABD"])
@@ -196,7 +199,7 @@ def test_cli_bad_input_through_folds(tmp_path, args, needle):
 
 def test_library_refuses_fold_options():
     with pytest.raises(SCMCError, match="not --t"):
-        generate_noid(4, (8, 16), None, t=1.001, folds=True)
+        generate(NoidSpec(ends=4, cells=(8, 16), folds=True), Options(t=1.001))
 
 
 def test_fabrication_on_a_folded_noid(four_noid):

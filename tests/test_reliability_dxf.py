@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from reliability_support import assert_one_line_error, run_cli
-from scmc.film.boundary import BoundaryError
+from scmc.film.wires import BoundaryError
 from scmc.film import read_boundary as read_boundary_dxf
 
 

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from reliability_support import assert_one_line_error, run_cli
-from scmc.film.boundary import Boundary, BoundaryError, validate_boundary
-from scmc.film.budget import estimated_triangles
-from scmc.film.mesh import initial_mesh
+from scmc.film.wires import Boundary, BoundaryError, validate_boundary
+from scmc.film.limits import estimated_triangles
+from scmc.film.triangulation import initial_mesh
 from scmc.film.solve import solve_film
 
 
@@ -94,7 +94,7 @@ def test_a_20k_point_wire_is_validated_in_seconds_and_megabytes():
 
 
 def test_best_fit_plane_of_many_points_needs_no_square_matrix():
-    from scmc.film.boundary import best_fit_plane
+    from scmc.film.wires import best_fit_plane
 
     pts = circle(20_000, centre=(3.0, 4.0, 5.0))
     tracemalloc.start()
@@ -205,7 +205,7 @@ def test_a_film_in_site_coordinates_is_the_film_at_the_origin(offset):
 
 
 def test_the_help_states_the_library_limit():
-    from scmc.film.budget import DEFAULT_MAX_TRIANGLES
+    from scmc.film.limits import DEFAULT_MAX_TRIANGLES
 
     run = run_cli("inflate", "--help")
     assert f"default {DEFAULT_MAX_TRIANGLES:,})" in " ".join(run.stdout.split())

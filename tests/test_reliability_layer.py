@@ -92,12 +92,12 @@ _START_PROBE = """
 import os, signal, sys
 class Hook:
     def find_spec(self, name, path=None, target=None):
-        if name == "fabrication.cli.nest":
+        if name == "scmc.cli.nest":
             os.kill(os.getpid(), signal.SIGINT)
         return None
 sys.meta_path.insert(0, Hook())
 sys.argv = [{argv0!r}, "--version"]
-from fabrication.cli import main
+from scmc.cli import main
 sys.exit(main())
 """
 
@@ -111,7 +111,7 @@ def test_sigint_during_the_start_is_one_line(argv0):
 
 def test_importing_the_cli_keeps_the_callers_handlers():
     """A program importing the command line (not running it) keeps Python's own SIGINT."""
-    code = ("import signal, fabrication.cli; "
+    code = ("import signal, scmc.cli; "
             "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)")
     run = subprocess.run([sys.executable, "-c", code], env=cli_env(), capture_output=True, text=True,
                          timeout=60)

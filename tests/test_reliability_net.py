@@ -16,7 +16,7 @@ import trimesh
 from conftest import run_cli
 from scipy.spatial import Delaunay
 
-from scmc.film.boundary import boundary_from_json_dict
+from scmc.film.wires import boundary_from_json_dict
 from scmc.film.io import ply_bytes
 from scmc.film.solve import solve_film
 from scmc.net.samples import unduloid_triangulation

@@ -28,7 +28,7 @@ import json
 from scmc.net import DEFAULT_MAX_H_SPREAD
 from scmc.net.curvature import cmc_report, curvature
 from scmc.net.hopf import boundary_symmetry, net_symmetry
-from scmc.net.surface import read_surface
+from scmc.net.trisurface import read_surface
 from scmc.net.umbilics import find_umbilics
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "boundaries"

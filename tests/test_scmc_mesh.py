@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from oracles import measured_scale, measured_t, quad_flatness, sphere_gaps
 
+from scmc.routes import Options, UnduloidSpec, generate
 from scmc.checks import check_mesh
-from scmc.pipeline import generate_unduloid
 
 PATCHES = [(0.3, (16, 16), 0.08, 1.0), (0.3, (12, 8), 0.1, 10.0), (0.2, (30, 10), 0.05, 1.0),
            (0.45, (10, 40), 0.05, 250.0), (0.3, (100, 100), 0.0128, 1.0)]
@@ -14,7 +14,8 @@ PATCHES = [(0.3, (16, 16), 0.08, 1.0), (0.3, (12, 8), 0.1, 10.0), (0.2, (30, 10)
 @pytest.mark.parametrize("neck,cells,step,scale", PATCHES)
 @pytest.mark.parametrize("branch", ["plus", "minus"])
 def test_every_invariant_holds(neck, cells, step, scale, branch):
-    mesh, sol = generate_unduloid(neck, cells, step, scale=scale, branch=branch)
+    sol = generate(UnduloidSpec(neck, cells, step), Options(scale=scale, sheet=branch))
+    mesh = sol.mesh
     report = check_mesh(mesh, tol=1e-9)
     assert report.ok, report.table()
     # the same invariants measured here by other formulas, against the stated t and scale
@@ -28,8 +29,7 @@ def test_every_invariant_holds(neck, cells, step, scale, branch):
     if branch == "plus":
         assert np.all(rho > 0)
     # ρ+ ρ− = (t² − 1)/4 at every vertex (Prop. 3), read back from both branches.
-    other, _ = generate_unduloid(neck, cells, step, scale=scale,
-                                 branch="minus" if branch == "plus" else "plus")
+    other = generate(UnduloidSpec(neck, cells, step), Options(scale=scale, sheet="minus" if branch == "plus" else "plus")).mesh
     prod = rho * other.sphere_radius / scale
     assert np.allclose(prod, (mesh.t - 1) * (mesh.t + 1) / 4, rtol=1e-12, atol=0)
 
@@ -69,7 +69,7 @@ def test_second_order_convergence_to_the_smooth_unduloid(branch):
     the bulge; M− the neck (the point reflection of the parallel surface f − n)."""
     errs = []
     for k in range(4):
-        mesh, _ = generate_unduloid(0.3, (16 * 2 ** k, 16 * 2 ** k), 0.08 / 2 ** k, branch=branch)
+        mesh = generate(UnduloidSpec(0.3, (16 * 2 ** k, 16 * 2 ** k), 0.08 / 2 ** k), Options(sheet=branch)).mesh
         errs.append(mesh.meta["deviation"]["max_over_span"])
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert errs[0] < 1e-3
@@ -77,7 +77,7 @@ def test_second_order_convergence_to_the_smooth_unduloid(branch):
 
 
 def test_generation_is_deterministic():
-    a, _ = generate_unduloid(0.3, (12, 8), 0.1, scale=10)
-    b, _ = generate_unduloid(0.3, (12, 8), 0.1, scale=10)
+    a = generate(UnduloidSpec(0.3, (12, 8), 0.1), Options(scale=10)).mesh
+    b = generate(UnduloidSpec(0.3, (12, 8), 0.1), Options(scale=10)).mesh
     for name in ("vertices", "gauss", "sphere_radius", "faces", "edges", "family"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name

@@ -101,7 +101,7 @@ def spec_file(tmp_path: Path, necks: int) -> Path:
 
 def sweep_cli(*args: str) -> subprocess.Popen:
     """The command in a process group of its own, as a terminal starts it."""
-    return subprocess.Popen([sys.executable, "-m", "fabrication.cli", "sweep", *args], env=env(),
+    return subprocess.Popen([sys.executable, "-m", "scmc.cli", "sweep", *args], env=env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
 

@@ -6,18 +6,19 @@ from scipy.spatial import cKDTree
 
 from conftest import run_cli
 from oracles import measured_scale, measured_t
-from scmc.boundary import PlanarBoundary, solve_planar_boundaries
+from scmc.routes import NoidSpec, Options, generate
+from scmc.planar_boundary import PlanarBoundary, solve_planar_boundaries
 from scmc.checks import check_mesh
 from scmc.errors import SCMCError
 from scmc.gauss_map import initial_radii
 from scmc.codec import read_scmc_mesh
-from scmc.noid import generate_noid
-from scmc.surfaces.noid import noid_piece
+from scmc.surfaces.noid_piece import noid_piece
 
 
 @pytest.fixture(scope="module")
 def trinoid():
-    return generate_noid()
+    sol = generate(NoidSpec())
+    return sol.mesh, sol
 
 
 def rot_z(angle: float) -> np.ndarray:
@@ -54,7 +55,7 @@ def test_invariants_valences_and_boundaries(trinoid):
         n = np.linalg.svd(c)[2][-1]
         assert np.abs(c @ n).max() / span < 1e-9
         assert abs(abs(n[2])) < 1e-9                        # vertical ends at zero tilt
-    assert sol.boundary.outer_residual_history[-1] < 1e-13
+    assert sol.route.boundary.outer_residual_history[-1] < 1e-13
     assert mesh.meta["solver"]["seam_mismatch"] < 1e-12 * span
 
 
@@ -70,11 +71,11 @@ def test_symmetry_group(trinoid):
     assert np.abs(mesh.gauss[idx] - mesh.gauss @ rot_z(2 * np.pi / 3).T).max() < 1e-12
 
 
-@pytest.mark.parametrize("kwargs", [dict(end_angle=None, t=1.0001), dict(end_angle=None, t=1.0006),
-                                    dict(end_angle=None, t=1.0005, cells=(8, 24)),
-                                    dict(end_angle=None, t=1.004, cells=(4, 12))])
-def test_morphologies_pass_the_same_checks(kwargs):
-    mesh, sol = generate_noid(**kwargs)
+@pytest.mark.parametrize("t, cells", [(1.0001, (8, 16)), (1.0006, (8, 16)), (1.0005, (8, 24)),
+                                      (1.004, (4, 12))])
+def test_morphologies_pass_the_same_checks(t, cells):
+    sol = generate(NoidSpec(cells=cells), Options(t=t))
+    mesh = sol.mesh
     assert check_mesh(mesh).ok
     q = mesh.combinatorics
     span = np.ptp(mesh.vertices, axis=0).max()
@@ -89,7 +90,7 @@ def test_tilted_ends_only_close_as_a_cut_sphere():
     """Grid combinatorics are symmetric top/bottom: with tilted ends the two halves of the
     azimuth-0 mirror only become coplanar at t = 1, where M+ is a translate of G (a discrete
     unit sphere cut by three tilted planes)."""
-    mesh, _ = generate_noid(3, (8, 16), None, end_tilt=10.0)
+    mesh = generate(NoidSpec(ends=3, cells=(8, 16), end_tilt=10.0)).mesh
     assert check_mesh(mesh).ok
     assert mesh.t == pytest.approx(1.0, abs=1e-12)
     M = mesh.vertices - mesh.vertices.mean(axis=0)
@@ -98,7 +99,7 @@ def test_tilted_ends_only_close_as_a_cut_sphere():
 
 
 def test_four_noid_has_valence_eight_umbilics():
-    mesh, _ = generate_noid(4, (8, 16), None, t=1.0005)
+    mesh = generate(NoidSpec(ends=4, cells=(8, 16)), Options(t=1.0005)).mesh
     assert check_mesh(mesh).ok
     q = mesh.combinatorics
     val = q.valence[~q.is_boundary_vertex]
@@ -126,7 +127,7 @@ def test_non_square_conditions_are_rejected():
 
 def test_infeasible_parameters_are_reported():
     with pytest.raises(SCMCError, match="no S-CMC 3-noid"):
-        generate_noid(3, (16, 16), None, t=1.0005)
+        generate(NoidSpec(ends=3, cells=(16, 16)), Options(t=1.0005))
 
 
 def test_cli_generate_trinoid(tmp_path):

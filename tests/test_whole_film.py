@@ -1,4 +1,4 @@
-"""The whole-film mesh route (scmc.net.holomorphic, scmc.net.wholefilm, scmc.net.whole_route).
+"""The whole-film mesh route (scmc.net.holomorphic, scmc.net.cone_net, scmc.net.whole_film).
 
 Answers the code does not produce: a Hopf field built from a known polynomial (its zeros
 and orders), the symmetry of the wires (the umbilic of a square or triangle window lies on its
@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 from scipy.spatial import Delaunay
 
+from scmc.routes import MeshSpec, generate
 from scmc.checks import check_mesh
 from scmc.errors import SCMCError
-from scmc.film.boundary import boundary_from_json_dict
+from scmc.film.wires import boundary_from_json_dict
 from scmc.film.solve import solve_film
 from scmc.net import holomorphic
 from scmc.net.curvature import Curvature
 from scmc.net.hopf import conformal_map
-from scmc.net.pipeline import generate_mesh
-from scmc.net.surface import surface_from_arrays
-from scmc.net.wholefilm import locate_z
+from scmc.net.trisurface import surface_from_arrays
+from scmc.net.cone_net import locate_z
 
 CELL = 0.05         # net cells of the films below (m); the films are 2 m wide
 
@@ -95,7 +95,7 @@ def test_relative_period_of_a_monomial_is_its_closed_form():
 # --- whole films from inflate -------------------------------------------------------------
 
 def _interior_valences(res):
-    m = res.grid.mesh
+    m = res.route.grid.mesh
     return m.valence[~m.is_boundary_vertex]
 
 
@@ -111,37 +111,37 @@ def _check(res, span=2.0):
 
 
 def test_square_window_is_one_s_cmc_with_a_valence_eight_umbilic_on_its_axis(square):
-    res = generate_mesh(square, edge_length=CELL)
+    res = generate(MeshSpec(square, edge_length=CELL))
     _check(res)
     v = _interior_valences(res)
     assert sorted(set(v.tolist())) == [4, 8] and (v == 8).sum() == 1
-    [u] = res.umbilics
+    [u] = res.route.umbilics
     assert u.order == 2 and np.linalg.norm(u.position[:2]) < 0.25 * CELL
 
 
 def test_triangle_window_has_a_valence_six_umbilic_on_its_axis(triangle):
-    res = generate_mesh(triangle, edge_length=CELL)
+    res = generate(MeshSpec(triangle, edge_length=CELL))
     _check(res)
     v = _interior_valences(res)
     assert (v == 6).sum() == 1 and set(v.tolist()) <= {4, 6}
-    [u] = res.umbilics
+    [u] = res.route.umbilics
     assert u.order == 1 and np.linalg.norm(u.position[:2]) < 0.25 * CELL
 
 
 def test_rectangle_umbilics_are_a_mirror_pair_stable_under_refinement(rectangle):
     """Two simple zeros on the long axis, symmetric under x ↦ −x, y ↦ −y (never assumed),
     at the same place on a coarser film."""
-    res = generate_mesh(rectangle, edge_length=CELL)
+    res = generate(MeshSpec(rectangle, edge_length=CELL))
     rep = check_mesh(res.mesh, tol=1e-9)
     assert all(r.residual <= r.tol for r in rep.rows)
     assert 1 - res.mesh.meta["net"]["uncovered_fraction"] >= 0.90
-    p = np.array(sorted([u.position for u in res.umbilics], key=lambda x: x[0]))
-    assert [u.order for u in res.umbilics] == [1, 1]
+    p = np.array(sorted([u.position for u in res.route.umbilics], key=lambda x: x[0]))
+    assert [u.order for u in res.route.umbilics] == [1, 1]
     assert np.abs(p[0, :2] + p[1, :2]).max() < 0.1 * CELL      # mirror images of each other
     assert np.abs(p[:, 1]).max() < 0.1 * CELL                  # on the long axis
-    coarse = generate_mesh(_film([[-1, -0.5, 0], [1, -0.5, 0], [1, 0.5, 0], [-1, 0.5, 0]], 0.3,
-                                 edge=0.05), edge_length=2 * CELL)
-    q = np.array(sorted([u.position for u in coarse.umbilics], key=lambda x: x[0]))
+    coarse = generate(MeshSpec(_film([[-1, -0.5, 0], [1, -0.5, 0], [1, 0.5, 0], [-1, 0.5, 0]], 0.3,
+                                 edge=0.05), edge_length=2 * CELL))
+    q = np.array(sorted([u.position for u in coarse.route.umbilics], key=lambda x: x[0]))
     assert np.linalg.norm(q - p, axis=1).max() < CELL
 
 
@@ -151,8 +151,8 @@ def test_a_sphere_piece_and_a_minimal_surface_are_still_refused():
     P = np.r_[[[0, 0]], P]
     X = np.column_stack([P, np.sqrt(1 - np.sum(P ** 2, axis=1))])
     with pytest.raises(SCMCError, match="umbilic"):
-        generate_mesh(surface_from_arrays(X, Delaunay(P).simplices), edge_length=0.1)
+        generate(MeshSpec(surface_from_arrays(X, Delaunay(P).simplices), edge_length=0.1))
     u, v = P[:, 0] * 1.3, P[:, 1] * 1.3                                 # Enneper's surface: H = 0
     Xe = np.column_stack([u - u ** 3 / 3 + u * v ** 2, v - v ** 3 / 3 + v * u ** 2, u ** 2 - v ** 2])
     with pytest.raises(SCMCError, match="minimal"):
-        generate_mesh(surface_from_arrays(Xe, Delaunay(P).simplices), edge_length=0.1)
+        generate(MeshSpec(surface_from_arrays(Xe, Delaunay(P).simplices), edge_length=0.1))

@@ -13,6 +13,7 @@ from fabrication.export import ExportOptions
 from fabrication.families import gridshell_families, prism_corners
 from fabrication.schedule import schedule_rows
 from fabrication.writers.ifc import NAMESPACE, guid, write_ifc
+from scmc.routes import Options, UnduloidSpec, generate
 
 ifcopenshell = pytest.importorskip("ifcopenshell", reason="ifcopenshell (IFC reader/validator) not installed")
 
@@ -46,9 +47,8 @@ def test_dome_validates(dome_ifc):
 def test_where_rules_hold_on_a_small_mesh(tmp_path):
     """The EXPRESS WHERE rules too (slow, so on a small unduloid in millimetres)."""
     from fabrication.gridshell import build_gridshell
-    from scmc.pipeline import generate_unduloid
 
-    mesh = generate_unduloid(0.3, (8, 6), 0.1, scale=10000, units="mm")[0]
+    mesh = generate(UnduloidSpec(0.3, (8, 6), 0.1), Options(scale=10000, units="mm")).mesh
     shell = build_gridshell(mesh, ExportOptions().resolved(mesh.units))
     _write(mesh, shell, tmp_path / "g.ifc")
     model = ifcopenshell.open(str(tmp_path / "g.ifc"))

@@ -73,7 +73,9 @@ CASES: list[tuple[str, list[str]]] = [
     ("film-mesh", ["generate", "mesh", "{out}/window.ply", "--edge-length", "0.1",
                    "-o", "{out}/window-net.json", "-q"]),
     ("film-check", ["check", "{out}/window-net.json"]),
-    ("film-export", ["export", "{out}/window-net.json", "--out", "{out}/window-fab", "-q"]),
+    ("film-export", ["export", "{out}/window-net.json", "--beam-height", "0.02", "--beam-width",
+                     "0.01", "--out", "{out}/window-fab", "-q"]),
+    ("film-nest", ["nest", "{out}/window-fab", "--method", "shelf", "--out", "{out}/window-nest", "-q"]),
     # errors: one line on stderr, exit code
     ("error-cells", ["generate", "unduloid", "--neck", "0.3", "--cells", "0", "4", "--step", "0.1",
                      "-o", "{out}/bad.json"]),

@@ -29,7 +29,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
 from evolver_support import evolver, square_window_film  # noqa: E402
 from scmc.net.curvature import curvature  # noqa: E402
-from scmc.net.surface import read_surface  # noqa: E402
+from scmc.net.trisurface import read_surface  # noqa: E402
 from scmc.net.umbilics import find_umbilics, line_field_index  # noqa: E402
 from test_mesh_inputs import delaunay_patch  # noqa: E402
 

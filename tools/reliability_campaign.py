@@ -57,7 +57,7 @@ class Tally:
 class Campaign:
     def __init__(self, checkout: Path, work: Path, keep: Path | None = None) -> None:
         self.checkout = checkout
-        self.module = "fabrication.cli" if (checkout / "fabrication" / "cli").is_dir() else "scmc.cli"
+        self.module = "scmc.cli" if (checkout / "scmc" / "cli").is_dir() else "fabrication.cli"
         self.env = dict(os.environ, PYTHONPATH=str(checkout))
         self.env.pop("PYTHONWARNINGS", None)
         self.work = work

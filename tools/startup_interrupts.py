@@ -40,7 +40,7 @@ def env() -> dict[str, str]:
 
 
 def make_mesh(folder: Path) -> Path:
-    subprocess.run([sys.executable, "-m", "fabrication.cli", "generate", "unduloid", "--neck", "0.3",
+    subprocess.run([sys.executable, "-m", "scmc.cli", "generate", "unduloid", "--neck", "0.3",
                     "--cells", "6", "6", "--step", "0.1", "-o", "m.json", "--no-preview", "-q"],
                    cwd=folder, env=env(), check=True)
     return folder / "m.json"

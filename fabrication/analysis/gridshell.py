@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.model import METRES_PER_UNIT, SCMCMesh
+from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
 from scmc.validation import length_for_mesh, read_text
 
 from ..geometry import polygon_area_vector

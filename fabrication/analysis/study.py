@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from scmc.errors import SCMCError
-from scmc.model import SCMCMesh
+from scmc.scmc_mesh import SCMCMesh
 from scmc.staging import staged_folder
 
 from . import outputs

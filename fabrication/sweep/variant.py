@@ -162,28 +162,33 @@ def _drop_unkept(tmp: Path, keep: tuple[str, ...]) -> None:
                 path.unlink()
 
 
+def _spec_and_options(kind: type, opts: dict[str, Any]):
+    """The route's spec and the shared options from one flat dict of the sweep's options."""
+    from dataclasses import fields
+
+    from scmc.routes import Options
+
+    own = {f.name for f in fields(kind)}   # the route's own (the mesh's units are its input's)
+    spec = kind(**{k: v for k, v in opts.items() if k in own})
+    return spec, Options(**{k: v for k, v in opts.items() if k not in own})
+
+
 def _generate(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, tuple[str, bytes]]) -> dict[str, Any]:
     """The S-CMC mesh of the surface, written as ``mesh.json``."""
     opts = dict(options["generate"])
     surface = opts.pop("surface")
     out = tmp / "mesh.json"
+    from scmc.routes import MeshSpec, NoidSpec, UnduloidSpec, generate_file
+
+    source = None
     if surface == "unduloid":
-        from scmc.pipeline import generate_unduloid_file
-
         centre = opts.pop("centre", "bulge")
-        centre = centre if centre in ("bulge", "neck") else float(centre)
-        generate_unduloid_file(output=out, cells=tuple(opts.pop("cells")), branch=opts.pop("sheet", "plus"),
-                               centre=centre, preview=False, progress=False, **opts)
+        opts["centre"] = centre if centre in ("bulge", "neck") else float(centre)
+        kind = UnduloidSpec
     elif surface in ("trinoid", "noid"):
-        from scmc.noid import generate_noid_file
-
-        if "end_angle" not in opts and "t" not in opts:
-            opts["end_angle"] = 30.0   # the command line's default
-        generate_noid_file(out, n_ends=opts.pop("ends", 3 if surface == "trinoid" else 4),
-                           cells=tuple(opts.pop("cells", (8, 16))), preview=False, progress=False, **opts)
+        opts.setdefault("ends", 3 if surface == "trinoid" else 4)
+        kind = NoidSpec
     else:
-        from scmc.net.pipeline import generate_mesh_file
-
         if "synclastic_core" in opts:
             opts["core_only"] = opts.pop("synclastic_core")
         source = tmp / "film.ply"
@@ -192,9 +197,12 @@ def _generate(tmp: Path, options: dict[str, dict[str, Any]], files: dict[str, tu
             source = tmp / "input" / name   # the file's own name (and suffix: its format)
             source.parent.mkdir()
             source.write_bytes(data)
-        generate_mesh_file(source, out, preview=False, progress=False, **opts)
-        if source.parent.name == "input":
-            shutil.rmtree(source.parent)
+        opts["surface"] = source
+        kind = MeshSpec
+    spec, options = _spec_and_options(kind, opts)
+    generate_file(spec, out, options, preview=False)
+    if source is not None and source.parent.name == "input":
+        shutil.rmtree(source.parent)
     return m.mesh_metrics(out)
 
 

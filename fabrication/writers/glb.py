@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from scmc.model import METRES_PER_UNIT
+from scmc.scmc_mesh import METRES_PER_UNIT
 
 from ..style import GLASS_ALPHA, KINDS
 from ..tessellation import kind_triangles
@@ -27,7 +27,7 @@ from ..tessellation import kind_triangles
 if TYPE_CHECKING:
     import trimesh
 
-    from scmc.model import SCMCMesh
+    from scmc.scmc_mesh import SCMCMesh
 
     from ..gridshell import Gridshell
 

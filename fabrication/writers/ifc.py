@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Iterable
 
 import numpy as np
 
-from scmc.model import METRES_PER_UNIT
+from scmc.scmc_mesh import METRES_PER_UNIT
 
 from ..geometry import prism_loops
 from ..gridshell import prism_items
@@ -45,7 +45,7 @@ from ..schedule import GLASS_DENSITY, STEEL_DENSITY
 from ..style import KINDS
 
 if TYPE_CHECKING:
-    from scmc.model import SCMCMesh
+    from scmc.scmc_mesh import SCMCMesh
 
     from ..families import Families
     from ..gridshell import Gridshell

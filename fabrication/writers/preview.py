@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 
-from scmc.model import SCMCMesh
+from scmc.scmc_mesh import SCMCMesh
 
 from ..style import GLASS_ALPHA, KINDS, beam_kind
 

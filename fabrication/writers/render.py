@@ -22,7 +22,7 @@ from ..style import KINDS
 from ..tessellation import kind_triangles, quad_prisms, star_prisms
 
 if TYPE_CHECKING:
-    from scmc.model import SCMCMesh
+    from scmc.scmc_mesh import SCMCMesh
 
     from ..gridshell import Gridshell
 

@@ -25,7 +25,7 @@ from ..offsets import PROPERTIES
 
 if TYPE_CHECKING:
     from scmc.checks import CheckReport
-    from scmc.model import SCMCMesh
+    from scmc.scmc_mesh import SCMCMesh
 
     from ..families import Families
     from ..offsets import OffsetReport
@@ -168,7 +168,7 @@ def report_html(mesh: SCMCMesh, rows: list[dict], offsets: OffsetReport, check: 
                 title: str = "S-CMC gridshell", sections: Sequence[str] = ()) -> str:
     """The whole page as text (``pictures``: (PNG bytes, caption) pairs; ``sections``: more
     ``<h2>`` sections as HTML, e.g. a structural analysis's)."""
-    from scmc.model import METRES_PER_UNIT
+    from scmc.scmc_mesh import METRES_PER_UNIT
 
     source = mesh.meta.get("source", {}) if isinstance(mesh.meta, dict) else {}
     what = ", ".join(f"{k} {v}" for k, v in source.items() if isinstance(v, (str, int, float)))

@@ -35,7 +35,7 @@ from ..gridshell import prism_items
 from ..style import KINDS
 
 if TYPE_CHECKING:
-    from scmc.model import SCMCMesh
+    from scmc.scmc_mesh import SCMCMesh
 
     from ..families import Families
     from ..gridshell import Gridshell

@@ -26,7 +26,7 @@ from OCP.TDocStd import TDocStd_Document
 from OCP.XCAFDoc import XCAFDoc_DocumentTool
 
 from scmc.errors import SCMCError
-from scmc.model import METRES_PER_UNIT
+from scmc.scmc_mesh import METRES_PER_UNIT
 
 from ..style import GROUPS, KINDS
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import os
 
-from .boundary import Boundary, BoundaryError, read_boundary_json
-from .budget import DEFAULT_MAX_TRIANGLES
-from .dxf import read_boundary_dxf
+from .wires import Boundary, BoundaryError, read_boundary_json
+from .limits import DEFAULT_MAX_TRIANGLES
+from .drawing import read_boundary_dxf
 from .solve import FilmResult, NoSolution, solve_film
 
 __all__ = ["Boundary", "BoundaryError", "FilmResult", "NoSolution", "inflate_file", "read_boundary",

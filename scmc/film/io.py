@@ -61,7 +61,7 @@ def write_film(result, output: str | os.PathLike, boundary_curves, preview: bool
     """Write the mesh, its figures and (optionally) the picture together: all are staged to
     temporary files and renamed into place only when every one is written."""
     from ..staging import staged_outputs
-    from .preview import film_png
+    from .figure import film_png
 
     kind = mesh_kind(output)
     mesh_path, json_path, png_path = film_outputs(output)

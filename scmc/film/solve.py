@@ -8,7 +8,7 @@ pressure ``2H``), positive when the film bulges toward its normals (a sphere cap
 normals has ``H = 1/R``).
 
 Enclosed volume: the film plus, for every curve, the cone from the curve's centre
-(:func:`~scmc.film.boundary.cap_centre`) over the curve bound a closed cycle; ``V`` is the
+(:func:`~scmc.film.wires.cap_centre`) over the curve bound a closed cycle; ``V`` is the
 signed volume it encloses (positive on the film's normal side).  For a planar curve the cone
 is the flat region it bounds, so for a planar boundary ``V`` is the volume between the film and
 the boundary's plane; a curve with free edges has its centre on their planes, which then bound
@@ -40,9 +40,9 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ConvergenceError, SCMCError
 from . import energy
-from .boundary import Boundary, best_fit_plane
-from .budget import DEFAULT_MAX_TRIANGLES, check_edge_length
-from .mesh import FIXED, FREE, LINE, PLANE, FilmMesh, delaunay_flips, initial_mesh, min_angle_deg, \
+from .wires import Boundary, best_fit_plane
+from .limits import DEFAULT_MAX_TRIANGLES, check_edge_length
+from .triangulation import FIXED, FREE, LINE, PLANE, FilmMesh, delaunay_flips, initial_mesh, min_angle_deg, \
     tangential_smoothing, vertex_normals
 
 MODES = ("volume", "mean_curvature", "height")
@@ -359,7 +359,7 @@ def solve_film(boundary: Boundary, *, volume: float | None = None,
     """Inflate the film spanned by ``boundary`` to a prescribed volume, mean curvature or apex
     height (exactly one), and converge Newton to the relative residual ``tol``.
 
-    The edge length is checked against the boundary first (:mod:`scmc.film.budget`: at
+    The edge length is checked against the boundary first (:mod:`scmc.film.limits`: at
     most ``max_triangles``); the film is solved about the boundary's centroid and moved back,
     so a boundary in site coordinates converges as it does at the origin."""
     h = edge_length if edge_length is not None else boundary.size / 40
@@ -512,7 +512,7 @@ def _solve_local(boundary: Boundary, *, volume, mean_curvature, height, h: float
 def _flux_bound(boundary: Boundary, H: float) -> None:
     """Refuse ``|H| > L / (2 |S|)`` for a planar boundary of total length L enclosing the signed
     area S: the flux of the film's conormal through the boundary balances 2H S and is at most L."""
-    from .boundary import polygon_area_2d, polyline_length
+    from .wires import polygon_area_2d, polyline_length
     c, frame = best_fit_plane(boundary.points)
     if np.abs((boundary.points - c) @ frame[2]).max() > 1e-6 * boundary.size or boundary.has_free_edges:
         return

@@ -30,7 +30,7 @@ from scipy.spatial import cKDTree
 from ..errors import SCMCError
 from .curvature import Curvature, curvature, smooth_hopf
 from .isothermic import boundary_sides, comb, face_graph, principal_directions, signed_areas
-from .surface import TriSurface
+from .trisurface import TriSurface
 from .umbilics import Umbilic
 
 SNAP_BARY = 0.08            # a position this close (barycentric) to a vertex uses the vertex
@@ -55,7 +55,7 @@ class ConeChart:
 
 def insert_umbilics(surf: TriSurface, umbilics: list[Umbilic]) -> tuple[TriSurface, list[int]]:
     """The surface with each umbilic as a vertex (a 1→3 split of its triangle)."""
-    from .surface import surface_from_arrays
+    from .trisurface import surface_from_arrays
 
     X, F = surf.vertices.copy(), surf.faces.copy()
     cones = []

@@ -24,7 +24,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from ..errors import SCMCError
-from .surface import TriSurface
+from .trisurface import TriSurface
 
 
 @dataclass

@@ -29,7 +29,7 @@ import numpy as np
 
 from .curvature import Curvature
 from .hopf import HopfFit, _inside, dz_dzeta
-from .surface import TriSurface
+from .trisurface import TriSurface
 
 MAX_TERMS = 24
 GAIN = 0.02

@@ -41,7 +41,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import SCMCError
 from .curvature import Curvature
-from .surface import TriSurface
+from .trisurface import TriSurface
 
 SYMMETRY_TOL = 2e-3         # rotated boundary within this × span of the boundary: symmetric
 MAX_SYMMETRY = 12
@@ -399,7 +399,7 @@ def zeros_off_centre(fit: HopfFit, boundary_z: np.ndarray) -> list[tuple[int, np
 def sub_surface(surf: TriSurface, faces: np.ndarray) -> tuple[TriSurface, np.ndarray]:
     """The surface made of the given faces (their vertices renumbered) and the old index of
     each new vertex."""
-    from .surface import validate_surface
+    from .trisurface import validate_surface
 
     used = np.unique(surf.faces[faces])
     remap = np.full(surf.n_vertices, -1, np.int64)
@@ -424,7 +424,7 @@ def hopf_core_chart(surf0: TriSurface, sym: Symmetry, H: float) -> HopfNetResult
     from .cones import ConeChart, _cut_paths, cut_open
     from .curvature import curvature
     from .isothermic import signed_areas
-    from .surface import surface_from_arrays
+    from .trisurface import surface_from_arrays
 
     f, p = axis_point(surf0, sym)
     X, F, v = insert_vertex(surf0.vertices, surf0.faces, f, p)

@@ -25,7 +25,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import SCMCError
 from .curvature import Curvature, face_adjacency_transport
-from .surface import TriSurface
+from .trisurface import TriSurface
 
 SIDE_ANGLE = np.deg2rad(15.0)   # a boundary edge within this of an axis may belong to a side
 MIN_SIDE_EDGES = 3              # shorter runs are corners, not sides

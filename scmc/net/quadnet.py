@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import SCMCError
 from ..mesh import QuadMesh
 from .isothermic import IsothermicChart, signed_areas
-from .surface import TriSurface
+from .trisurface import TriSurface
 
 
 @dataclass

@@ -22,7 +22,7 @@ from ..mesh import QuadMesh
 from .cones import ConeChart
 from .isothermic import signed_areas
 from .quadnet import GridNet
-from .surface import TriSurface
+from .trisurface import TriSurface
 
 TOL = 1e-7          # barycentric tolerance: points this close to an edge are on it
 MAX_STEPS = 100_000

@@ -29,7 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .curvature import Curvature, _tangent_basis
-from .surface import TriSurface
+from .trisurface import TriSurface
 
 FIT_RINGS = 3
 CLUSTER_RINGS = 3      # index-carrying vertices this many rings apart form one cluster

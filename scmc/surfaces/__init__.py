@@ -1,6 +1,6 @@
 """Analytic CMC input surfaces (Sec. 3), sampled as isothermic curvature-line nets."""
 
-from .net import CurvatureNet
+from .curvature_net import CurvatureNet
 from .unduloid import Unduloid, unduloid_patch
 
 __all__ = ["CurvatureNet", "Unduloid", "unduloid_patch"]

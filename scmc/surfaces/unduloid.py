@@ -17,7 +17,7 @@ from scipy.special import ellipeinc, ellipj, ellipk
 
 from ..errors import SCMCError
 from ..mesh import QuadMesh
-from .net import CurvatureNet
+from .curvature_net import CurvatureNet
 
 MIN_STEP = 1e-5          # below it the circle radii approach the solver's collapse threshold
 MAX_CELLS = 250_000      # 500 x 500: about 0.5 M unknowns, a few GB for the sparse LU

@@ -14,7 +14,7 @@ MAX_TRIANGLES = 30000       # the input is drawn from a subsample above this
 
 
 def write_mesh_net_preview(res: Any, path: str | os.PathLike) -> None:
-    """Two panels from a :class:`scmc.net.pipeline.MeshNetSolution` ``res``."""
+    """Two panels from a mesh route's :class:`~scmc.solution.Solution` ``res``."""
     if getattr(res, "whole_chart", None) is not None:
         return write_whole_film_preview(res, path)
     import matplotlib
@@ -23,8 +23,8 @@ def write_mesh_net_preview(res: Any, path: str | os.PathLike) -> None:
     import matplotlib.pyplot as plt
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
-    surf, mesh = res.surface, res.mesh
-    H = res.cmc.H_mean
+    surf, mesh = res.route.surface, res.mesh
+    H = res.route.cmc.H_mean
     units = mesh.units
     fig = plt.figure(figsize=(13, 6.2))
     light_dir = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
@@ -38,11 +38,11 @@ def write_mesh_net_preview(res: Any, path: str | os.PathLike) -> None:
     shade = plt.cm.Greys(0.15 + 0.35 * np.clip(nrm @ light_dir, 0, 1))
     ax.add_collection3d(Poly3DCollection(P, facecolors=shade, edgecolors="none", alpha=0.6))
     pts = res.net.points / H
-    qm = res.grid.mesh
+    qm = res.route.grid.mesh
     for fam, col in ((1, "tab:red"), (2, "black")):
         ax.add_collection3d(Line3DCollection(pts[qm.edges[qm.family == fam]], colors=col,
                                              linewidths=0.7))
-    for um in res.umbilics:
+    for um in res.route.umbilics:
         ax.scatter(*um.position, color="magenta", s=60, marker="*", depthshade=False)
     sing = np.nonzero(~qm.is_boundary_vertex & (qm.valence != 4))[0]
     if len(sing):
@@ -51,16 +51,16 @@ def write_mesh_net_preview(res: Any, path: str | os.PathLike) -> None:
     view3d = (30.0, float(np.degrees(np.arctan2(view[1], view[0]))) - 35)
     ax.view_init(*view3d)
     equal_axes_3d(ax, surf.vertices)
-    umb = ", ".join(f"order {u.order}" for u in res.umbilics) or "none"
+    umb = ", ".join(f"order {u.order}" for u in res.route.umbilics) or "none"
     ax.set_title(f"net on the input ({surf.n_faces} triangles): {qm.n_faces} cells, "
-                 f"step {res.grid.step:.4g}\nred family 1, black family 2; umbilics (magenta "
+                 f"step {res.route.grid.step:.4g}\nred family 1, black family 2; umbilics (magenta "
                  f"stars): {umb}; singular nodes circled", fontsize=9)
 
     ax2 = fig.add_subplot(1, 2, 2, projection="3d")
     X = mesh.vertices
     Q = X[mesh.faces]
-    dev = res.distance[mesh.faces].mean(axis=1)
-    norm = matplotlib.colors.Normalize(0.0, float(max(res.distance.max(), 1e-300)))
+    dev = res.route.distance[mesh.faces].mean(axis=1)
+    norm = matplotlib.colors.Normalize(0.0, float(max(res.route.distance.max(), 1e-300)))
     ax2.add_collection3d(Poly3DCollection(Q, facecolors=plt.cm.viridis(norm(dev)),
                                           edgecolors="k", linewidths=0.2))
     fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax2, shrink=0.6, pad=0.1,
@@ -93,8 +93,8 @@ def write_whole_film_preview(res: Any, path: str | os.PathLike) -> None:
 
     from ..folds import FACE_TYPES, face_types
 
-    wc, mesh = res.whole_chart, res.mesh
-    H = res.cmc.H_mean
+    wc, mesh = res.route.whole_chart, res.mesh
+    H = res.route.cmc.H_mean
     units = mesh.units
     surf = wc.chart.surf
     K = H ** 2 - np.abs(wc.chart.curv.hopf) ** 2
@@ -105,10 +105,10 @@ def write_whole_film_preview(res: Any, path: str | os.PathLike) -> None:
     colours = np.where(K[:, None] > 0, [[0.98, 0.80, 0.72, 1]], [[0.72, 0.82, 0.98, 1]])
     ax.add_collection(PolyCollection(P[surf.faces], facecolors=colours, edgecolors="none"))
     pts = (res.net.points / H) @ np.column_stack([e1, e2])
-    qm = res.grid.mesh
+    qm = res.route.grid.mesh
     for fam, col in ((1, "tab:red"), (2, "black")):
         ax.add_collection(LineCollection(pts[qm.edges[qm.family == fam]], colors=col, linewidths=0.5))
-    for um in res.umbilics:
+    for um in res.route.umbilics:
         p = um.position @ np.column_stack([e1, e2])
         ax.scatter(*p, color="magenta", s=140, marker="*", zorder=5)
         ax.annotate(f"order {um.order}\n(valence {um.valence})", p, xytext=(6, 6),
@@ -122,8 +122,8 @@ def write_whole_film_preview(res: Any, path: str | os.PathLike) -> None:
     ax.set_xlabel(f"[{units}]")
     ax2 = fig.add_subplot(1, 2, 2, projection="3d")
     X = mesh.vertices
-    dev = res.distance[mesh.faces].mean(axis=1)
-    norm = matplotlib.colors.Normalize(0.0, float(max(res.distance.max(), 1e-300)))
+    dev = res.route.distance[mesh.faces].mean(axis=1)
+    norm = matplotlib.colors.Normalize(0.0, float(max(res.route.distance.max(), 1e-300)))
     types = face_types(qm, mesh.curvature_sign)
     fold = types >= 2
     ax2.add_collection3d(Poly3DCollection(X[mesh.faces], facecolors=plt.cm.viridis(norm(dev)),

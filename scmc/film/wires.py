@@ -7,7 +7,7 @@ area at fixed volume makes the film meet the plane at a right angle there, so th
 planar curvature line (Joachimsthal) and the film can be reflected in the plane.  A point shared
 by two runs on different planes slides on their line of intersection; any other run end point
 stays on the wire.  Readers: :func:`read_boundary_json` (``scmc-boundary`` JSON, see
-``docs/boundary-format.md``) and :func:`scmc.film.dxf.read_boundary_dxf` (closed curves of a
+``docs/boundary-format.md``) and :func:`scmc.film.drawing.read_boundary_dxf` (closed curves of a
 drawing, through ezdxf's path machinery).
 """
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .args import output_folder_name, positive_float, positive_int
+from scmc.cli.args import output_folder_name, positive_float, positive_int
 
 MAX_MODES = 12
 
@@ -16,6 +16,9 @@ def mode_count(text: str) -> int:
     if value > MAX_MODES:
         raise argparse.ArgumentTypeError(f"at most {MAX_MODES} modes, got {value}")
     return value
+
+
+ORDER = 60   # its place in scmc-fab --help
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

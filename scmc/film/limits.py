@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from ..errors import SCMCError
-from .boundary import Boundary, best_fit_plane
+from .wires import Boundary, best_fit_plane
 from .polygon import polygon_area_2d
 
 DEFAULT_MAX_TRIANGLES = 200_000

@@ -1,7 +1,11 @@
-"""``scmc-fab``: the whole command line, a thin layer above :mod:`scmc` and :mod:`fabrication`.
+"""``scmc-fab``: the command line, a thin layer above the library.
 
 One module per sub-command, each with ``register(subparsers)`` that adds its parser and sets
-``func`` to its ``run(args) -> int``. Every user error is an :class:`~scmc.errors.SCMCError`,
+``func`` to its ``run(args) -> int``, and ``ORDER``, its place in ``--help``. The core's own
+commands (``generate``, ``check``, ``inflate``) live here; an installed extension adds its
+commands through the package entry points of group :data:`COMMAND_GROUP` (each names such a
+module) and its checks of ``scmc-fab check`` through :data:`CHECK_GROUP` (see
+:mod:`scmc.cli.check`): the core never names its extensions. Every user error is an :class:`~scmc.errors.SCMCError`,
 printed as one line ``scmc-fab: error: …`` with its exit code (2 for bad input, 1 for a failed
 check). Heavy imports (OCCT, matplotlib, shapely) happen inside ``run`` so ``--help`` is fast.
 """
@@ -35,11 +39,16 @@ from scmc.errors import SCMCError  # noqa: E402
 from scmc.interrupts import (Interrupted, handle_termination, last_signal, release_start,  # noqa: E402
                              restore_handlers)
 
-from . import analyse, check, export, generate, inflate, nest, sweep  # noqa: E402
+from . import check, generate, inflate  # noqa: E402
 from .args import Parser  # noqa: E402
+from .plugins import COMMAND_GROUP, CHECK_GROUP, extensions  # noqa: E402,F401
 
-# Sub-commands in the order ``--help`` lists them.
-COMMANDS = (generate, check, export, nest, inflate, analyse, sweep)
+CORE_COMMANDS = (generate, check, inflate)
+
+
+def commands() -> list:
+    """Every sub-command module, the core's and the installed extensions', in ``--help`` order."""
+    return sorted((*CORE_COMMANDS, *extensions(COMMAND_GROUP)), key=lambda module: module.ORDER)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -50,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"scmc-fab {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
-    for command in COMMANDS:
+    for command in commands():
         command.register(sub)
     return parser
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .args import output_folder_name, positive_float
+from scmc.cli.args import output_folder_name, positive_float
 
 
 # The member sizes: positive numbers in the mesh's units, defaults given in metres.
@@ -16,6 +16,9 @@ SIZE_OPTIONS = (
                      "J/2 from every edge (default 0.02 m)"),
     ("--glass-thickness", "T", "glass thickness in the STEP model and the schedule (default 0.012 m)"),
 )
+
+
+ORDER = 30   # its place in scmc-fab --help
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from .args import output_folder_name, positive_int
+from scmc.cli.args import output_folder_name, positive_int
+
+
+ORDER = 70   # its place in scmc-fab --help
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -9,6 +9,9 @@ from pathlib import Path
 from .args import Parser, number, positive_float, positive_int
 
 
+ORDER = 10   # its place in --help
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``generate`` and its surfaces (``unduloid``, ``trinoid``, ``noid``, ``mesh``)."""
     gen = subparsers.add_parser("generate", help="solve an S-CMC mesh for a CMC surface",
@@ -141,38 +144,43 @@ def _centre(text: str) -> str | float:
     return text if text in ("bulge", "neck") else number(text)
 
 
+def _write(spec, options, args: argparse.Namespace) -> None:
+    from scmc.routes import generate_file, stage_count
+    from scmc.progress import Progress
+
+    preview = not args.no_preview
+    generate_file(spec, args.output, options, preview,
+                  Progress(stage_count(spec, preview), enabled=not args.quiet))
+
+
 def run_noid(args: argparse.Namespace) -> int:
     """Solve and write an n-noid (trinoid for 3 ends)."""
-    from scmc.noid import generate_noid_file
+    from scmc.routes import NoidSpec, Options
 
-    end_angle = 30.0 if args.end_angle is None and args.t is None else args.end_angle
-    generate_noid_file(args.output, n_ends=args.ends, cells=tuple(args.cells), end_angle=end_angle,
-                       t=args.t, scale=args.scale, units=args.units, half=args.half,
-                       preview=not args.no_preview, progress=not args.quiet, folds=args.folds)
+    spec = NoidSpec(ends=args.ends, cells=tuple(args.cells), end_angle=args.end_angle,
+                    half=args.half, folds=args.folds)
+    _write(spec, Options(scale=args.scale, units=args.units, t=args.t), args)
     return 0
 
 
 def run_unduloid(args: argparse.Namespace) -> int:
     """Solve and write an unduloid patch."""
-    from scmc.pipeline import generate_unduloid_file
+    from scmc.routes import Options, UnduloidSpec
 
-    generate_unduloid_file(neck=args.neck, cells=tuple(args.cells), step=args.step,
-                           scale=args.scale, units=args.units, branch=args.sheet, t=args.t,
-                           output=args.output, preview=not args.no_preview,
-                           progress=not args.quiet, centre=args.centre)
+    spec = UnduloidSpec(neck=args.neck, cells=tuple(args.cells), step=args.step, centre=args.centre)
+    _write(spec, Options(scale=args.scale, units=args.units, sheet=args.sheet, t=args.t), args)
     return 0
 
 
 def run_mesh(args: argparse.Namespace) -> int:
     """Net and S-CMC mesh of a triangulated CMC."""
-    from scmc.net.pipeline import generate_mesh_file
+    from scmc.routes import MeshSpec, Options
     from scmc.staging import refuse_inputs
 
     outputs = [args.output] + ([] if args.no_preview else [str(Path(args.output).with_suffix(".png"))])
     refuse_inputs(outputs, [args.surface], "the surface")   # before the work it would undo
-    generate_mesh_file(args.surface, args.output, cells=args.cells, edge_length=args.edge_length,
-                       step=args.step, t=args.t, max_h_spread=args.max_h_spread, units=args.units,
-                       preview=not args.no_preview, progress=not args.quiet,
-                       hopf_fit=args.hopf_fit, core_only=args.synclastic_core,
-                       max_cells=args.max_cells)
+    spec = MeshSpec(args.surface, cells=args.cells, edge_length=args.edge_length, step=args.step,
+                    max_h_spread=args.max_h_spread, units=args.units, hopf_fit=args.hopf_fit,
+                    core_only=args.synclastic_core, max_cells=args.max_cells)
+    _write(spec, Options(t=args.t), args)
     return 0

@@ -190,9 +190,16 @@ def read_surface(path: str | os.PathLike, units: str | None = None) -> TriSurfac
     X = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), float).reshape(-1, 3)
     F = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), np.int64).reshape(-1, 3)
     file_units = getattr(loaded, "units", None)
-    origin = local_origin(X, F, str(p))
-    surf = surface_from_arrays(X - origin, F, units=unit_name(units or file_units, str(p)),
-                               source=str(p))
+    return local_surface(X, F, unit_name(units or file_units, str(p)), str(p))
+
+
+def local_surface(vertices: np.ndarray, faces: np.ndarray, units: str | None, source: str) -> TriSurface:
+    """:func:`surface_from_arrays` about the vertices' centroid (:func:`local_origin`), which
+    ``info["origin"]`` keeps: how every surface enters the mesh route, read or in memory."""
+    X = np.asarray(vertices, float).reshape(-1, 3)
+    F = np.asarray(faces, np.int64).reshape(-1, 3)
+    origin = local_origin(X, F, source)
+    surf = surface_from_arrays(X - origin, F, units=units, source=source)
     surf.info["origin"] = origin
     return surf
 

@@ -1,39 +1,35 @@
-"""The S-CMC pipeline as one call: smooth net → ODCP → layout → G → M± → scmc-mesh.
+"""The S-CMC of a smooth curvature-line net: ODCP → layout on S² → G → M± (Tellier et al.,
+AAG 2018, Sec. 4–6), the reconstruction every route of :mod:`scmc.routes` ends in.
 
 Each stage is a function of its own module; this module only chains them and records the
-diagnostics in ``meta`` (Tellier et al., AAG 2018, Sec. 4–5).
+diagnostics in ``meta``.
 """
 
 from __future__ import annotations
 
-import os
-import time
-from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
-from .codec import mesh_json_text
 from .discrete import Branch, discrete_gauss_map, scmc_mesh
 from .errors import SCMCError
 from .folds import curvature_signs, face_type_counts, face_types, signed_boundary_angles
 from .gauss_map import boundary_angles, initial_radii
 from .layout import SphereLayout, layout_on_sphere
-from .model import SCMCMesh
+from .scmc_mesh import SCMCMesh
 from .dirichlet import (solve_odcp_fixed_boundary, solve_signed_odcp_edge_lengths,
                         solve_signed_odcp_fixed_boundary)
 from .odcp import ODCPOptions, ODCPResult, Packing, solve_odcp
-from .progress import Progress
 from .solution import Solution
-from .staging import output_path, staged_outputs
-from .surfaces import CurvatureNet, unduloid_patch
+from .stages import Stages
+from .surfaces import CurvatureNet
+from .validation import check_scale
 
 
 def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: Branch = "plus",
               t: float | None = None, options: ODCPOptions = ODCPOptions(),
-              progress: Progress | None = None,
+              stages: Stages | None = None,
               boundary_phi: np.ndarray | None = None,
               held_start: np.ndarray | None = None,
               boundary_lengths: np.ndarray | None = None) -> Solution:
@@ -47,21 +43,15 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
     held instead of their angles (:func:`scmc.dirichlet.solve_odcp_fixed_boundary`, and
     :func:`scmc.dirichlet.solve_signed_odcp_fixed_boundary` where a sign is negative) except
     where ``boundary_phi`` is finite; its signs replace those of the smooth Gauss image.
-    ``boundary_lengths`` (V,), with a folded ``held_start``: that solve is followed by one
-    whose boundary vertices match these sums of their edges' lengths instead of holding their
-    radii (:func:`scmc.dirichlet.solve_signed_odcp_edge_lengths`).
+    ``stages`` records the stages' times (and shows their progress); the solution's
+    ``timings`` are its record. ``boundary_lengths`` (V,), with a folded ``held_start``: that
+    solve is followed by one whose boundary vertices match these sums of their edges' lengths
+    instead of holding their radii (:func:`scmc.dirichlet.solve_signed_odcp_edge_lengths`).
     """
     check_scale(scale)
-    progress = progress or Progress(4, enabled=False)
+    stages = stages or Stages()
+    timed = stages.run
     t = net.t if t is None else float(t)
-    timings: dict[str, float] = {}
-
-    def timed(key: str, label: str, fn, *args):
-        start = time.perf_counter()
-        with progress.stage(label):
-            out = fn(*args)
-        timings[key] = time.perf_counter() - start
-        return out
 
     if held_start is not None:
         held_start = np.asarray(held_start, float)
@@ -113,7 +103,7 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
                     curvature_sign=_vertex_signs(packing, branch),
                     t=t, scale=float(scale), units=units)
     sol = Solution(mesh=mesh, odcp=odcp, layout=layout, source=net.params, branch=branch, t=t,
-                   diagnostics={"hopf_q": net.hopf, "solver": solver}, timings=timings, net=net,
+                   diagnostics={"hopf_q": net.hopf, "solver": solver}, timings=stages.timings, net=net,
                    deviation=None if deviation is None else deviation["per_vertex"],
                    deviation_summary=None if deviation is None else
                    {k: v for k, v in deviation.items() if k not in ("per_vertex", "shift")})
@@ -265,74 +255,3 @@ def _deviation(net: CurvatureNet, X: np.ndarray, scale: float) -> dict[str, Any]
     return {"max": float(d.max() * scale), "rms": float(np.sqrt(np.mean(d ** 2)) * scale),
             "max_over_span": float(d.max() / span), "span": span * scale,
             "per_vertex": d * scale, "shift": shift * scale}
-
-
-def generate_unduloid(neck: float, cells: tuple[int, int], step: float, scale: float = 1.0,
-                      units: str = "m", branch: Branch = "plus", t: float | None = None,
-                      progress: Progress | None = None,
-                      centre: float | str = "bulge") -> tuple[SCMCMesh, Solution]:
-    """S-CMC mesh of an unduloid patch (see :func:`scmc.surfaces.unduloid_patch`).
-
-    ``t`` defaults to sqrt(1 + q ε²), the value matching the smooth unduloid; any other
-    t ≥ 1 below the feasibility limit gives another member of the one-parameter family.
-    """
-    start = time.perf_counter()
-    net = unduloid_patch(neck, cells, step, centre)
-    sol = solve_net(net, scale=scale, units=units, branch=branch, t=t, progress=progress)
-    sol.timings["total_s"] = time.perf_counter() - start
-    return sol.record_meta(), sol
-
-
-def generate_unduloid_file(neck: float, cells: tuple[int, int], step: float, output: str | os.PathLike,
-                           scale: float = 1.0, units: str = "m", branch: Branch = "plus",
-                           t: float | None = None, preview: bool = True,
-                           progress: bool = True, centre: float | str = "bulge") -> Solution:
-    """:func:`generate_unduloid`, then write the scmc-mesh file and its PNG preview."""
-    out = checked_output(output)
-    prog = Progress(6 if preview else 5, enabled=progress)
-    mesh, sol = generate_unduloid(neck, cells, step, scale, units, branch, t=t, progress=prog,
-                                  centre=centre)
-    from .preview import write_preview
-
-    write_mesh_outputs(mesh, out, prog, (lambda path: write_preview(sol, path)) if preview else None)
-    return sol
-
-
-def write_mesh_outputs(mesh: SCMCMesh, out: Path, prog: Progress,
-                       preview: Callable[[Path], None] | None) -> None:
-    """The scmc-mesh file and (if ``preview`` is a writer) the PNG next to it, staged
-    together: either both appear or neither. A mesh that fails its own invariants (a
-    degenerate net: t at 1 for M−, a nearly cylindrical patch) is refused, not written."""
-    from .checks import check_mesh
-
-    with prog.stage("verify every scmc-mesh invariant"):
-        report = check_mesh(mesh)
-    if not report.ok:
-        raise SCMCError(f"the solved mesh fails its invariants, not written: {report.summary()}")
-    targets = [out] + ([out.with_suffix(".png")] if preview is not None else [])
-    with staged_outputs(*targets) as temps:
-        with prog.stage(f"write {out}"):
-            temps[0].write_text(mesh_json_text(mesh), encoding="utf-8")
-        if preview is not None:
-            with prog.stage(f"preview {targets[1]}"):
-                preview(temps[1])
-
-
-MAX_SCALE = 1e6
-
-
-def check_scale(scale: float) -> None:
-    if not (0 < scale <= MAX_SCALE):
-        raise SCMCError(f"scale must lie in (0, {MAX_SCALE:g}], got {scale}")
-
-
-def checked_output(output: str | os.PathLike) -> Path:
-    """Validate the mesh output path before any work (the preview goes to NAME.png)."""
-    out = Path(output)
-    if out.is_dir():
-        raise SCMCError(f"output {out} is a folder; give a file name such as mesh.json")
-    if out.suffix.lower() == ".png":
-        raise SCMCError(f"output {out} ends in .png, which is the preview's name; use .json")
-    output_path(out)
-    output_path(out.with_suffix(".png"))
-    return out

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mesh import vertex_normals
+from .triangulation import vertex_normals
 
 
 def principal_curvatures(x: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

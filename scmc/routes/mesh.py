@@ -10,36 +10,65 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from .. import __version__
 from ..errors import SCMCError
-from ..model import SCMCMesh
-from ..odcp import ODCPOptions
-from ..pipeline import checked_output, solve_net, write_mesh_outputs
+from ..scmc_mesh import SCMCMesh
+from ..reconstruct import solve_net
 from ..progress import Progress
 from ..solution import Solution
-from ..surfaces.net import CurvatureNet
-from . import DEFAULT_MAX_H_SPREAD, MAX_NET_CELLS
-from .curvature import MINIMAL_LEVEL, SPREAD_QUANTILE, CMCReport, Curvature, cmc_report, curvature
-from .cones import ConeChart, cone_chart
-from .distance import distance_to_surface
-from .isothermic import IsothermicChart, isothermic_chart, round_sides, signed_areas
-from .planar import snap_planar_sides
-from .quadnet import GridNet, grid_net
-from .surface import TriSurface, read_surface
-from .trace import cone_grid
-from .umbilics import Umbilic, find_umbilics
+from ..stages import Stages
+from ..surfaces.curvature_net import CurvatureNet
+from ..net import DEFAULT_MAX_H_SPREAD, MAX_NET_CELLS
+from ..net.curvature import MINIMAL_LEVEL, SPREAD_QUANTILE, CMCReport, Curvature, cmc_report, curvature
+from ..net.cones import ConeChart, cone_chart
+from ..net.distance import distance_to_surface
+from ..net.isothermic import IsothermicChart, isothermic_chart, round_sides, signed_areas
+from ..net.planar import snap_planar_sides
+from ..net.quadnet import GridNet, grid_net
+from ..film.solve import FilmResult
+from ..net.trisurface import TriSurface, local_surface, read_surface
+from ..net.trace import cone_grid
+from ..net.umbilics import Umbilic, find_umbilics
+from .options import Options
 
 UMBILIC_LEVEL = 0.02           # |κ1 − κ2|/2 below this fraction of H almost everywhere: a sphere
 
 
+STAGES = 8                  # read, curvature, umbilics, chart, grid, ODCP, layout, M+
+
+
+@dataclass(frozen=True)
+class MeshSpec:
+    """A triangulated CMC (a PLY, OBJ, STL or OFF file, a :class:`TriSurface` or a film from
+    :func:`scmc.film.solve_film`) and the size
+    of its net: exactly one of ``cells`` (about that many), ``edge_length`` (in the input's
+    units) or ``step`` (ε in the isothermic parameter).
+
+    ``units``: the input's unit when the file does not say. ``max_h_spread`` the CMC test's
+    tolerance. ``hopf_fit``: the check route for a film with an n-fold rotational symmetry
+    (its synclastic core only). ``core_only``: on the whole-film route, the synclastic cells
+    alone. ``max_cells`` refuses a larger net before it is traced.
+    """
+
+    surface: str | os.PathLike | TriSurface | FilmResult
+    cells: int | None = None
+    edge_length: float | None = None
+    step: float | None = None
+    max_h_spread: float = DEFAULT_MAX_H_SPREAD
+    units: str | None = None
+    hopf_fit: bool = False
+    core_only: bool = False
+    max_cells: int = MAX_NET_CELLS
+
+
 @dataclass
-class MeshNetSolution:
-    """Every stage's result, for scripts, previews and tests."""
+class MeshDiagnostics:
+    """Every stage's result of the mesh route, for scripts, previews and tests."""
 
     surface: TriSurface
     curvature: Curvature
@@ -47,14 +76,34 @@ class MeshNetSolution:
     umbilics: list[Umbilic]
     chart: IsothermicChart | ConeChart
     grid: GridNet
-    net: CurvatureNet
-    solution: Solution
-    mesh: SCMCMesh                  # placed on the input, in its units
-    distance: np.ndarray            # per-vertex distance of mesh to the input surface
+    unplaced: Solution              # the S-CMC at H = 1 before it is placed on the input
+    distance: np.ndarray            # per-vertex distance of the placed mesh to the input
     similarity: dict[str, Any] = field(default_factory=dict)
-    timings: dict[str, float] = field(default_factory=dict)
     whole: GridNet | None = None            # the whole-film route: the net over the whole film
-    whole_chart: Any = None                 # and its chart (scmc.net.wholefilm.WholeFilmChart)
+    whole_chart: Any = None                 # and its chart (scmc.net.cone_net.WholeFilmChart)
+
+
+@dataclass
+class Route:
+    """What every stage after the curvature reads: the surface, its curvature and CMC report,
+    the spec, the options and the stage recorder (started at ``start``)."""
+
+    surf: TriSurface
+    curv: Curvature
+    cmc: CMCReport
+    spec: MeshSpec
+    options: Options
+    stages: Stages
+    start: float
+
+    def step(self, area_w: float) -> float:
+        """ε for a chart of area ``area_w`` (:func:`net_step` on the spec's size)."""
+        sp = self.spec
+        return net_step(self.surf, area_w, sp.cells, sp.edge_length, sp.step, sp.max_cells)
+
+    @property
+    def units(self) -> str:
+        return self.spec.units or self.surf.units or "m"
 
 
 def similarity_fit(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
@@ -122,35 +171,40 @@ def net_step(surf: TriSurface, area_w: float, cells: int | None, edge_length: fl
     return eps
 
 
-def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float | None = None,
-                  step: float | None = None, t: float | None = None,
-                  max_h_spread: float = DEFAULT_MAX_H_SPREAD, units: str | None = None,
-                  options: ODCPOptions = ODCPOptions(), hopf_fit: bool = False,
-                  progress: Progress | None = None, core_only: bool = False,
-                  max_cells: int = MAX_NET_CELLS) -> MeshNetSolution:
-    """The S-CMC mesh M+ of a triangulated CMC, placed on it, in its units.
-
-    With ``hopf_fit`` the surface must have an n-fold rotational symmetry (n ≥ 3, read off its
-    boundary): the Hopf differential is fitted as a symmetric holomorphic polynomial in a
-    conformal parameter (:mod:`scmc.net.hopf`), and the net covers the synclastic core around
-    the centre (the cells beyond it are cut away and reported).
+def generate(spec: MeshSpec, options: Options = Options(), progress: Progress | None = None) -> Solution:
+    """The S-CMC mesh M+ of a triangulated CMC, placed on it, in its units (``options.t``
+    and ``options.odcp`` apply; the placement decides the scale).
 
     A surface that is anticlastic somewhere takes the whole-film route
-    (:mod:`scmc.net.whole_route`): no symmetry is assumed, and the S-CMC covers the whole film
-    through its folds (``core_only``: its synclastic cells alone)."""
-    progress = progress or Progress(5, enabled=False)
-    timings: dict[str, float] = {}
+    (:mod:`scmc.net.whole_film`): no symmetry is assumed, and the S-CMC covers the whole film
+    through its folds (``spec.core_only``: its synclastic cells alone). With ``spec.hopf_fit``
+    the surface must have an n-fold rotational symmetry (n ≥ 3, read off its boundary): the
+    Hopf differential is fitted as a symmetric holomorphic polynomial in a conformal parameter
+    (:mod:`scmc.net.hopf`), and the net covers the synclastic core around the centre (the
+    cells beyond it are cut away and reported)."""
+    stages = Stages(progress)
     start = time.perf_counter()
-
-    def stage(key: str, label: str, fn, *args, **kw):
-        t0 = time.perf_counter()
-        with progress.stage(label):
-            out = fn(*args, **kw)
-        timings[key] = time.perf_counter() - t0
-        return out
-
-    curv = stage("curvature_s", f"curvature of {surf.n_faces} triangles", curvature, surf)
+    surf = spec.surface
+    if isinstance(surf, FilmResult):
+        surf = local_surface(surf.x, surf.faces, spec.units or surf.units, "film")
+    elif not isinstance(surf, TriSurface):
+        surf = stages.run(None, f"read {surf}", read_surface, surf, spec.units)
+    curv = stages.run("curvature_s", f"curvature of {surf.n_faces} triangles", curvature, surf)
     cmc = cmc_report(surf, curv)
+    _refuse_non_cmc(surf, curv, cmc, spec.max_h_spread)
+    route = Route(surf, curv, cmc, spec, options, stages, start)
+    if spec.hopf_fit:
+        return _generate_hopf(route)
+    check_step_choice(spec.cells, spec.edge_length, spec.step)
+    K = curv.H_face ** 2 - np.abs(curv.hopf) ** 2
+    if np.min(K) < -UMBILIC_LEVEL * cmc.H_mean ** 2:
+        from ..net.whole_film import generate_whole_film
+        return generate_whole_film(route, _finish)
+    return _generate_synclastic(route)
+
+
+def _refuse_non_cmc(surf: TriSurface, curv: Curvature, cmc: CMCReport, max_h_spread: float) -> None:
+    """One line for a surface the route cannot take: minimal, not CMC, or a sphere piece."""
     src = surf.source
     if cmc.minimal:
         raise SCMCError(f"{src}: not a CMC with H ≠ 0: its mean curvature {cmc.H_disc:.3g} is "
@@ -162,38 +216,31 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
                         f"{100 * SPREAD_QUANTILE:g} % of the area, by {100 * cmc.spread_max:.3g} % "
                         f"at vertex {cmc.worst_vertex} ({x:.4g}, {y:.4g}, {z:.4g}); allowed "
                         f"{100 * max_h_spread:.3g} % (--max-h-spread)")
-    H = cmc.H_mean
-    level = np.abs(curv.hopf) / H
+    level = np.abs(curv.hopf) / cmc.H_mean
     if np.quantile(level, 0.9) < UMBILIC_LEVEL:
         raise SCMCError(f"{src}: the surface is totally umbilic (a piece of a sphere: "
                         f"|κ1 − κ2|/2H < {UMBILIC_LEVEL:g} on 90 % of it): it has no curvature lines")
-    K = curv.H_face ** 2 - np.abs(curv.hopf) ** 2
-    if hopf_fit:
-        return _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options, max_cells,
-                              progress, timings, stage, start)
-    check_step_choice(cells, edge_length, step)
-    if np.min(K) < -UMBILIC_LEVEL * H ** 2:
-        from .whole_route import generate_whole_film
-        return generate_whole_film(surf, curv, cmc,
-                                   lambda area: net_step(surf, area, cells, edge_length, step, max_cells),
-                                   t, units, options, progress, timings, stage, start, _finish,
-                                   core_only=core_only)
-    umb = stage("umbilics_s", "umbilics", find_umbilics, surf, curv)
+
+
+def _generate_synclastic(route: Route) -> Solution:
+    """A synclastic film: its umbilics as cone points of the chart (or none), the grid traced
+    or rounded onto the curvature-line sides."""
+    surf, curv, cmc, stages = route.surf, route.curv, route.cmc, route.stages
+    src, H, max_cells = surf.source, cmc.H_mean, route.spec.max_cells
+    umb = stages.run("umbilics_s", "umbilics", find_umbilics, surf, curv)
     if umb:
-        chart = stage("chart_s", f"isothermic coordinates with {len(umb)} cone points",
-                      cone_chart, surf, umb, H,
-                      lambda area: net_step(surf, area, cells, edge_length, step, max_cells))
+        chart = stages.run("chart_s", f"isothermic coordinates with {len(umb)} cone points",
+                           cone_chart, surf, umb, H, route.step)
         eps = chart.step
-        grid = stage("round_s", f"trace the grid of step {eps:.6g}", cone_grid, surf, chart)
+        grid = stages.run("round_s", f"trace the grid of step {eps:.6g}", cone_grid, surf, chart)
         on, on_curv = chart.surf, chart.curv
     else:
-        chart = stage("chart_s", "isothermic coordinates", isothermic_chart, surf, curv, H)
+        chart = stages.run("chart_s", "isothermic coordinates", isothermic_chart, surf, curv, H)
         if chart.flipped_faces:
             raise SCMCError(f"{src}: the isothermic chart folds over ({chart.flipped_faces} "
                             "triangles reversed); the curvature estimate is too noisy for this mesh")
-        eps = net_step(surf, float(signed_areas(chart.w, surf.faces).sum()), cells, edge_length, step,
-                       max_cells)
-        chart = stage("round_s", f"grid of step {eps:.6g}", round_sides, surf, chart, eps)
+        eps = route.step(float(signed_areas(chart.w, surf.faces).sum()))
+        chart = stages.run("round_s", f"grid of step {eps:.6g}", round_sides, surf, chart, eps)
         if chart.flipped_faces:
             raise SCMCError(f"no grid cell of step {eps:.4g} fits between the curvature-line "
                             "sides (rounding them to whole steps folds the chart); choose a "
@@ -203,18 +250,17 @@ def generate_mesh(surf: TriSurface, cells: int | None = None, edge_length: float
     if grid.mesh.n_faces > max_cells:
         raise SCMCError(f"the net would have {grid.mesh.n_faces} cells (at most {max_cells}; "
                         "--max-cells raises the limit)")
-    return _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, options,
-                   progress, timings, start, {})
+    return _finish(route, umb, chart, grid, on, on_curv, eps, {})
 
 
-def _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, options, progress,
-            timings, start, net_extra, phi_fn=None, start_fn=None) -> MeshNetSolution:
+def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurface, on_curv: Curvature,
+            eps: float, net_extra: dict[str, Any], phi_fn=None, start_fn=None) -> Solution:
     """From the traced grid on ``on`` to the placed M+ and its metadata; ``phi_fn(mesh,
     points, normals)`` gives the boundary angles when the normals' own are not used,
     ``start_fn(mesh, points, normals)`` the signed small radii to start from, with the
     boundary vertices' held instead of their angles."""
-    H = cmc.H_mean
-    src = surf.source
+    surf, curv, cmc, units = route.surf, route.curv, route.cmc, route.units
+    H, src = cmc.H_mean, surf.source
     points = grid.interpolate(on, on.vertices) * H
     normals = grid.interpolate(on, on_curv.normals)
     normals /= np.linalg.norm(normals, axis=1)[:, None]
@@ -227,15 +273,15 @@ def _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, optio
     phi = None if phi_fn is None else phi_fn(grid.mesh, points, normals)
     held = None if start_fn is None else start_fn(grid.mesh, points, normals)
     lengths = None if held is None else node_edge_lengths(grid.mesh, points)
-    sol = solve_net(net, scale=1.0, units=units or surf.units or "m", t=t, options=options,
-                    progress=progress, boundary_phi=phi, held_start=held, boundary_lengths=lengths)
+    sol = solve_net(net, scale=1.0, units=units, t=route.options.t, options=route.options.odcp,
+                    stages=route.stages, boundary_phi=phi, held_start=held, boundary_lengths=lengths)
     s, rot, tr = similarity_fit(sol.mesh.vertices, points / H)
-    mesh = place_mesh(sol.mesh, s, rot, tr, units or surf.units or "m")
+    mesh = place_mesh(sol.mesh, s, rot, tr, units)
     dist, _ = distance_to_surface(surf, mesh.vertices)
     origin = np.asarray(surf.info.get("origin", np.zeros(3)), float)   # the input's local origin
     mesh = place_mesh(mesh, 1.0, np.eye(3), origin, mesh.units)
     span = surf.span
-    timings["total_s"] = time.perf_counter() - start
+    route.stages.add("total_s", "total", time.perf_counter() - route.start)
     sim = {"scale": s, "scale_over_input": s * H, "rotation_angle_deg":
            float(np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1, 1))))}
     mesh.meta.update({
@@ -256,26 +302,26 @@ def _finish(surf, curv, cmc, umb, chart, grid, on, on_curv, eps, t, units, optio
         "placement": sim,
         "distance_to_input": {"max": float(dist.max()), "rms": float(np.sqrt(np.mean(dist ** 2))),
                               "max_over_span": float(dist.max() / span), "span": span},
-        "timings_s": {**timings, **sol.timings},
+        "timings_s": dict(route.stages.timings),
     })
-    return MeshNetSolution(surface=surf, curvature=curv, cmc=cmc, umbilics=umb, chart=chart,
-                           grid=grid, net=net, solution=sol, mesh=mesh, distance=dist,
-                           similarity=sim, timings=timings)
+    diagnostics = MeshDiagnostics(surface=surf, curvature=curv, cmc=cmc, umbilics=umb, chart=chart,
+                                  grid=grid, unplaced=sol, distance=dist, similarity=sim)
+    return replace(sol, mesh=mesh, spec=route.spec, route=diagnostics)
 
 
-def _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options, max_cells, progress,
-                   timings, stage, start) -> MeshNetSolution:
-    """The route of :func:`generate_mesh` with the fitted holomorphic Hopf differential."""
-    from .whole_route import quad_area
-    from .hopf import (boundary_symmetry, fitted_boundary_angles, fitted_shape_operators,
+def _generate_hopf(route: Route) -> Solution:
+    """The route of :func:`generate` with the fitted symmetric holomorphic Hopf differential."""
+    from ..net.whole_film import quad_area
+    from ..net.hopf import (boundary_symmetry, fitted_boundary_angles, fitted_shape_operators,
                        hopf_core_chart, restrict_grid, symmetric_core_cells)
 
+    surf, cmc, spec, stage = route.surf, route.cmc, route.spec, route.stages.run
     H = cmc.H_mean
     sym = boundary_symmetry(surf)
     if sym is None:
         raise SCMCError(f"{surf.source}: no n-fold rotational symmetry (n >= 3) of the boundary "
                         "found; the Hopf fit needs one to place the umbilic")
-    check_step_choice(cells, edge_length, step)
+    check_step_choice(spec.cells, spec.edge_length, spec.step)
     res = stage("chart_s", f"Hopf differential fitted with {sym.order}-fold symmetry",
                 hopf_core_chart, surf, sym, H)
     chart = res.chart
@@ -283,7 +329,8 @@ def _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options,
         raise SCMCError(f"{surf.source}: the isothermic chart of the fitted Hopf differential "
                         f"folds over ({chart.info['flipped_faces']} triangles reversed)")
     core = chart.surf
-    eps = net_step(core, res.info["chart_area_core"], cells, edge_length, step, max_cells)
+    eps = net_step(core, res.info["chart_area_core"], spec.cells, spec.edge_length, spec.step,
+                   spec.max_cells)
     chart.step = eps
     grid = stage("round_s", f"trace the grid of step {eps:.6g}", cone_grid, core, chart)
     # the kept cells: a disc in z, on exact node parameters, so the net has Q's symmetry
@@ -307,9 +354,7 @@ def _generate_hopf(surf, curv, cmc, cells, edge_length, step, t, units, options,
                       "centre_vertex": centre, "traced_cells": traced}}
     # boundary angles from the fitted shape operator at the nodes (its triangle's)
     shape = fitted_shape_operators(res, H)[grid.face]
-    out = _finish(surf, curv, cmc, umb, chart, grid, core, chart.curv, eps, t, units, options,
-                  progress, timings, start, extra,
-                  phi_fn=lambda mesh, P, N: fitted_boundary_angles(mesh, P, N, shape))
+    out = _finish(route, umb, chart, grid, core, chart.curv, eps, extra, phi_fn=lambda mesh, P, N: fitted_boundary_angles(mesh, P, N, shape))
     net = out.mesh.meta["net"]
     net_area = quad_area(out.mesh.vertices, out.mesh.faces)
     net["cut_cells"] = max(0, int(round(film_cells)) - net["cells"])
@@ -332,25 +377,7 @@ def _z_to_point(res, zk: complex) -> np.ndarray:
     return np.r_[1 - lam.sum(), lam] @ full.vertices[full.faces[f]]
 
 
-def generate_mesh_file(surface: str | os.PathLike, output: str | os.PathLike,
-                       cells: int | None = None, edge_length: float | None = None,
-                       step: float | None = None, t: float | None = None,
-                       max_h_spread: float = DEFAULT_MAX_H_SPREAD, units: str | None = None,
-                       preview: bool = True, progress: bool = True,
-                       hopf_fit: bool = False, core_only: bool = False,
-                       max_cells: int = MAX_NET_CELLS) -> MeshNetSolution:
-    """:func:`generate_mesh` on a surface file, then the scmc-mesh file and its PNG."""
-    out = checked_output(output)
-    prog = Progress(11 if preview else 10, enabled=progress)
-    with prog.stage(f"read {surface}"):
-        surf = read_surface(surface, units)
-    res = generate_mesh(surf, cells, edge_length, step, t, max_h_spread, units,
-                        hopf_fit=hopf_fit, progress=prog, core_only=core_only, max_cells=max_cells)
-    writer = None
-    if preview:
-        from .preview import write_mesh_net_preview
+def write_preview(sol: Solution, path: str | os.PathLike) -> None:
+    from ..net.figure import write_mesh_net_preview
 
-        def writer(path):
-            write_mesh_net_preview(res, path)
-    write_mesh_outputs(res.mesh, out, prog, writer)
-    return res
+    write_mesh_net_preview(sol, path)

@@ -1,105 +1,131 @@
 """S-CMC n-noids (the trinoid of the paper's Figure 1) from a symmetric fundamental piece.
 
-The piece (:mod:`scmc.surfaces.noid`) is solved with planar-end boundary conditions
-(:mod:`scmc.boundary`), turned into M+ (Sec. 5) and reflected by its symmetry group
+The piece (:mod:`scmc.surfaces.noid_piece`) is solved with planar-end boundary conditions
+(:mod:`scmc.planar_boundary`), turned into M+ (Sec. 5) and reflected by its symmetry group
 (:mod:`scmc.symmetry`) into the whole surface.
 """
 
 from __future__ import annotations
 
 import os
-import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from .boundary import BoundaryResult, ExtraConditions, PlanarBoundary, solve_planar_boundaries
-from .discrete import discrete_gauss_map, scmc_mesh
-from .errors import SCMCError
-from .folds import face_type_counts, face_types
-from .gauss_map import boundary_angles, initial_radii
-from .layout import SphereLayout
-from .model import SCMCMesh
-from .odcp import Packing, check_t, signed_targets
-from .pipeline import check_scale, checked_output, write_mesh_outputs
-from .progress import Progress
-from .solution import Solution
-from .surfaces.noid import MIN_END_ANGLE, NoidPiece, noid_piece
-from .symmetry import Assembled, assemble, dihedral_group
+from ..planar_boundary import BoundaryResult, ExtraConditions, PlanarBoundary, solve_planar_boundaries
+from ..discrete import discrete_gauss_map, scmc_mesh
+from ..errors import SCMCError
+from ..folds import face_type_counts, face_types
+from ..gauss_map import boundary_angles, initial_radii
+from ..layout import SphereLayout
+from ..scmc_mesh import SCMCMesh
+from ..odcp import Packing, check_t
+from ..progress import Progress
+from ..solution import Solution
+from ..stages import Stages
+from ..surfaces.noid_piece import MIN_END_ANGLE, NoidPiece, noid_piece
+from ..symmetry import Assembled, assemble, dihedral_group
+from .options import Options
 
 
-def generate_noid(n_ends: int = 3, cells: tuple[int, int] = (8, 16), end_angle: float | None = 30.0,
-                  end_tilt: float = 0.0, t: float | None = None, scale: float = 1.0, units: str = "m",
-                  half: bool = False, progress: Progress | None = None,
-                  folds: bool = False) -> tuple[SCMCMesh, Solution]:
-    """S-CMC n-noid (trinoid for n = 3) assembled from its fundamental piece.
+STAGES = 2                  # the piece's ODCP, the whole surface
 
-    The piece (see :mod:`scmc.surfaces.noid`) has mirror sides at azimuths 0 and π/n and one
-    planar end. Unknowns beyond the radii: the boundary angles along the end (planarity,
+
+@dataclass(frozen=True)
+class NoidSpec:
+    """An n-noid of ``ends`` ends (a trinoid for 3) on a fundamental piece of ``cells`` =
+    (M, K) cells, M along the leg and K around the end.
+
+    ``end_angle`` ψ (degrees) of the planar ends, or None: 30° unless ``Options.t`` is given
+    (then ψ is solved for) or the ends are tilted by ``end_tilt`` (degrees; both solved for).
+    ``half`` keeps the part above the equator (untilted ends): a dome standing on z = 0 with
+    one valence-2n node at its top. ``folds``: follow the family of pieces (t solved) from
+    the synclastic one near t = 1 to the given end angle on signed radii (Sec. 6,
+    :func:`solve_noid_through_folds`): past the synclastic range the legs cross a parabolic
+    line and the ends lie in anticlastic necks.
+    """
+
+    ends: int = 3
+    cells: tuple[int, int] = (8, 16)
+    end_angle: float | None = None
+    end_tilt: float = 0.0
+    half: bool = False
+    folds: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "cells", tuple(self.cells))
+
+
+@dataclass
+class NoidDiagnostics:
+    """What the n-noid route keeps besides the mesh."""
+
+    boundary: BoundaryResult               # the planar-boundary solve of the piece
+    piece: NoidPiece                       # the fundamental piece
+    piece_vertices: np.ndarray             # M of the piece at H = 1
+    symmetry: list[np.ndarray]             # the copies of the piece (the dihedral group)
+
+
+def generate(spec: NoidSpec, options: Options = Options(), progress: Progress | None = None) -> Solution:
+    """S-CMC n-noid assembled from its fundamental piece (always M+).
+
+    The piece (see :mod:`scmc.surfaces.noid_piece`) has mirror sides at azimuths 0 and π/n and
+    one planar end. Unknowns beyond the radii: the boundary angles along the end (planarity,
     G · a = cos ψ) and one more, which closes the piece (the far umbilic must land on the
     south pole so that the two mirror planes generate the dihedral group): t when the end
-    angle ψ is given, ψ when t is given (exactly one of ``end_angle`` and ``t``). Degrees.
-    ``half`` keeps the part above the equator (a mirror plane for untilted ends): a dome
-    standing on the plane z = 0 with one valence-2n node at its top.
-
-    ``folds``: follow the family of pieces (t solved) from the synclastic one near t = 1 to the
-    given end angle on signed radii (Sec. 6, :func:`solve_noid_through_folds`): past the
-    synclastic range the legs cross a parabolic line and the ends lie in anticlastic necks.
+    angle ψ is given, ψ when t is given.
     """
-    _check_options(cells, end_angle, end_tilt, t, scale, half)
+    n_ends, cells, end_tilt, t, half, folds = (spec.ends, spec.cells, spec.end_tilt, options.t,
+                                               spec.half, spec.folds)
+    end_angle = spec.end_angle
+    if end_angle is None and t is None and end_tilt == 0.0:
+        end_angle = 30.0        # the default end angle (tilted ends solve for theirs)
+    _check_options(cells, end_angle, end_tilt, t, half)
     if folds:
         _check_fold_options(n_ends, end_angle, end_tilt, t)
-    progress = progress or Progress(3, enabled=False)
-    timings: dict[str, float] = {}
-    start = time.perf_counter()
-    if end_tilt != 0.0 and end_angle == 30.0 and t is None:
-        end_angle = None        # the default end angle does not apply to tilted ends
-    piece = noid_piece(n_ends, cells, np.radians(_start_angle(n_ends) if folds else
-                                                  30.0 if end_angle is None else end_angle),
-                       np.radians(end_tilt))
-    phi = _mirror_boundary_angles(piece)
-    tilted = end_tilt != 0.0
-    if tilted and (end_angle is not None or t is not None):
-        raise SCMCError("with tilted ends both t and the end angle are solved for; give neither")
-    mesh = piece.mesh
-    with progress.stage(f"ODCP with planar ends ({mesh.n_vertices + mesh.n_faces} unknowns + "
-                        f"{len(piece.sides['end']) + 1} boundary unknowns"
-                        f"{', through folds' if folds else ''})"):
-        t0 = time.perf_counter()
-        closes = _closing_conditions(piece, tilted)
-        br = (solve_noid_through_folds(piece, phi, closes, np.radians(end_angle)) if folds else
-              _solve_noid_piece(piece, phi, closes, t, tilted))
-        timings["odcp_s"] = time.perf_counter() - t0
-    with progress.stage(f"M+ and {2 * n_ends} symmetric copies"):
-        t0 = time.perf_counter()
-        X, G, rho, mismatch = _piece_surface(piece, br.odcp.packing, br.layout)
-        full = _whole_surface(piece, X, G, rho, scale, half)
-        timings["assemble_s"] = time.perf_counter() - t0
-    timings["total_s"] = time.perf_counter() - start
+    stages = Stages(progress)
+    with stages.total():
+        piece = noid_piece(n_ends, cells, np.radians(_start_angle(n_ends) if folds else
+                                                      30.0 if end_angle is None else end_angle),
+                           np.radians(end_tilt))
+        phi = _mirror_boundary_angles(piece)
+        tilted = end_tilt != 0.0
+        if tilted and (end_angle is not None or t is not None):
+            raise SCMCError("with tilted ends both t and the end angle are solved for; give neither")
+        mesh = piece.mesh
+        with stages.stage("odcp_s", f"ODCP with planar ends ({mesh.n_vertices + mesh.n_faces} "
+                                    f"unknowns + {len(piece.sides['end']) + 1} boundary unknowns"
+                                    f"{', through folds' if folds else ''})"):
+            closes = _closing_conditions(piece, tilted)
+            br = (solve_noid_through_folds(piece, phi, closes, np.radians(end_angle)) if folds else
+                  _solve_noid_piece(piece, phi, closes, t, tilted))
+        with stages.stage("assemble_s", f"M+ and {2 * n_ends} symmetric copies"):
+            X, G, rho, mismatch = _piece_surface(piece, br.odcp.packing, br.layout)
+            full = _whole_surface(piece, X, G, rho, options.scale, half)
     out = SCMCMesh(vertices=full.vertices, faces=full.faces, edges=full.edges, family=full.family,
                    gauss=full.gauss, sphere_radius=full.sphere_radius,
                    curvature_sign=_assembled_signs(br.odcp.packing, full), t=br.t,
-                   scale=float(scale), units=units)
+                   scale=float(options.scale), units=options.units.value)
     solver = _solver_figures(br, mismatch, full.seam_mismatch)
     if folds:
         solver["folds"] = _fold_figures(piece, br, out)
     sol = Solution(mesh=out, odcp=br.odcp, layout=br.layout,
                    source=_source(piece, br, end_tilt, t, half, folds),
-                   branch="plus", t=br.t, timings=timings, boundary=br, piece=piece, piece_vertices=X,
-                   symmetry=dihedral_group(n_ends),
-                   diagnostics={"solver": solver,
-                                "end_planes": _end_planes(piece, full, half)})
-    return sol.record_meta(), sol
+                   branch="plus", t=br.t, timings=stages.timings, spec=spec,
+                   route=NoidDiagnostics(boundary=br, piece=piece, piece_vertices=X,
+                                         symmetry=dihedral_group(n_ends)),
+                   diagnostics={"solver": solver, "end_planes": _end_planes(piece, full, half)})
+    sol.record_meta()
+    return sol
 
 
 def _check_options(cells: tuple[int, int], end_angle: float | None, end_tilt: float, t: float | None,
-                   scale: float, half: bool) -> None:
+                   half: bool) -> None:
     if half and (end_tilt != 0.0 or cells[1] % 2):
         raise SCMCError("--half needs untilted ends and an even number of cells K around the ends")
     if end_tilt == 0.0 and (end_angle is None) == (t is None):
         raise SCMCError("give exactly one of the end angle and t (the other is solved for)")
-    check_scale(scale)
     if t is not None:
         check_t(t)
 
@@ -392,11 +418,11 @@ def _onto_axis(X: np.ndarray, piece: NoidPiece) -> np.ndarray:
     return X + np.array([dxy[0], dxy[1], -z], dtype=X.dtype)
 
 
-def write_noid_preview(sol: Solution, path: str | os.PathLike) -> None:
+def write_preview(sol: Solution, path: str | os.PathLike) -> None:
     """The assembled n-noid and its whole circle packing (the piece's, mapped by the group)."""
-    from .preview import write_mesh_preview
+    from ..preview import write_mesh_preview
 
-    group, lay, br = sol.symmetry, sol.layout, sol.boundary
+    group, lay, br = sol.route.symmetry, sol.layout, sol.route.boundary
     whole = replace(lay, vertex_centres=np.concatenate([lay.vertex_centres.astype(float) @ g.T for g in group]),
                     face_centres=np.concatenate([lay.face_centres.astype(float) @ g.T for g in group]))
     write_mesh_preview(sol.mesh, whole, sol.odcp.packing.tiled(len(group)), path,
@@ -404,16 +430,3 @@ def write_noid_preview(sol: Solution, path: str | os.PathLike) -> None:
                        packing_note=f" ({len(group)} copies of the piece)",
                        solver_note=f"Newton {br.inner_iterations[0]} it., {br.outer_iterations} "
                                    "boundary it.")
-
-
-def generate_noid_file(output: str | os.PathLike, n_ends: int = 3, cells: tuple[int, int] = (8, 16),
-                       end_angle: float | None = 30.0, end_tilt: float = 0.0, t: float | None = None,
-                       scale: float = 1.0, units: str = "m", half: bool = False, preview: bool = True,
-                       progress: bool = True, folds: bool = False) -> Solution:
-    """:func:`generate_noid`, then write the scmc-mesh file and its PNG preview."""
-    out = checked_output(output)
-    prog = Progress(5 if preview else 4, enabled=progress)
-    mesh, sol = generate_noid(n_ends, cells, end_angle, end_tilt, t, scale, units, half=half,
-                              progress=prog, folds=folds)
-    write_mesh_outputs(mesh, out, prog, (lambda path: write_noid_preview(sol, path)) if preview else None)
-    return sol

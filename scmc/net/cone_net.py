@@ -29,7 +29,7 @@ from .cones import ConeChart, cone_chart
 from .curvature import Curvature
 from .hopf import conformal_map, insert_vertex, refine_fan
 from .holomorphic import WholeHopf, continued_sqrt, whole_hopf
-from .surface import TriSurface, surface_from_arrays
+from .trisurface import TriSurface, surface_from_arrays
 from .umbilics import Umbilic
 
 ON_VERTEX = 1e-3      # a zero this close (barycentric) to a vertex is that vertex (an axis vertex)

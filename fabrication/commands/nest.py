@@ -7,7 +7,10 @@ from pathlib import Path
 
 from fabrication.nesting.limits import DEFAULT_TIME_LIMIT
 
-from .args import number, output_folder_name, sheet_size, whole
+from scmc.cli.args import number, output_folder_name, sheet_size, whole
+
+
+ORDER = 40   # its place in scmc-fab --help
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -7,6 +7,9 @@ import argparse
 from .args import number, positive_float, positive_int
 
 
+ORDER = 50   # its place in --help
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``inflate`` sub-command."""
     p = subparsers.add_parser(
@@ -45,7 +48,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from scmc.film import inflate_file
-    from scmc.film.budget import DEFAULT_MAX_TRIANGLES
+    from scmc.film.limits import DEFAULT_MAX_TRIANGLES
 
     result = inflate_file(args.boundary, args.output, volume=args.volume,
                           mean_curvature=args.mean_curvature, height=args.height,

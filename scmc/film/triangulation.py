@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .boundary import Boundary, BoundaryError, best_fit_plane, cap_centre
+from .wires import Boundary, BoundaryError, best_fit_plane, cap_centre
 from .polygon import curves_cross, polygon_area_2d, self_intersection
 
 FREE, FIXED, PLANE, LINE = 0, 1, 2, 3

@@ -3,7 +3,7 @@
 1. the Hopf differential of the whole film as one holomorphic polynomial, its zeros (the
    umbilics) with their orders (:mod:`scmc.net.holomorphic`);
 2. the isothermic chart of the whole film with cones at the zeros and its traced integer grid,
-   curvature lines straight through the anticlastic parts (:mod:`scmc.net.wholefilm`);
+   curvature lines straight through the anticlastic parts (:mod:`scmc.net.cone_net`);
 3. the S-CMC through the folds (Sec. 6): the sign of every node and face is the sign of the
    fitted K = H² − |q|², the start the small radii of a regular isothermic grid of the fitted
    field (:func:`grid_small_radii`), and the small radii of the boundary vertices are held
@@ -13,7 +13,7 @@
    packing without folds, another solution of the same equations. From that packing a second
    Newton makes the boundary vertices' edges as long as the film's chords between the same
    nodes (:func:`scmc.dirichlet.solve_signed_odcp_edge_lengths`, through
-   :func:`scmc.pipeline.solve_net`).
+   :func:`scmc.reconstruct.solve_net`).
 
 ``core_only`` keeps only the synclastic cells (the largest connected set whose four nodes have
 fitted K ≥ CORE_K · H²), solved without folds.
@@ -29,7 +29,7 @@ from ..errors import SCMCError
 from .hopf import restrict_grid
 from .quadnet import GridNet
 from .trace import cone_grid
-from .wholefilm import WholeFilmChart, whole_film_chart
+from .cone_net import WholeFilmChart, whole_film_chart
 
 CORE_K = 0.05            # kept cells: fitted K ≥ this × H² at their four corners (core only)
 MIRROR_NODES = 5         # a mirror side this long keeps Φ = π
@@ -114,16 +114,20 @@ def mirror_angles(mesh, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return phi
 
 
-def generate_whole_film(surf, curv, cmc, step_fn, t, units, options, progress, timings, stage,
-                        start, finish, core_only: bool = False):
-    """The route of :func:`scmc.net.pipeline.generate_mesh` for a film with K < 0 somewhere;
-    ``step_fn(chart area)`` gives ε and ``finish`` is the pipeline's last stage (passed in, so
-    that this module does not import the pipeline that calls it)."""
+def generate_whole_film(route, finish):
+    """The route of :func:`scmc.routes.mesh.generate` for a film with K < 0 somewhere.
+
+    ``route`` is the mesh route's :class:`~scmc.routes.mesh.Route` (the surface, its
+    curvature, the spec, the stage recorder; ``route.step(chart area)`` gives ε) and
+    ``finish`` its last stage (passed in, so that this module does not import the route that
+    calls it)."""
     from ..folds import curvature_signs
 
+    surf, curv, cmc, stage = route.surf, route.curv, route.cmc, route.stages.run
+    core_only = route.spec.core_only
     H = cmc.H_mean
     wc = stage("chart_s", "Hopf differential of the whole film and its isothermic chart",
-               whole_film_chart, surf, curv, H, step_fn)
+               whole_film_chart, surf, curv, H, route.step)
     eps = wc.step
     estimate = wc.info["chart_area"] / eps ** 2
     whole = stage("round_s", f"trace the whole film's grid of step {eps:.6g}", cone_grid,
@@ -149,13 +153,12 @@ def generate_whole_film(surf, curv, cmc, step_fn, t, units, options, progress, t
                           "winding": wc.hopf.info.get("winding", [])},
              "whole_net": {"cells": whole.mesh.n_faces, "vertices": whole.mesh.n_vertices,
                            "negative_K_nodes": int(np.sum(K_node < 0))}}
-    out = finish(surf, curv, cmc, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, eps, t,
-                  units, options, progress, timings, start, extra, start_fn=start_fn,
-                  phi_fn=mirror_angles)
+    out = finish(route, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, eps, extra,
+                 start_fn=start_fn, phi_fn=mirror_angles)
     net = out.mesh.meta["net"]
     film_area = float(surf.face_areas.sum())
     net["cut_cells"] = max(0, int(round(estimate)) - grid.mesh.n_faces)
     net["uncovered_fraction"] = float(max(0.0, 1.0 - quad_area(out.mesh.vertices, out.mesh.faces) / film_area))
-    out.whole = whole
-    out.whole_chart = wc
+    out.route.whole = whole
+    out.route.whole_chart = wc
     return out

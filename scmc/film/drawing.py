@@ -20,14 +20,14 @@ import os
 import numpy as np
 
 from ..validation import magnitude_problem, regular_file
-from .boundary import Boundary, BoundaryError, validate_boundary
+from .wires import Boundary, BoundaryError, validate_boundary
 
 # $INSUNITS codes: kept as m / mm, inches, feet and centimetres converted to metres
 DXF_UNITS = {0: ("m", 1.0), 1: ("m", 0.0254), 2: ("m", 0.3048), 4: ("mm", 1.0), 5: ("m", 0.01),
              6: ("m", 1.0)}
 WIRES = ("LWPOLYLINE", "POLYLINE", "CIRCLE", "ELLIPSE", "SPLINE")
 # Flattening that would make more points than this is refused before it starts (a film's
-# triangle budget is far smaller; see scmc.film.budget).
+# triangle budget is far smaller; see scmc.film.limits).
 MAX_FLAT_POINTS = 2_000_000
 # Pieces of each Bézier segment used to measure its length before flattening it.
 _LENGTH_SAMPLES = 16

@@ -1,8 +1,0 @@
-"""``python -m fabrication.cli``: the same as the ``scmc-fab`` command (the package's import
-already holds SIGINT and SIGTERM from its first statement, see ``fabrication.cli``)."""
-
-import sys
-
-from . import main
-
-sys.exit(main())
