@@ -52,41 +52,10 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
     stages = stages or Stages()
     timed = stages.run
     t = net.t if t is None else float(t)
-
-    if held_start is not None:
-        held_start = np.asarray(held_start, float)
-        V = net.mesh.n_vertices
-        sigma_v, sigma_f = np.where(held_start[:V] < 0, -1, 1), np.where(held_start[V:] < 0, -1, 1)
-    else:
-        # Curvature signs from the smooth Gauss image: one sign everywhere keeps the unsigned
-        # solve; a patch reaching K < 0 is solved on signed radii through its folds (Sec. 6).
-        sigma_v, sigma_f, rho_start = curvature_signs(net.mesh, net.points, net.normals)
-    folded = bool((sigma_v < 0).any() or (sigma_f < 0).any())
-    label = f"ODCP Newton ({net.mesh.n_vertices + net.mesh.n_faces} unknowns, t = {t:.8g}"
-    label += ", through folds" if folded else ""
-    if held_start is not None:
-        solve = solve_signed_odcp_fixed_boundary if folded else solve_odcp_fixed_boundary
-        x0 = held_start if folded else np.abs(held_start)
-        odcp = timed("odcp_s", label + ", boundary radii held)",
-                     lambda: solve(net.mesh, t, x0, options, boundary_phi).require())
-        if folded and boundary_lengths is not None:
-            held = odcp.packing.signed_all()
-            odcp = timed("odcp_lengths_s", "ODCP with the boundary edges as long as the film's",
-                         lambda: solve_signed_odcp_edge_lengths(net.mesh, t, held, boundary_lengths,
-                                                                options, boundary_phi).require())
-    else:
-        if folded:
-            phi, r_start = signed_boundary_angles(net.mesh, net.points, net.normals), rho_start
-        else:
-            phi = boundary_angles(net.mesh, net.normals) if boundary_phi is None else boundary_phi
-            r_start = initial_radii(net.mesh, net.normals)
-        odcp = timed("odcp_s", label + ")",
-                     lambda: solve_odcp(net.mesh, t, phi, r_start, options, signed=folded).require())
+    odcp, sigma_v, sigma_f = _solve_packing(net, t, options, stages, boundary_phi, held_start,
+                                            boundary_lengths)
     packing = odcp.packing
-    if folded and held_start is None:
-        _refuse_spurious_folds(net, packing, sigma_v, sigma_f, t)
-    elif folded:
-        _refuse_distant_sign_changes(net, packing, sigma_v, t, np.abs(held_start[:net.mesh.n_vertices]))
+    folded = bool((sigma_v < 0).any() or (sigma_f < 0).any())
     layout = timed("layout_s", "layout on the sphere", layout_on_sphere, net.mesh, packing, net.normals)
     gauss = discrete_gauss_map(layout.vertex_centres, packing.R_vertex)
     if folded:
@@ -109,6 +78,48 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
                    {k: v for k, v in deviation.items() if k not in ("per_vertex", "shift")})
     sol.record_meta()
     return sol
+
+
+def _solve_packing(net: CurvatureNet, t: float, options: ODCPOptions, stages: Stages,
+                   boundary_phi: np.ndarray | None, held_start: np.ndarray | None,
+                   boundary_lengths: np.ndarray | None) -> tuple[ODCPResult, np.ndarray, np.ndarray]:
+    """The ODCP of the net (see :func:`solve_net` for the boundary conditions) and the node and
+    face signs it was solved with; a folded packing whose signs are not the film's is refused."""
+    if held_start is not None:
+        held_start = np.asarray(held_start, float)
+        V = net.mesh.n_vertices
+        sigma_v, sigma_f = np.where(held_start[:V] < 0, -1, 1), np.where(held_start[V:] < 0, -1, 1)
+    else:
+        # Curvature signs from the smooth Gauss image: one sign everywhere keeps the unsigned
+        # solve; a patch reaching K < 0 is solved on signed radii through its folds (Sec. 6).
+        sigma_v, sigma_f, rho_start = curvature_signs(net.mesh, net.points, net.normals)
+    folded = bool((sigma_v < 0).any() or (sigma_f < 0).any())
+    label = f"ODCP Newton ({net.mesh.n_vertices + net.mesh.n_faces} unknowns, t = {t:.8g}"
+    label += ", through folds" if folded else ""
+    if held_start is not None:
+        solve = solve_signed_odcp_fixed_boundary if folded else solve_odcp_fixed_boundary
+        x0 = held_start if folded else np.abs(held_start)
+        odcp = stages.run("odcp_s", label + ", boundary radii held)",
+                          lambda: solve(net.mesh, t, x0, options, boundary_phi).require())
+        if folded and boundary_lengths is not None:
+            held = odcp.packing.signed_all()
+            odcp = stages.run("odcp_lengths_s", "ODCP with the boundary edges as long as the film's",
+                              lambda: solve_signed_odcp_edge_lengths(
+                                  net.mesh, t, held, boundary_lengths, options, boundary_phi).require())
+        if folded:
+            _refuse_distant_sign_changes(net, odcp.packing, sigma_v, t,
+                                         np.abs(held_start[:net.mesh.n_vertices]))
+        return odcp, sigma_v, sigma_f
+    if folded:
+        phi, r_start = signed_boundary_angles(net.mesh, net.points, net.normals), rho_start
+    else:
+        phi = boundary_angles(net.mesh, net.normals) if boundary_phi is None else boundary_phi
+        r_start = initial_radii(net.mesh, net.normals)
+    odcp = stages.run("odcp_s", label + ")",
+                      lambda: solve_odcp(net.mesh, t, phi, r_start, options, signed=folded).require())
+    if folded:
+        _refuse_spurious_folds(net, odcp.packing, sigma_v, sigma_f, t)
+    return odcp, sigma_v, sigma_f
 
 
 def _vertex_signs(packing: Packing, branch: Branch) -> np.ndarray:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial import Delaunay, cKDTree
 
-from scmc.net import hopf
+from scmc.net import conformal, hopf
 from scmc.net.curvature import cmc_report, curvature
 from scmc.net.samples import unduloid_triangulation
 from scmc.net.trisurface import surface_from_arrays
@@ -39,7 +39,7 @@ def test_conformal_map_of_a_plane_piece_is_a_similarity():
     P, tri = _disc(5)
     X = np.column_stack([P, np.zeros(len(P))])
     surf = surface_from_arrays(X, tri)
-    z = hopf.conformal_map(surf)
+    z = conformal.conformal_map(surf)
     zeta = surf.vertices[:, 0] + 1j * surf.vertices[:, 1]
     A = np.column_stack([zeta, np.ones(len(zeta))])
     coef, *_ = np.linalg.lstsq(A, z, rcond=None)
@@ -68,7 +68,7 @@ def test_inserted_vertex_has_a_delaunay_fan():
     X = np.column_stack([P, np.zeros(len(P))])
     f = int(np.argmin(np.linalg.norm(P[tri].mean(axis=1) - [0.013, -0.021], axis=1)))
     p = np.r_[X[tri[f]].mean(axis=0)]
-    X2, F2, v = hopf.insert_vertex(X, tri, f, p)
+    X2, F2, v = conformal.insert_vertex(X, tri, f, p)
     surf = surface_from_arrays(X2, F2)               # still a valid manifold triangulation
     assert surf.n_faces == len(tri) + 2
     # every edge at the new vertex is locally Delaunay: opposite angles sum to at most π
@@ -103,7 +103,7 @@ def test_refined_fan_has_small_angles_and_the_same_surface():
     c = [u for u in surf.faces[f].tolist() if u not in (a, b)][0]
     p = 0.48 * (surf.vertices[a] + surf.vertices[b]) + 0.04 * surf.vertices[c]
     X, tri = surf.vertices, surf.faces
-    X2, F2, v = hopf.insert_vertex(X, tri, f, p)
+    X2, F2, v = conformal.insert_vertex(X, tri, f, p)
     limit = 0.8 * 2 * np.pi / 4                          # an order-2 cone doubles the angles
 
     def fan_angles(X, F):
@@ -115,7 +115,7 @@ def test_refined_fan_has_small_angles_and_the_same_surface():
         return np.array(out)
 
     assert fan_angles(X2, F2).max() > limit
-    X3, F3 = hopf.refine_fan(X2, F2, v, limit)
+    X3, F3 = conformal.refine_fan(X2, F2, v, limit)
     s2, s3 = surface_from_arrays(X2, F2), surface_from_arrays(X3, F3)
     assert s3.face_areas.sum() == pytest.approx(s2.face_areas.sum(), rel=1e-12)
     assert fan_angles(X3, F3).max() < limit
@@ -136,7 +136,7 @@ def test_fitted_hopf_differential_of_the_unduloid_gives_its_analytic_chart(bulge
     surf, uv = bulge
     curv = curvature(surf)
     H = cmc_report(surf, curv).H_mean
-    z = hopf.conformal_map(surf)
+    z = conformal.conformal_map(surf)
     c = int(np.argmin(np.linalg.norm(uv, axis=1)))
     z = z - z[c]
     fit = hopf.fit_hopf(surf, curv, z, 0, 1, 6)

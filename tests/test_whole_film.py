@@ -17,7 +17,7 @@ from scmc.film.wires import boundary_from_json_dict
 from scmc.film.solve import solve_film
 from scmc.net import holomorphic
 from scmc.net.curvature import Curvature
-from scmc.net.hopf import conformal_map
+from scmc.net.conformal import conformal_map
 from scmc.net.trisurface import surface_from_arrays
 from scmc.net.cone_net import locate_z
 

@@ -27,7 +27,7 @@ from scipy.spatial import cKDTree
 from ..errors import SCMCError
 from .cones import ConeChart, cone_chart
 from .curvature import Curvature
-from .hopf import conformal_map, insert_vertex, refine_fan
+from .conformal import conformal_map, insert_vertex, refine_fan
 from .holomorphic import WholeHopf, continued_sqrt, whole_hopf
 from .trisurface import TriSurface, surface_from_arrays
 from .umbilics import Umbilic

@@ -202,6 +202,31 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
     annulus beyond), instead of moving the cone vertex alone, whose fan is tiny in w
     (w ~ z^{(m+2)/2}) and folds under a shift of a fraction of a cell."""
     surf, cones = (surf0, list(inserted)) if inserted is not None else insert_umbilics(surf0, umbilics)
+    curv = _cone_curvature(surf, field)
+    orders = [u.order for u in umbilics]
+    paths = _cut_paths(surf, cones, [m % 2 == 1 for m in orders])
+    system = _ChartSystem.build(surf, curv, H, paths)
+    pin = {int(cones[0]): 0.0} if cones else {0: 0.0}
+    w = np.stack([system.solve(a, dict(pin), {})[0] for a in (0, 1)], axis=1)
+    original, cut_pairs = system.original, system.cut_pairs
+    found = boundary_sides(system.cut, w, skip=lambda x, y: tuple(sorted(
+        (int(original[x]), int(original[y])))) in cut_pairs)
+    system.sides += [(sd.axis, sd.vertices) for sd in found]
+    sol = [system.solve(a, dict(pin), {}) for a in (0, 1)]
+    w = np.stack([sol[0][0], sol[1][0]], axis=1)
+    eps = step_fn(float(signed_areas(w, system.faces).sum()))
+    w, origin = _round_chart(system, w, sol, cones, eps, cone_disc, surf.n_vertices, pin)
+    chart = ConeChart(surf=surf, curv=curv, faces=system.faces, original=original, w=w,
+                      cone_vertices=cones, orders=orders, step=eps, origin=origin,
+                      info={"paths": [p.tolist() for p in paths], "sides": len(system.sides),
+                            "transitions": [t[0] for t in system.trans]})
+    chart.info["flipped_faces"] = int(np.sum(signed_areas(w, system.faces) <= 0))
+    return chart
+
+
+def _cone_curvature(surf: TriSurface, field) -> Curvature:
+    """The curvature of the surface with its Hopf field: ``field(surf, curv)`` when given, else
+    the measured one with the direction of its smoothed version."""
     curv = curvature(surf)
     if field is not None:
         curv.hopf = field(surf, curv)
@@ -212,47 +237,67 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
         raw = np.abs(curv.hopf)
         smooth = smooth_hopf(surf, curv, HOPF_SMOOTHING)
         curv.hopf = raw * np.exp(1j * np.angle(smooth))
-    orders = [u.order for u in umbilics]
-    paths = _cut_paths(surf, cones, [m % 2 == 1 for m in orders])
-    Fc, original, pairs_per_path = cut_open(surf, paths)
-    Vc = len(original)
-    # comb e1 over the cut mesh (faces adjacent across uncut edges only)
-    he = {}
-    for f, tri in enumerate(Fc.tolist()):
-        for k in range(3):
-            he[(tri[k], tri[(k + 1) % 3])] = f
-    pairs = np.array([(f, he[(b, a)]) for (a, b), f in he.items() if (b, a) in he and a < b],
-                     np.int64).reshape(-1, 2)
-    e1 = comb(principal_directions(curv), face_graph(pairs, surf.n_faces))
-    e2 = np.cross(surf.face_normals, e1)
-    s = np.sqrt(np.abs(curv.hopf)) * np.sqrt(H)
-    cut = TriSurface(surf.vertices[original], Fc, source=surf.source)
-    G = cut.gradient_operator()
-    W = sp.diags(np.repeat(cut.face_areas, 3))
-    K = (G.T @ W @ G).tocsr()
-    targets = [(s[:, None] * e1).ravel(), (s[:, None] * e2).ravel()]
-    # per cut its σ: e1 on the two faces at the cut's first edge, left and right bank
-    trans = []
-    for path, pairs in zip(paths, pairs_per_path):
-        a, b = int(path[0]), int(path[1])
-        dup_b = dict(pairs)[b]
-        fl, fr = he.get((a, b)), he.get((dup_b, a))
-        sigma = 1 if fl is None or fr is None or float(e1[fl] @ e1[fr]) >= 0 else -1
-        trans.append((sigma, pairs))
-    cut_pairs = {tuple(sorted((int(x), int(y)))) for p in paths for x, y in zip(p[:-1], p[1:])}
-    sides: list[tuple[int, np.ndarray]] = []
-    n_trans = len(trans)
+    return curv
 
-    def solve(axis: int, fixed_vertices: dict[int, float], fixed_sides: dict[int, float]):
+
+@dataclass
+class _ChartSystem:
+    """The least-squares chart on the surface cut open along ``paths``: ∇w_a matched to
+    √(H|q|) e_a, the cut banks related by their transitions w_d = σ w_v + c, and ``sides``
+    (axis, vertices) held on one value each; :meth:`solve` adds fixed values."""
+
+    cut: TriSurface
+    faces: np.ndarray
+    original: np.ndarray
+    paths: list[np.ndarray]
+    trans: list[tuple[int, list]]
+    cut_pairs: set
+    K: sp.csr_matrix
+    GTW: sp.spmatrix
+    targets: list[np.ndarray]
+    sides: list[tuple[int, np.ndarray]]
+
+    @classmethod
+    def build(cls, surf: TriSurface, curv: Curvature, H: float, paths: list[np.ndarray]) -> "_ChartSystem":
+        Fc, original, pairs_per_path = cut_open(surf, paths)
+        # comb e1 over the cut mesh (faces adjacent across uncut edges only)
+        he = {}
+        for f, tri in enumerate(Fc.tolist()):
+            for k in range(3):
+                he[(tri[k], tri[(k + 1) % 3])] = f
+        pairs = np.array([(f, he[(b, a)]) for (a, b), f in he.items() if (b, a) in he and a < b],
+                         np.int64).reshape(-1, 2)
+        e1 = comb(principal_directions(curv), face_graph(pairs, surf.n_faces))
+        e2 = np.cross(surf.face_normals, e1)
+        s = np.sqrt(np.abs(curv.hopf)) * np.sqrt(H)
+        cut = TriSurface(surf.vertices[original], Fc, source=surf.source)
+        G = cut.gradient_operator()
+        W = sp.diags(np.repeat(cut.face_areas, 3))
+        # per cut its σ: e1 on the two faces at the cut's first edge, left and right bank
+        trans = []
+        for path, bank in zip(paths, pairs_per_path):
+            a, b = int(path[0]), int(path[1])
+            fl, fr = he.get((a, b)), he.get((dict(bank)[b], a))
+            sigma = 1 if fl is None or fr is None or float(e1[fl] @ e1[fr]) >= 0 else -1
+            trans.append((sigma, bank))
+        cut_pairs = {tuple(sorted((int(x), int(y)))) for p in paths for x, y in zip(p[:-1], p[1:])}
+        return cls(cut=cut, faces=Fc, original=original, paths=paths, trans=trans,
+                   cut_pairs=cut_pairs, K=(G.T @ W @ G).tocsr(), GTW=G.T @ W,
+                   targets=[(s[:, None] * e1).ravel(), (s[:, None] * e2).ravel()], sides=[])
+
+    def solve(self, axis: int, fixed_vertices: dict[int, float],
+              fixed_sides: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
+        """(w_axis per cut vertex, each side's value) with these vertices and sides fixed."""
+        Vc, n_trans = len(self.original), len(self.trans)
         rows, rhs = [], []
-        for t, (sigma, pairs) in enumerate(trans):
-            for v, d in pairs:                   # w_d − σ w_v − c_t = 0
+        for t, (sigma, bank) in enumerate(self.trans):
+            for v, d in bank:                    # w_d − σ w_v − c_t = 0
                 rows.append({d: 1.0, v: -float(sigma), Vc + t: -1.0})
                 rhs.append(0.0)
             # the cone itself is not duplicated: w_tip = σ w_tip + c_t
-            rows.append({Vc + t: 1.0, int(paths[t][0]): -(1.0 - sigma)})
+            rows.append({Vc + t: 1.0, int(self.paths[t][0]): -(1.0 - sigma)})
             rhs.append(0.0)
-        for k, (ax, verts) in enumerate(sides):
+        for k, (ax, verts) in enumerate(self.sides):
             if ax != axis:                       # the other axis' side values: unused here
                 rows.append({Vc + n_trans + k: 1.0})
                 rhs.append(0.0)
@@ -266,55 +311,46 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
         for v, val in fixed_vertices.items():
             rows.append({v: 1.0})
             rhs.append(val)
-        b = G.T @ W @ targets[axis]
-        x = _constrained_lsq(K, b, rows, rhs, n_trans + len(sides))
+        x = _constrained_lsq(self.K, self.GTW @ self.targets[axis], rows, rhs, n_trans + len(self.sides))
         return x[:Vc], x[Vc + n_trans:]
 
-    pin = {int(cones[0]): 0.0} if cones else {0: 0.0}
-    w = np.stack([solve(a, dict(pin), {})[0] for a in (0, 1)], axis=1)
-    found = boundary_sides(cut, w, skip=lambda x, y: tuple(sorted(
-        (int(original[x]), int(original[y])))) in cut_pairs)
-    sides += [(sd.axis, sd.vertices) for sd in found]
-    sol = [solve(a, dict(pin), {}) for a in (0, 1)]
-    w = np.stack([sol[0][0], sol[1][0]], axis=1)
-    area = float(signed_areas(w, Fc).sum())
-    eps = step_fn(area)
-    # rounding: the first cone is the origin; then other cones and the sides, greedily
+
+def _round_chart(system: _ChartSystem, w: np.ndarray, sol: list, cones: list[int], eps: float,
+                 cone_disc: float | None, n_vertices: int,
+                 pin: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The chart with its cones on grid nodes and its sides on grid lines: the first cone is
+    the origin; then the other cones and the sides, greedily, nearest to a whole step first."""
     origin = w[cones[0]].copy() if cones else w.min(0)
     fixed_v: list[dict[int, float]] = [{}, {}]
     fixed_s: list[dict[int, float]] = [{}, {}]
     if cones:
         for a in (0, 1):
-            for v, val in _disc_values(w, cones[0], 0.0, cone_disc, eps, a, surf.n_vertices, cones).items():
-                fixed_v[a][v] = val
+            fixed_v[a].update(_disc_values(w, cones[0], 0.0, cone_disc, eps, a, n_vertices, cones))
     for a in (0, 1):
-        todo_v = [c for c in cones[1:]]
-        todo_s = [k for k, (ax, _) in enumerate(sides) if ax == a]
+        todo_v = list(cones[1:])
+        todo_s = [k for k, (ax, _) in enumerate(system.sides) if ax == a]
         if not cones and todo_s:
             k0 = todo_s.pop(0)
-            val = sol[a][1][k0]
-            origin[a] = val
-            fixed_s[a][k0] = float(val)
-        x, sv = solve(a, fixed_v[a] or dict(pin), fixed_s[a])
+            origin[a] = sol[a][1][k0]
+            fixed_s[a][k0] = float(origin[a])
+        x, sv = system.solve(a, fixed_v[a] or dict(pin), fixed_s[a])
+
+        def off(value: float) -> float:
+            return abs((value - origin[a]) / eps - round((value - origin[a]) / eps))
+
         while todo_v or todo_s:
-            cand = [(abs((x[c] - origin[a]) / eps - round((x[c] - origin[a]) / eps)), "v", c) for c in todo_v]
-            cand += [(abs((sv[k] - origin[a]) / eps - round((sv[k] - origin[a]) / eps)), "s", k) for k in todo_s]
-            _, kind, item = min(cand)
+            _, kind, item = min([(off(x[c]), "v", c) for c in todo_v] +
+                                [(off(sv[k]), "s", k) for k in todo_s])
             if kind == "v":
                 todo_v.remove(item)
                 target = float(origin[a] + round((x[item] - origin[a]) / eps) * eps)
                 xw = w.copy()
                 xw[:, a] = x
-                for v, val in _disc_values(xw, item, target - x[item], cone_disc, eps, a, surf.n_vertices, cones).items():
-                    fixed_v[a][v] = val
+                fixed_v[a].update(_disc_values(xw, item, target - x[item], cone_disc, eps, a,
+                                               n_vertices, cones))
             else:
                 todo_s.remove(item)
                 fixed_s[a][item] = float(origin[a] + round((sv[item] - origin[a]) / eps) * eps)
-            x, sv = solve(a, fixed_v[a] or dict(pin), fixed_s[a])
+            x, sv = system.solve(a, fixed_v[a] or dict(pin), fixed_s[a])
         w[:, a] = x
-    chart = ConeChart(surf=surf, curv=curv, faces=Fc, original=original, w=w,
-                      cone_vertices=cones, orders=orders, step=eps, origin=origin,
-                      info={"paths": [p.tolist() for p in paths], "sides": len(sides),
-                            "transitions": [t[0] for t in trans]})
-    chart.info["flipped_faces"] = int(np.sum(signed_areas(w, Fc) <= 0))
-    return chart
+    return w, origin

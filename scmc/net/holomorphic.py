@@ -28,7 +28,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .curvature import Curvature
-from .hopf import HopfFit, _inside, dz_dzeta
+from .conformal import dz_dzeta
+from .hopf import HopfFit, _inside
 from .trisurface import TriSurface
 
 MAX_TERMS = 24

@@ -33,15 +33,19 @@ of the Gauss image along the net's boundary are taken from the fitted shape oper
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 from scipy.spatial import cKDTree
 
 from ..errors import SCMCError
 from .curvature import Curvature
 from .trisurface import TriSurface
+from .conformal import conformal_map, dz_dzeta, insert_vertex, refine_fan, sub_curvature, sub_surface
+
+if TYPE_CHECKING:
+    from .cones import ConeChart
 
 SYMMETRY_TOL = 2e-3         # rotated boundary within this × span of the boundary: symmetric
 MAX_SYMMETRY = 12
@@ -119,130 +123,6 @@ def axis_point(surf: TriSurface, sym: Symmetry) -> tuple[int, np.ndarray]:
     pts = np.einsum("fk,fkc->fc", bary[hit], X[F[hit]])
     k = int(np.argmin(np.abs((pts - sym.centre) @ sym.axis)))
     return int(hit[k]), pts[k]
-
-
-def insert_vertex(X: np.ndarray, F: np.ndarray, f: int, p: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray, int]:
-    """Split triangle f at p (1 → 3) and restore the local Delaunay property by edge flips
-    (Lawson), so that the new vertex has no obtuse-angled fan: the chart w ~ z^{(m+2)/2}
-    multiplies the angles at a cone vertex by (m + 2)/2, and each must stay below π."""
-    v = len(X)
-    X = np.vstack([X, p])
-    a, b, c = F[f]
-    F = np.vstack([np.delete(F, f, axis=0), [[a, b, v], [b, c, v], [c, a, v]]])
-    he = {}
-    for i, tri in enumerate(F.tolist()):
-        for k in range(3):
-            he[(tri[k], tri[(k + 1) % 3])] = i
-    stack = [(a, b), (b, c), (c, a)]
-    while stack:
-        x, y = stack.pop()
-        i = he.get((x, y))
-        j = he.get((y, x))
-        if i is None or j is None:
-            continue
-        d = [u for u in F[j].tolist() if u not in (x, y)][0]
-
-        def angle(o, p1, p2):
-            u, w = X[p1] - X[o], X[p2] - X[o]
-            return np.arctan2(np.linalg.norm(np.cross(u, w)), u @ w)
-
-        if angle(v, x, y) + angle(d, y, x) <= np.pi + 1e-12:
-            continue
-        for tri in (F[i].tolist(), F[j].tolist()):
-            for k in range(3):
-                he.pop((tri[k], tri[(k + 1) % 3]), None)
-        F[i] = [x, d, v]
-        F[j] = [d, y, v]
-        for ii in (i, j):
-            tri = F[ii].tolist()
-            for k in range(3):
-                he[(tri[k], tri[(k + 1) % 3])] = ii
-        stack += [(x, d), (d, y)]
-    return X, F, v
-
-
-def refine_fan(X: np.ndarray, F: np.ndarray, v: int, max_angle: float
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """Split the edges opposite vertex v (at the foot of the angle bisector; the triangle
-    beyond is split too) until every angle of v's fan is below ``max_angle``. The surface is
-    unchanged (new vertices lie on its edges)."""
-    X, F = X.copy(), F.copy()
-    for _ in range(64):
-        fan = np.nonzero((F == v).any(axis=1))[0]
-        worst, f_worst = 0.0, -1
-        for f in fan:
-            t = F[f].tolist()
-            k = t.index(v)
-            a, b = X[t[(k + 1) % 3]] - X[v], X[t[(k + 2) % 3]] - X[v]
-            ang = float(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b))
-            if ang > worst:
-                worst, f_worst = ang, int(f)
-        if worst < max_angle:
-            return X, F
-        t = F[f_worst].tolist()
-        k = t.index(v)
-        x, y = t[(k + 1) % 3], t[(k + 2) % 3]
-        lx, ly = np.linalg.norm(X[x] - X[v]), np.linalg.norm(X[y] - X[v])
-        p = len(X)
-        X = np.vstack([X, X[x] + lx / (lx + ly) * (X[y] - X[x])])   # bisector foot
-        other = np.nonzero(((F == y) | (F == x)).sum(axis=1) == 2)[0]
-        other = [g for g in other if g != f_worst and v not in F[g]]
-        new = [[v, x, p], [v, p, y]]
-        drop = [f_worst]
-        for g in other:                                # (y, x, d) CCW beyond the edge
-            tg = F[g].tolist()
-            j = tg.index(y)
-            d = tg[(j + 2) % 3]
-            new += [[y, p, d], [p, x, d]]
-            drop.append(int(g))
-        F = np.vstack([np.delete(F, drop, axis=0), np.array(new)])
-    raise SCMCError("cannot refine the triangles around the symmetry centre")
-
-
-def conformal_map(surf: TriSurface) -> np.ndarray:
-    """(V,) complex z of a discrete conformal map (LSCM) of a disc-like surface: minimises
-    Σ_f A_f |∂z/∂ζ̄|² with the two boundary vertices farthest apart pinned to ±1."""
-    Gx, Gy = _face_frame_derivatives(surf)
-    X = surf.vertices
-    w = sp.diags(np.sqrt(surf.face_areas))
-    M = (w @ (Gx + 1j * Gy)).tocsc()                      # 2 ∂/∂ζ̄, per face
-    bd = np.unique(surf.boundary_edges)
-    Xb = X[bd]
-    i = int(np.argmax(np.linalg.norm(Xb - Xb.mean(0), axis=1)))
-    j = int(np.argmax(np.linalg.norm(Xb - Xb[i], axis=1)))
-    pins = np.array([bd[i], bd[j]])
-    vals = np.array([-1.0 + 0j, 1.0 + 0j])
-    free = np.setdiff1d(np.arange(surf.n_vertices), pins)
-    Mf, Mp = M[:, free], M[:, pins]
-    A = (Mf.conj().T @ Mf).tocsc()
-    rhs = -(Mf.conj().T @ (Mp @ vals))
-    z = np.zeros(surf.n_vertices, complex)
-    z[pins] = vals
-    z[free] = spla.splu(A).solve(rhs)
-    return z
-
-
-def _face_frame_derivatives(surf: TriSurface) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-    """(F, V) derivatives ∂/∂x, ∂/∂y in each face's frame (b1 along its first edge, b2 = n × b1)."""
-    G = surf.gradient_operator()
-    X = surf.vertices
-    b1 = X[surf.faces[:, 1]] - X[surf.faces[:, 0]]
-    b1 /= np.linalg.norm(b1, axis=1)[:, None]
-    b2 = np.cross(surf.face_normals, b1)
-    return _project(G, b1, surf.n_faces), _project(G, b2, surf.n_faces)
-
-
-def _project(G: sp.csr_matrix, d: np.ndarray, F: int) -> sp.csr_matrix:
-    """(F, V) directional derivative along the per-face unit vector d of the (3F, V) gradient."""
-    P = sp.csr_matrix((d.ravel(), (np.repeat(np.arange(F), 3), np.arange(3 * F))), shape=(F, 3 * F))
-    return (P @ G).tocsr()
-
-
-def dz_dzeta(surf: TriSurface, z: np.ndarray) -> np.ndarray:
-    """(F,) complex ∂z/∂ζ per face, ζ = x + iy in the face frame (b1 along the first edge)."""
-    Gx, Gy = _face_frame_derivatives(surf)
-    return 0.5 * (Gx @ z - 1j * (Gy @ z))
 
 
 @dataclass
@@ -396,32 +276,9 @@ def zeros_off_centre(fit: HopfFit, boundary_z: np.ndarray) -> list[tuple[int, np
     return out
 
 
-def sub_surface(surf: TriSurface, faces: np.ndarray) -> tuple[TriSurface, np.ndarray]:
-    """The surface made of the given faces (their vertices renumbered) and the old index of
-    each new vertex."""
-    from .trisurface import validate_surface
-
-    used = np.unique(surf.faces[faces])
-    remap = np.full(surf.n_vertices, -1, np.int64)
-    remap[used] = np.arange(len(used))
-    sub = TriSurface(surf.vertices[used], remap[surf.faces[faces]], units=surf.units,
-                     source=surf.source)
-    validate_surface(sub)
-    return sub, used
-
-
-def sub_curvature(curv: Curvature, vertices: np.ndarray, faces: np.ndarray) -> Curvature:
-    return Curvature(normals=curv.normals[vertices], shape=curv.shape[vertices],
-                     H_vertex=curv.H_vertex[vertices], face_frame=curv.face_frame[faces],
-                     hopf=curv.hopf[faces], H_face=curv.H_face[faces], flipped=curv.flipped)
-
-
 def hopf_core_chart(surf0: TriSurface, sym: Symmetry, H: float) -> HopfNetResult:
     """The isothermic chart w = ∫√Q dz of the synclastic core around the symmetry centre,
     with the centre as the cone point (w = 0 there), normalised to H = 1."""
-    from scipy.sparse.csgraph import connected_components
-
-    from .cones import ConeChart, _cut_paths, cut_open
     from .curvature import curvature
     from .isothermic import signed_areas
     from .trisurface import surface_from_arrays
@@ -454,21 +311,48 @@ def hopf_core_chart(surf0: TriSurface, sym: Symmetry, H: float) -> HopfNetResult
     others = zeros_off_centre(fit, z[loop])
     R_z = min([abs(zk) for _, zk in others], default=np.inf)
     R = min(R_b, R_K, R_z)
-    inside = np.abs(z[full.faces]).max(axis=1) < R
-    cand = np.nonzero(inside)[0]
+    core_faces = _core_faces(full, z, cone, R, surf0.source)
+    core, used = sub_surface(full, core_faces)
+    chart = _core_chart(core, sub_curvature(curv, used, core_faces), int(np.nonzero(used == cone)[0][0]),
+                        z[used], fit, m, H)
+    W, Fc = chart.w, chart.faces
+    # the whole film's chart area (for the cut-away count), from the fitted field
+    A_w_full = float(np.sum(full.face_areas * np.abs(q_fit)) * H)
+    return HopfNetResult(chart=chart, fit=fit, symmetry=sym, full=full, z=z, core_radius=R,
+                         core_faces=core_faces, umbilic=full.vertices[cone], other_zeros=others,
+                         info={"core_vertices": used, "R_boundary": R_b, "R_K": R_K, "R_zeros": R_z,
+                               "terms": len(fit.coef), "order_check": order_check,
+                               "free_coefficients": np.abs(free.coef).tolist(), "fit_residual_rms": fit.residual_rms,
+                               "chart_area_film": A_w_full,
+                               "chart_area_core": float(signed_areas(W, Fc).sum()),
+                               "core_area_fraction": float(full.face_areas[core_faces].sum()
+                                                           / full.face_areas.sum()),
+                               "K_negative_fraction_fit": float(full.face_areas[K_fit < 0].sum()
+                                                                / full.face_areas.sum())})
+
+
+
+def _core_faces(full: TriSurface, z: np.ndarray, cone: int, R: float, source: str) -> np.ndarray:
+    """The faces inside |z| < R connected to the cone: the core around the centre."""
+    from scipy.sparse.csgraph import connected_components
+
+    cand = np.nonzero(np.abs(z[full.faces]).max(axis=1) < R)[0]
     if not np.any(full.faces[cand] == cone):
-        raise SCMCError(f"{surf0.source}: the film has no synclastic core around its centre")
-    # the connected piece of the core around the cone
+        raise SCMCError(f"{source}: the film has no synclastic core around its centre")
     fa = full.faces[cand]
     e = np.r_[fa[:, [0, 1]], fa[:, [1, 2]], fa[:, [2, 0]]]
     Vn = full.n_vertices
     A = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(Vn, Vn))
     _, lab = connected_components(A, directed=False)
-    core_faces = cand[lab[fa[:, 0]] == lab[cone]]
-    core, used = sub_surface(full, core_faces)
-    ccurv = sub_curvature(curv, used, core_faces)
-    c = int(np.nonzero(used == cone)[0][0])
-    zc = z[used]
+    return cand[lab[fa[:, 0]] == lab[cone]]
+
+
+def _core_chart(core: TriSurface, ccurv: Curvature, c: int, zc: np.ndarray, fit: HopfFit, m: int,
+                H: float) -> "ConeChart":
+    """The chart w = √H ∫√Q dz on the core, cut open from the cone when its order is odd."""
+    from .cones import ConeChart, _cut_paths, cut_open
+    from .isothermic import signed_areas
+
     w_principal = fit.w(zc)
     if m % 2:
         paths = _cut_paths(core, [c], [True])
@@ -485,21 +369,7 @@ def hopf_core_chart(surf0: TriSurface, sym: Symmetry, H: float) -> HopfNetResult
                       info={"paths": [pp.tolist() for pp in paths], "sides": 0,
                             "transitions": [-1] * len(paths)})
     chart.info["flipped_faces"] = int(np.sum(signed_areas(W, Fc) <= 0))
-    # the whole film's chart area (for the cut-away count), from the fitted field
-    A_w_full = float(np.sum(full.face_areas * np.abs(q_fit)) * H)
-    return HopfNetResult(chart=chart, fit=fit, symmetry=sym, full=full, z=z, core_radius=R,
-                         core_faces=core_faces, umbilic=full.vertices[cone], other_zeros=others,
-                         info={"core_vertices": used, "R_boundary": R_b, "R_K": R_K, "R_zeros": R_z,
-                               "terms": len(fit.coef), "order_check": order_check,
-                               "free_coefficients": np.abs(free.coef).tolist(), "fit_residual_rms": fit.residual_rms,
-                               "chart_area_film": A_w_full,
-                               "chart_area_core": float(signed_areas(W, Fc).sum()),
-                               "core_area_fraction": float(full.face_areas[core_faces].sum()
-                                                           / full.face_areas.sum()),
-                               "K_negative_fraction_fit": float(full.face_areas[K_fit < 0].sum()
-                                                                / full.face_areas.sum())})
-
-
+    return chart
 
 def net_symmetry(points: np.ndarray, quads: np.ndarray, sym: Symmetry) -> dict:
     """Does the rotation by 2π/n map the net onto itself? Nodes are matched to the nearest
@@ -601,7 +471,6 @@ def symmetric_core_cells(res: HopfNetResult, grid, eps: float, H: float) -> np.n
     R_s = float(np.min(rc[~complete])) if (~complete).any() else np.inf
     res.info["R_symmetric"] = R_s
     return rc < R_s - tol
-
 
 
 def fitted_shape_operators(res: HopfNetResult, H: float) -> np.ndarray:

@@ -39,6 +39,7 @@ class TracedNet:
 
 class _Walker:
     def __init__(self, chart: ConeChart) -> None:
+        self.chart = chart
         self.F = chart.faces
         self.w = (chart.w - chart.origin) / chart.step   # grid units: nodes are integers
         orig = chart.original
@@ -140,8 +141,29 @@ def trace_net(chart: ConeChart) -> TracedNet:
     """Nodes, cells and edge families of the integer grid of the chart."""
     wk = _Walker(chart)
     surf = chart.surf
-    X = surf.vertices
-    # node occurrences: integer points in every triangle
+    occ_f, occ_p, rep, node_of, node_tree = _grid_nodes(wk, chart)
+    h = np.sqrt(np.mean(surf.face_areas))
+    quads = _grid_cells(wk, occ_f, occ_p, node_tree, h, chart.step)
+    used = np.unique(quads)
+    remap = np.full(len(rep), -1, np.int64)
+    remap[used] = np.arange(len(used))
+    quads = remap[quads]
+    e1 = np.unique(np.sort(np.r_[quads[:, [0, 1]], quads[:, [2, 3]]], axis=1), axis=0)
+    e2 = np.unique(np.sort(np.r_[quads[:, [1, 2]], quads[:, [3, 0]]], axis=1), axis=0)
+    mesh = QuadMesh(len(used), quads, np.r_[e1, e2],
+                    np.r_[np.ones(len(e1), np.int64), np.full(len(e2), 2, np.int64)])
+    face = occ_f[rep[used]]
+    bary = np.array([np.clip(wk.bary(f, occ_p[i]), 0, 1) for f, i in zip(face, rep[used])])
+    bary /= bary.sum(1)[:, None]
+    return TracedNet(mesh=mesh, face=face, bary=bary, valence=mesh.valence,
+                     info={"cells": len(quads), "nodes": len(used)})
+
+
+def _grid_nodes(wk: "_Walker", chart: ConeChart):
+    """The integer points of the chart in every triangle (occurrences: face, point) and the
+    nodes they are (occurrences at one place on the surface are one node): (faces, points,
+    the first occurrence of each node, the node of each occurrence, a tree of the nodes)."""
+    surf = chart.surf
     W = wk.W
     lo = np.floor(W.min(axis=1) - 1e-7).astype(np.int64)
     hi = np.ceil(W.max(axis=1) + 1e-7).astype(np.int64)
@@ -157,22 +179,26 @@ def trace_net(chart: ConeChart) -> TracedNet:
     occ_p = list(cand[inside])
     if not len(occ_f):
         raise SCMCError(f"no grid node of step {chart.step:.4g} lies on the surface")
-    pos = np.einsum("nk,nkc->nc", lam[inside], X[surf.faces[occ_f]])
+    pos = np.einsum("nk,nkc->nc", lam[inside], surf.vertices[surf.faces[occ_f]])
     h = np.sqrt(np.mean(surf.face_areas))
-    tree = cKDTree(pos)
-    pairs = tree.query_pairs(1e-6 * h, output_type="ndarray")
+    pairs = cKDTree(pos).query_pairs(1e-6 * h, output_type="ndarray")
     n = len(pos)
     A = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)) \
         if len(pairs) else sp.coo_matrix((n, n))
     n_nodes, node_of = csg.connected_components(A, directed=False)
     rep = np.zeros(n_nodes, np.int64)
     rep[node_of[::-1]] = np.arange(n)[::-1]
-    node_pos = pos[rep]
-    node_tree = cKDTree(node_pos)
+    return occ_f, occ_p, rep, node_of, cKDTree(pos[rep])
 
-    # A cell is reached through its centre (never a cone): from each node occurrence walk
-    # half a diagonal, then from the centre to the four corners, in that chart's directions.
-    # The corners reached are looked up among the nodes all at once afterwards.
+
+def _grid_cells(wk: "_Walker", occ_f: np.ndarray, occ_p: list, node_tree: cKDTree, h: float,
+                step: float) -> np.ndarray:
+    """(C, 4) the cells as node indices in the order of their corners.
+
+    A cell is reached through its centre (never a cone): from each node occurrence walk half
+    a diagonal, then from the centre to the four corners, in that chart's directions. The
+    corners reached are looked up among the nodes all at once afterwards."""
+    X, faces = wk.chart.surf.vertices, wk.chart.surf.faces
     corners = [np.array(c) for c in ((-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5))]
     reached_f: list[int] = []
     reached_p: list[np.ndarray] = []
@@ -195,7 +221,7 @@ def trace_net(chart: ConeChart) -> TracedNet:
     if reached_f:
         rf = np.array(reached_f)
         x = np.einsum("nk,nkc->nc", np.clip(wk.barycentric(rf, np.array(reached_p)), 0, 1),
-                      X[surf.faces[rf]])
+                      X[faces[rf]])
         d, ids = node_tree.query(x)
         if np.max(d) > 1e-5 * h:
             raise SCMCError("a traced grid point is not a node (the chart's transitions are "
@@ -204,21 +230,8 @@ def trace_net(chart: ConeChart) -> TracedNet:
             if len(set(quad)) == 4:
                 cells.setdefault(tuple(sorted(quad)), tuple(quad))
     if not cells:
-        raise SCMCError(f"no grid cell of step {chart.step:.4g} fits inside the surface")
-    quads = np.array(list(cells.values()), np.int64)
-    used = np.unique(quads)
-    remap = np.full(n_nodes, -1, np.int64)
-    remap[used] = np.arange(len(used))
-    quads = remap[quads]
-    e1 = np.unique(np.sort(np.r_[quads[:, [0, 1]], quads[:, [2, 3]]], axis=1), axis=0)
-    e2 = np.unique(np.sort(np.r_[quads[:, [1, 2]], quads[:, [3, 0]]], axis=1), axis=0)
-    mesh = QuadMesh(len(used), quads, np.r_[e1, e2],
-                    np.r_[np.ones(len(e1), np.int64), np.full(len(e2), 2, np.int64)])
-    face = occ_f[rep[used]]
-    bary = np.array([np.clip(wk.bary(f, occ_p[i]), 0, 1) for f, i in zip(face, rep[used])])
-    bary /= bary.sum(1)[:, None]
-    return TracedNet(mesh=mesh, face=face, bary=bary, valence=mesh.valence,
-                     info={"cells": len(quads), "nodes": len(used)})
+        raise SCMCError(f"no grid cell of step {step:.4g} fits inside the surface")
+    return np.array(list(cells.values()), np.int64)
 
 
 def cone_grid(surf: TriSurface, chart: ConeChart):
