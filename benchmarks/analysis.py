@@ -23,6 +23,7 @@ from fabrication.analysis.reference import ReferenceSolver
 from fabrication.analysis.run import analyse
 from fabrication.analysis.study import AnalysisOptions, agreement, build
 from scmc.codec import read_scmc_mesh
+from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 MESHES = (("dome (816 edges)", ["trinoid", "--half", "--scale", "8"]),
           ("unduloid (8,064 edges)", ["unduloid", "--neck", "0.3", "--cells", "63", "63",
@@ -58,4 +59,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with recording() as printed:
+        main()
+    publish("analysis", printed.getvalue())

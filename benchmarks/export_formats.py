@@ -15,6 +15,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 SETS = (("step,dxf,glb (baseline)", "step,dxf,glb"), ("all six", "step,dxf,glb,3dm,ifc,report"),
         ("3dm,ifc,report", "3dm,ifc,report"))
@@ -52,4 +53,7 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    with recording() as printed:
+        code = main(sys.argv[1:])
+    publish("export_formats", printed.getvalue())
+    sys.exit(code)

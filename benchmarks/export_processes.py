@@ -18,6 +18,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -135,4 +136,7 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    with recording() as printed:
+        code = main(sys.argv[1:])
+    publish("export_processes", printed.getvalue())
+    sys.exit(code)

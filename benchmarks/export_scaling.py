@@ -14,6 +14,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 CHILD = r"""
 import json, sys, time
@@ -67,4 +68,7 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    with recording() as printed:
+        code = main(sys.argv[1:])
+    publish("export_scaling", printed.getvalue())
+    sys.exit(code)

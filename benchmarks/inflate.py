@@ -33,6 +33,7 @@ from scmc.film import energy
 from scmc.film.boundary import boundary_from_json_dict
 from scmc.film.mesh import FIXED, initial_mesh, vertex_normals
 from scmc.film.solve import _Film, solve_film
+from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 SQUARE = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]]
 VOLUME = 1.0
@@ -234,4 +235,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with recording() as printed:
+        main()
+    publish("inflate", printed.getvalue())

@@ -21,6 +21,7 @@ from scmc.net.samples import unduloid_triangulation
 from scmc.net.surface import surface_from_arrays
 from scmc.pipeline import solve_net
 from scmc.surfaces.unduloid import Unduloid, unduloid_patch
+from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 
 def main(sizes: list[int]) -> None:
@@ -50,4 +51,6 @@ def main(sizes: list[int]) -> None:
 
 
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or [12_500, 25_000, 50_000])
+    with recording() as printed:
+        main([int(a) for a in sys.argv[1:]] or [12_500, 25_000, 50_000])
+    publish("mesh_route", printed.getvalue())

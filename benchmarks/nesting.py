@@ -39,6 +39,7 @@ import tarfile
 import tempfile
 import time
 from pathlib import Path
+from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -247,11 +248,13 @@ def main() -> None:
                 row["strip"] = strip_relaxation(gridshell_parts(*spec))
             rows.append(row)
             print(f"{name}: {json.dumps(row)}", flush=True)
-    print(f"sheet {SHEET[0]:g}x{SHEET[1]:g} mm, trim 20, spacing 10, free rotation, no mirror, "
-          f"default options of each tree; loaded: {os.cpu_count()} CPU burners; baseline "
-          f"{'none' if args.no_baseline else args.baseline}; load average before the runs "
-          f"{load_before:.2f}, after {os.getloadavg()[0]:.2f} (1 min)")
-    print(table(rows))
+    with recording() as printed:
+        print(f"sheet {SHEET[0]:g}x{SHEET[1]:g} mm, trim 20, spacing 10, free rotation, no mirror, "
+              f"default options of each tree; loaded: {os.cpu_count()} CPU burners; baseline "
+              f"{'none' if args.no_baseline else args.baseline}; load average before the runs "
+              f"{load_before:.2f}, after {os.getloadavg()[0]:.2f} (1 min)")
+        print(table(rows))
+    publish("nesting", printed.getvalue())
 
 
 if __name__ == "__main__":

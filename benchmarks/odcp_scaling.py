@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 SPAN = 1.28
 
@@ -50,4 +51,6 @@ def main(sizes: list[int]) -> None:
 
 
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or [25, 50, 100, 200])
+    with recording() as printed:
+        main([int(a) for a in sys.argv[1:]] or [25, 50, 100, 200])
+    publish("odcp_scaling", printed.getvalue())

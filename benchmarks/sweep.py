@@ -27,6 +27,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -228,4 +229,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    with recording() as printed:
+        main()
+    publish("sweep", printed.getvalue())

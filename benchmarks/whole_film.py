@@ -16,6 +16,7 @@ import argparse
 import json
 import time
 from pathlib import Path
+from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 import numpy as np
 
@@ -83,19 +84,21 @@ def main() -> None:
         sym = run(surf, cell, hopf_fit=True)
         rows.append((name, surf.n_faces, whole, core, sym))
         print(json.dumps({"case": name, "whole": whole, "core": core, "hopf_fit": sym}), flush=True)
-    print()
-    print("| film | triangles | cells | covered (whole / core / --hopf-fit) | max distance / span | "
-          "checked 1e-9 | umbilics (order@position) | face types | s (whole / core) |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    for name, n, w, c, s in rows:
-        def pct(r):
-            return f"{100 * r['covered']:.1f} %" if "covered" in r else "refused"
-        if "error" in w:
-            print(f"| {name} | {n} | – | refused: {w['error']} | | | | | |")
-            continue
-        print(f"| {name} | {n} | {w['cells']} | {pct(w)} / {pct(c)} / {pct(s)} | "
-              f"{100 * w['distance']:.2f} % | {'yes' if w['checked'] else 'NO'} | {w['umbilics']} | "
-              f"{w['folds']} | {w['seconds']:.1f} / {c.get('seconds', float('nan')):.1f} |")
+    with recording() as printed:
+        print()
+        print("| film | triangles | cells | covered (whole / core / --hopf-fit) | max distance / span | "
+              "checked 1e-9 | umbilics (order@position) | face types | s (whole / core) |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        for name, n, w, c, s in rows:
+            def pct(r):
+                return f"{100 * r['covered']:.1f} %" if "covered" in r else "refused"
+            if "error" in w:
+                print(f"| {name} | {n} | – | refused: {w['error']} | | | | | |")
+                continue
+            print(f"| {name} | {n} | {w['cells']} | {pct(w)} / {pct(c)} / {pct(s)} | "
+                  f"{100 * w['distance']:.2f} % | {'yes' if w['checked'] else 'NO'} | {w['umbilics']} | "
+                  f"{w['folds']} | {w['seconds']:.1f} / {c.get('seconds', float('nan')):.1f} |")
+    publish("whole_film", printed.getvalue())
 
 
 if __name__ == "__main__":
