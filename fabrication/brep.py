@@ -3,16 +3,16 @@
 A prism over an n-gon becomes n + 2 planar faces sewn by construction: the 2n vertices and
 3n edges are created once and shared by the faces that meet there (OCP ``BRep_Builder``), so
 the shell is closed and watertight without ``BRepBuilderAPI_Sewing``. build123d's own route
-(``Face(Wire.make_polygon(...))`` per face, then ``Shell(faces)``) sews the faces: 3.9 ms for a
-hexahedron against 0.42 ms here. Each face is the plane (``Geom_Plane`` through the loop's first
+(``Face(Wire.make_polygon(...))`` per face, then ``Shell(faces)``) sews the faces, several times
+slower per hexahedron (docs/benchmarks.md). Each face is the plane (``Geom_Plane`` through the loop's first
 corner, its outward normal) with the loop's wire added by the builder: the loops are outward
 and counter-clockwise by construction, so ``BRepBuilderAPI_MakeFace``'s classification of the
 wire against the plane (which would silently reverse a clockwise loop) is not needed; it took
 half of the building time, and a wrongly oriented loop is now left for BRepCheck_Analyzer to
 refuse. So the topology is assembled with OCP and the finished
-``TopoDS_Solid`` is wrapped in a ``build123d.Solid`` (about 5 µs); volume and bounding boxes
+``TopoDS_Solid`` is wrapped in a ``build123d.Solid`` (a cheap wrapper); volume and bounding boxes
 are build123d's. The B-rep check of an export needs OCP alone (``prism_shape``, ``is_valid``):
-build123d, whose import pulls in scikit-learn and ezdxf (about 3 s), is imported only when a
+build123d, whose import pulls in scikit-learn and ezdxf (seconds), is imported only when a
 ``build123d.Solid`` is asked for.
 """
 

@@ -26,8 +26,8 @@ FORMATS: dict[str, tuple[tuple[str, ...], str]] = {
 
 PIP_NAMES = {"OCP": "cadquery-ocp"}
 # the module that stands for a package in the check: the one its writer imports, where the
-# package's top level would import far more (``import vtk`` loads every VTK module, 0.7 s of
-# CPU before the export starts, against 0.15 s for the OpenGL renderer the pictures use)
+# package's top level would import far more (``import vtk`` loads every VTK module, several
+# times the CPU of the OpenGL renderer the pictures use; docs/benchmarks.md)
 PROBES = {"vtk": "vtkmodules.vtkRenderingOpenGL2"}
 
 

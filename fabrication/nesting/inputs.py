@@ -60,7 +60,7 @@ def read_panel_folder(folder: str | os.PathLike) -> list[Part]:
         raise SCMCError(f"{folder}: no panels/P*.dxf outlines found")
     if len(files) < SPLIT_READ_FILES:
         return [read_outline_dxf(f) for f in files]
-    # ezdxf loads each file as a whole document (about 11 ms for a panel): a forked process
+    # ezdxf loads each file as a whole document (slow per panel): a forked process
     # reads the second half meanwhile. Each half stops at its first bad file and the first
     # half's error is raised first, so the error is the one a reading in order meets.
     from ..processes import fork_call

@@ -4,8 +4,8 @@ Layers: ``CUT`` (the closed outline, one LWPOLYLINE), ``LABEL`` (panel name), ``
 (incircle centre mark: the homothety centre used for the joint setback) and, when part types
 are given, ``TYPE`` (the panel's type label, ``families.py``, below the centre mark).
 
-Writing a document through ezdxf costs about 5 ms, mostly its fixed tables and objects, which
-are the same for every sheet. ``write_panel_dxfs`` therefore lets ezdxf write one sheet whose
+Writing a document through ezdxf is slow, mostly for its fixed tables and objects, which are
+the same for every sheet (docs/benchmarks.md). ``write_panel_dxfs`` therefore lets ezdxf write one sheet whose
 numbers are unique sentinel values, once per vertex count, and fills each panel's numbers into
 that text, formatted exactly as ezdxf formats them (``str(float)``): every sheet is
 byte-identical to what ezdxf itself would write for the panel (a test compares both).

@@ -1,4 +1,4 @@
-"""IFC4 ``gridshell.ifc`` (ifcopenshell) of the gridshell, for BIM, façade and structural engineers.
+"""IFC4 ``gridshell.ifc`` of the gridshell, for BIM, façade and structural engineers.
 
 Spatial structure (all entities of IFC4 ADD2 TC1): one ``IfcProject`` → ``IfcSite`` → ``IfcBuilding`` → ``IfcBuildingStorey``
 ("gridshell roof") that contains every part. Beams are ``IfcMember`` (MEMBER), glass panels
@@ -20,10 +20,11 @@ NetWeight), and for connectors, which have no standard set, ``SCMC_ConnectorQuan
 become ``IfcMemberType``/``IfcPlateType``/``IfcDiscreteAccessoryType`` objects related to their
 members. GlobalIds are derived from the part names (UUID 5), so the file is deterministic.
 
-The ISO 10303-21 text is formatted here, as the STEP writer does (``writers/step_direct.py``): building the
-same entities through ifcopenshell's Python API costs about 0.1 ms per entity, and the
-8,064-edge unduloid has some 700,000 of them. The tests read the file back with ifcopenshell
-and run its schema validator (types, cardinalities and the EXPRESS WHERE rules) on it.
+The ISO 10303-21 text is formatted here, as the STEP writer does (``writers/step_direct.py``), without
+ifcopenshell: building the same entities through its Python API costs far more per entity than
+formatting them, and the 8,064-edge unduloid has some 700,000 of them (docs/benchmarks.md).
+Only the tests use ifcopenshell: they read the file back and run its schema validator (types,
+cardinalities and the EXPRESS WHERE rules) on it.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """Direct STEP AP214 writer for planar polyhedral solids (ISO 10303-21 text, no OCCT).
 
 Same product tree, names, colours and units as :func:`fabrication.writers.step_cadquery.write_step` (cadquery's Assembly), but
-the entities are formatted straight from the prism arrays: OCCT's translator costs about 2 ms
-per hexahedron, which dominates an export of 16,000 parts, while formatting the ~130 entities of
-a hexahedron takes a small fraction of that. Each solid is a MANIFOLD_SOLID_BREP whose faces are
+the entities are formatted straight from the prism arrays: OCCT's translator's cost per
+hexahedron dominates an export of 16,000 parts, while formatting the ~130 entities of a
+hexahedron takes a small fraction of it (docs/benchmarks.md). Each solid is a MANIFOLD_SOLID_BREP whose faces are
 PLANEs bounded by EDGE_LOOPs of LINE-based EDGE_CURVEs shared between neighbouring faces.
 The output is deterministic (fixed time stamp, fixed entity order).
 """

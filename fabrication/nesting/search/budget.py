@@ -21,19 +21,16 @@ SEPARATION_SHARE = 2e-3
 def separation(spacing: float) -> float:
     """The separation asked of sparrow for a ``spacing`` (mm) the layout must keep."""
     return spacing + max(SEPARATION_PAD, SEPARATION_SHARE * spacing)
-# Solver evaluations per part and solve when the job is small enough (≈ 3 s for 35 parts).
+# Solver evaluations per part and solve when the job is small enough.
 EVALS_PER_PART = 40_000
 # The work a job is planned for: what one core does in NOMINAL_SECONDS at the reference
 # rate (single-thread evaluations per second, measured on quads). Constants, never the
 # clock or the time limit, so that every machine does the same work and gives one layout.
-# With the short separations below, 76.5 s gives the dome 20 sheets with 50.3 M evaluations
-# given in all (with sparrow's own, 90 s gave 20 with 48.6 M and a fifth more CPU; 90 s with
-# this patience, or 67.5 s with 50, left a 21st sheet: near 20 sheets the dome has no
-# slack). A set that fits stops at its first layout inside the sheet, so the work done is
-# less than the budget given (93 CPU s for the dome).
+# NOMINAL_SECONDS is the least that keeps the dome on 20 sheets with the short separations
+# below (less left a 21st: near 20 sheets it has no slack); figures in docs/nesting.md.
 EVALS_PER_SECOND = 450_000
 NOMINAL_SECONDS = 76.5
-# Rounds a sheet takes on average, with some headroom (measured on the dome: 2.5).
+# Rounds a sheet takes on average, with some headroom (docs/nesting.md).
 PLANNED_ROUNDS = 3
 # Rounds spent moving the parts of the last sheet onto the others.
 ABSORB_ROUNDS = 8
@@ -41,8 +38,8 @@ ABSORB_ROUNDS = 8
 ABSORB_BOOST = 2.0
 # Separation iterations without improvement before sparrow counts a strike (its defaults:
 # 200 exploring, 100 compressing). Shorter separations leave more of the budget to trying
-# narrower strips: on 45 solves of the dome, 25 packed strips 35 mm shorter on average in
-# 20 % less CPU; they also overshoot the budget less.
+# narrower strips, which packs the dome's strips shorter for less work; they also overshoot
+# the budget less (docs/nesting.md, docs/benchmarks.md).
 SEPARATION_PATIENCE = 25
 
 
