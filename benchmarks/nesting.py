@@ -39,7 +39,7 @@ import tarfile
 import tempfile
 import time
 from pathlib import Path
-from scmc.routes import NoidSpec, Options, UnduloidSpec, generate
+from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -61,6 +61,7 @@ def gridshell_parts(kind: str, *spec) -> list:
     default combinatorics, or an unduloid patch."""
     from fabrication.nesting import make_part
     from fabrication.panels import panel_outlines
+    from scmc.routes import NoidSpec, Options, UnduloidSpec, generate
 
     if kind == "noid":
         half, scale = spec
@@ -246,11 +247,13 @@ def main() -> None:
                 row["strip"] = strip_relaxation(gridshell_parts(*spec))
             rows.append(row)
             print(f"{name}: {json.dumps(row)}", flush=True)
-    print(f"sheet {SHEET[0]:g}x{SHEET[1]:g} mm, trim 20, spacing 10, free rotation, no mirror, "
-          f"default options of each tree; loaded: {os.cpu_count()} CPU burners; baseline "
-          f"{'none' if args.no_baseline else args.baseline}; load average before the runs "
-          f"{load_before:.2f}, after {os.getloadavg()[0]:.2f} (1 min)")
-    print(table(rows))
+    with recording() as printed:
+        print(f"sheet {SHEET[0]:g}x{SHEET[1]:g} mm, trim 20, spacing 10, free rotation, no mirror, "
+              f"default options of each tree; loaded: {os.cpu_count()} CPU burners; baseline "
+              f"{'none' if args.no_baseline else args.baseline}; load average before the runs "
+              f"{load_before:.2f}, after {os.getloadavg()[0]:.2f} (1 min)")
+        print(table(rows))
+    publish("nesting", printed.getvalue())
 
 
 if __name__ == "__main__":
