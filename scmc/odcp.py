@@ -28,6 +28,9 @@ and σ_f θ(R_v, r_f) = θ(R_v, ϱ_f), an interior vertex of valence k and every
 the signs are an *output* of Newton on ϱ: a row of the net passing the parabolic line only
 moves through ϱ = 0, and the smooth Gauss image is needed for the start alone. For one sign
 everywhere this is the system above (multiplied by σ).
+
+Kept as one module: the unsigned and the signed systems, their exact Jacobians and the Newton
+solver share one layout of the unknowns (vertex radii, then face radii) and its index maps.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
-"""Layering of the packages, read from the source: ``scmc`` never imports ``fabrication``, and
-no module imports itself back through a chain of imports.
+"""Layering and size of the packages, read from the source: ``scmc`` never imports nor names
+``fabrication`` (its commands reach the core's command line as entry points), no module imports
+itself back through a chain of imports, and modules and functions stay short enough to read.
 
 Every import statement counts, wherever it stands (module level, inside a function, under
 ``TYPE_CHECKING``), and so does ``importlib.import_module("…")`` with a literal name.
@@ -8,6 +9,7 @@ Every import statement counts, wherever it stands (module level, inside a functi
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -73,7 +75,7 @@ def graph() -> dict[str, set[str]]:
 def test_the_walk_sees_the_imports(graph):
     # the walk itself: known edges at module level, in a function and through a relative import
     assert "scmc.odcp" in graph["scmc.layout"]
-    assert "fabrication.offsets" in graph["scmc.cli.check"]      # inside run()
+    assert "fabrication.offsets" in graph["fabrication.commands.offset_check"]   # inside run()
     assert "fabrication.writers.step_direct" in graph["fabrication.export"]
     assert "scmc.scmc_mesh" in graph["fabrication.gridshell"]
 
@@ -110,3 +112,82 @@ def test_no_import_cycles(graph):
         if m not in state:
             visit(m)
     assert cycles == []
+
+
+MAX_MODULE_LINES = 400
+MAX_FUNCTION_LINES = 60
+ONE_MODULE = "Kept as one module"      # the docstring's reason for a longer module
+# Functions of the core longer than MAX_FUNCTION_LINES, and why they stay whole.
+LONG_FUNCTIONS = {
+    "scmc.planar_boundary.solve_planar_boundaries":
+        "one Gauss-Newton loop on the boundary unknowns; its steps share the factorised system",
+    "scmc.checks._check":
+        "the table of invariants: one row after another, each a line or two",
+    "scmc.net.figure.write_mesh_net_preview": "a figure, drawn panel by panel",
+    "scmc.net.figure.write_whole_film_preview": "a figure, drawn panel by panel",
+    "scmc.film.triangulation._tube_mesh":
+        "the structured lattice between two rings, built and checked in one pass",
+}
+
+
+def _python_files(package: str) -> list[Path]:
+    return sorted((ROOT / package).rglob("*.py"))
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_long_modules_say_why(package):
+    long = []
+    for path in _python_files(package):
+        text = path.read_text(encoding="utf-8")
+        doc = ast.get_docstring(ast.parse(text)) or ""
+        if len(text.splitlines()) > MAX_MODULE_LINES and ONE_MODULE not in doc:
+            long.append(f"{path.relative_to(ROOT)}: {len(text.splitlines())} lines")
+    assert long == []
+
+
+def test_core_functions_are_short():
+    long = {}
+    for path in _python_files("scmc"):
+        module = module_name(path)
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > MAX_FUNCTION_LINES:
+                    long[f"{module}.{node.name}"] = lines
+    assert sorted(set(long) - set(LONG_FUNCTIONS)) == []
+    assert sorted(set(LONG_FUNCTIONS) - set(long)) == []     # the list names no short function
+
+
+EXTENSION = re.compile(r"^fabrication$|\bfabrication\.[a-z_]")   # the package or a module of it
+
+
+def test_the_core_names_no_extension():
+    """No string of the core (docstrings and comments aside) names the fabrication package."""
+    named = []
+    for path in _python_files("scmc"):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        docstrings = {id(n.body[0].value) for n in ast.walk(tree)
+                      if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef)) and n.body
+                      and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Constant) and isinstance(node.value, str)
+                    and id(node) not in docstrings and EXTENSION.search(node.value)):
+                named.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert named == []
+
+
+def test_the_extensions_are_entry_points():
+    """Every command and check the fabrication stage registers is a module that has what the
+    core's command line calls."""
+    import importlib
+    import tomllib
+
+    entry = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["entry-points"]
+    commands, checks = entry["scmc_fab.commands"], entry["scmc_fab.checks"]
+    assert sorted(commands) == ["analyse", "export", "nest", "sweep"] and list(checks) == ["offsets"]
+    for target in commands.values():
+        module = importlib.import_module(target)
+        assert callable(module.register) and callable(module.run) and isinstance(module.ORDER, int)
+    for target in checks.values():
+        module = importlib.import_module(target)
+        assert callable(module.add_arguments) and callable(module.prepare) and callable(module.run)

@@ -86,13 +86,14 @@ def test_deferred_signal_arrives_after_the_block():
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
-# A SIGINT in the middle of the command's imports (sent here by an import hook as the sub-command
-# modules load): the command's first statement holds it, main() answers with one line.
+# A SIGINT in the middle of the command's imports (sent here by an import hook as a sub-command
+# module loads: a core one with the package, an extension's as main() builds the parser): the
+# command's first statement holds it, main() answers with one line.
 _START_PROBE = """
 import os, signal, sys
 class Hook:
     def find_spec(self, name, path=None, target=None):
-        if name == "scmc.cli.nest":
+        if name == {module!r}:
             os.kill(os.getpid(), signal.SIGINT)
         return None
 sys.meta_path.insert(0, Hook())
@@ -102,9 +103,11 @@ sys.exit(main())
 """
 
 
+@pytest.mark.parametrize("module", ["scmc.cli.inflate", "fabrication.commands.nest"])
 @pytest.mark.parametrize("argv0", ["/usr/local/bin/scmc-fab", "-m"])
-def test_sigint_during_the_start_is_one_line(argv0):
-    run = subprocess.run([sys.executable, "-c", _START_PROBE.format(argv0=argv0)], env=cli_env(),
+def test_sigint_during_the_start_is_one_line(argv0, module):
+    run = subprocess.run([sys.executable, "-c", _START_PROBE.format(argv0=argv0, module=module)],
+                         env=cli_env(),
                          capture_output=True, text=True, timeout=60)
     assert (run.returncode, run.stderr, run.stdout) == (130, "scmc-fab: interrupted\n", "")
 

@@ -83,7 +83,7 @@ def test_morphologies_pass_the_same_checks(t, cells):
         P = mesh.vertices[loop] - mesh.vertices[loop].mean(axis=0)
         assert np.abs(P @ np.linalg.svd(P)[2][-1]).max() / span < 1e-9
     assert symmetry_error(mesh.vertices, rot_z(2 * np.pi / 3)) < 1e-9
-    assert measured_t(mesh) == pytest.approx(kwargs["t"], rel=0, abs=1e-12)
+    assert measured_t(mesh) == pytest.approx(t, rel=0, abs=1e-12)
 
 
 def test_tilted_ends_only_close_as_a_cut_sphere():

@@ -6,6 +6,9 @@ quality Delaunay mesh, then lifted by the harmonic extension of the boundary) an
 (two closed curves around a common axis, e.g. coaxial rings: a structured lattice between
 them).  Remeshing keeps the vertex set and the wires: tangential smoothing (interior vertices
 in their tangent plane, sliding vertices along their edge) and intrinsic Delaunay edge flips.
+
+Kept as one module: both spanning domains and the remeshing keep the same record of which
+vertex lies on which wire or sliding plane.
 """
 
 from __future__ import annotations

@@ -28,6 +28,9 @@ and to whole orbits of cells under the rotation.
 Boundary angles: at the core's rim the Gauss image is about ten times thinner across than
 along, and the measured normals' noise turns its corner angles by tens of degrees; the steps
 of the Gauss image along the net's boundary are taken from the fitted shape operator instead.
+
+Kept as one module: the ``--hopf-fit`` check route (symmetry, symmetric fit, core chart,
+symmetric cells, fitted boundary angles) reads as one argument from the symmetry to the net.
 """
 
 from __future__ import annotations

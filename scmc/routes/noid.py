@@ -3,6 +3,9 @@
 The piece (:mod:`scmc.surfaces.noid_piece`) is solved with planar-end boundary conditions
 (:mod:`scmc.planar_boundary`), turned into M+ (Sec. 5) and reflected by its symmetry group
 (:mod:`scmc.symmetry`) into the whole surface.
+
+Kept as one module: the synclastic solve and the path through the folds close the same piece
+with the same conditions, and the route's figures describe both.
 """
 
 from __future__ import annotations
