@@ -15,7 +15,7 @@ MAX_TRIANGLES = 30000       # the input is drawn from a subsample above this
 
 def write_mesh_net_preview(res: Any, path: str | os.PathLike) -> None:
     """Two panels from a mesh route's :class:`~scmc.solution.Solution` ``res``."""
-    if getattr(res, "whole_chart", None) is not None:
+    if res.route.whole_chart is not None:
         return write_whole_film_preview(res, path)
     import matplotlib
 
