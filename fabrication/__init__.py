@@ -15,8 +15,7 @@ The public API (imported on first use)::
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from scmc.lazy import lazy_exports
 
 _EXPORTS = {
     "export_gridshell": "export", "ExportOptions": "export", "ExportResult": "export",
@@ -30,14 +29,4 @@ _EXPORTS = {
 
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str) -> Any:
-    if name not in _EXPORTS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
