@@ -2,12 +2,13 @@
 
 ``export_gridshell`` checks the orthotropic edge offset (:mod:`fabrication.offsets`), builds the
 gridshell model (:mod:`fabrication.gridshell`: one prism per beam, node connector and glass
-panel), finds its part types (:mod:`fabrication.families`), writes it with the writers of
-:mod:`fabrication.writers` (STEP by the direct writer or the slower cadquery route giving the
-same parts, glTF, DXF sheets, Rhino 3dm, IFC4, the report page with its rendered pictures,
-schedule and types CSV, offset report, preview), checks every solid's B-rep (:mod:`fabrication.brep`) with ``BRepCheck_Analyzer``, and
-does all of it in a fresh folder next to the target, renamed into place only once everything
-has succeeded (:func:`scmc.staging.staged_folder`).
+panel), finds its part types (:mod:`fabrication.families`), writes it in every chosen format
+(:data:`fabrication.formats.FORMATS`, each over its writers of :mod:`fabrication.writers`: STEP
+by the direct writer or the slower cadquery route giving the same parts, glTF, DXF sheets,
+Rhino 3dm, IFC4, the report page with its rendered pictures) with the schedule and types CSV,
+offset report and preview, checks every solid's B-rep (:mod:`fabrication.brep`) with
+``BRepCheck_Analyzer``, and does all of it in a fresh folder next to the target, renamed into
+place only once everything has succeeded (:func:`scmc.staging.staged_folder`).
 
 Outputs in ``out_dir`` per chosen format (:mod:`fabrication.formats`; default every installed
 one): ``gridshell.step``, ``panels/P<face>.dxf``, ``gridshell.glb``, ``gridshell.3dm``,
@@ -20,12 +21,10 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
-
 import numpy as np
 
 from scmc.checks import check_mesh
@@ -37,6 +36,7 @@ from scmc.staging import output_folder, staged_folder
 from scmc.validation import length_for_mesh
 
 from .families import DEFAULT_TOL_MM, Families, gridshell_families
+from .formats import FORMATS, SIDE, Format, WriteContext, refuse_invalid, resolve_formats
 from .geometry import Sizes
 from .gridshell import Gridshell, PrismItem, build_gridshell, prism_items
 from .offsets import OffsetReport, check_offsets
@@ -94,8 +94,6 @@ class ExportOptions:
     def chosen_formats(self) -> tuple[str, ...]:
         """The formats to write (:func:`fabrication.formats.resolve_formats`), glTF dropped
         when ``glb`` is off."""
-        from .formats import resolve_formats
-
         chosen = resolve_formats(self.formats)
         if not self.glb and self.formats is not None and "glb" in chosen:
             raise SCMCError("--formats asks for glb and --no-glb refuses it: give one of them")
@@ -231,10 +229,11 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
     Forked processes share the work: ``CHECKERS`` of them rebuild every solid as a B-rep and
     run BRepCheck_Analyzer on it (they start first, needing nothing else); then this process
     finds the part types, which the DXF labels, the schedule and the trade formats carry, and
-    forks one process each for the DXF sheets with the previews, the 3dm, the IFC and the
-    report, while it writes the STEP text and the tables itself (none of them needs the
-    others' results until the end). ``reports`` are the offset check and the invariants,
-    verified where the mesh sits (``mesh`` is about its site ``origin``)."""
+    forks one process per writing process of the chosen formats (:data:`FORMATS`: the DXF
+    sheets with the previews, the 3dm, the IFC, the report), while it writes the STEP text
+    and the tables itself (none of them needs the others' results until the end).
+    ``reports`` are the offset check and the invariants, verified where the mesh sits
+    (``mesh`` is about its site ``origin``)."""
     report, invariants = reports
     items = prism_items(mesh, shell)
     forked: list[Forked] = []
@@ -257,26 +256,25 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
 
             families = gridshell_families(mesh, shell, options.type_tol_mm)
             rows = schedule_rows(mesh, shell, sizes_in, families)
-        writers = {"DXF sheets and previews": fork_call(_side_outputs, mesh, shell, str(tmp), formats,
-                                                        options.preview, families.labels_by_name())}
-        if "3dm" in formats:
-            writers["3dm"] = fork_call(_write_3dm, mesh, shell, rows, families, tmp, items)
-        if "ifc" in formats:
-            writers["IFC"] = fork_call(_write_ifc, mesh, shell, rows, families, tmp, items, origin)
-        if "report" in formats:
-            writers["report"] = fork_call(_write_report, mesh, shell, rows, families, reports, tmp,
-                                          options.type_tol_mm, nesting, analysis_folder(options.analysis))
+        ctx = WriteContext(mesh, shell, rows, families, tmp, options, items, reports, origin, nesting,
+                           analysis_folder(options.analysis) if "report" in formats else None,
+                           stages.progress)
+        chosen = [FORMATS[name] for name in formats]
+        writers = {label: fork_call(_write_formats, ctx, group)
+                   for label, group in _processes(chosen, options.preview).items()}
         forked += writers.values()
-        if "step" in formats:
-            _write_step(items, tmp / "gridshell.step", mesh.units, options.step_writer, stages)
-        else:
+        inline = [f for f in chosen if f.process is None]
+        for fmt in inline:
+            with stages.stage(f"{fmt.name}_s", fmt.label(ctx) if fmt.label else fmt.description):
+                fmt.write(ctx)
+        if "step" not in formats:
             with stages.stage("step_s", "no STEP (not among the formats)"):
                 pass
         with stages.stage("files_s", "schedule, part types and offset report"):
             _write_tables(mesh, families, rows, report, tmp, origin)
         with stages.stage("validity_s", f"validity of {len(items)} solids (BRepCheck_Analyzer)"):
             bad = sorted(name for c in checkers for name in c.result("checking the solids"))
-            _refuse_invalid(bad)
+            refuse_invalid(bad)
         with stages.stage("writers_s", ", ".join(writers)):
             for what, proc in writers.items():
                 proc.result(f"writing the {what}")
@@ -286,18 +284,28 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
     return families
 
 
-def _write_step(items: list[PrismItem], path: Path, units: str, writer: str, stages: _Stages) -> None:
-    """``gridshell.step`` by the direct writer, or by cadquery from checked B-rep solids."""
-    if writer == "direct":
-        from .writers.step_direct import iter_records, write_step_direct
+def _processes(chosen: list[Format], preview: bool) -> dict[str, list[Callable[[WriteContext], None]]]:
+    """The writers of each forked process, processes in the order of their first format; the
+    DXF sheets' process always runs (the preview is written there, when asked for)."""
+    processes: dict[str, list[Callable[[WriteContext], None]]] = {SIDE: []}
+    for fmt in chosen:
+        if fmt.process is not None:
+            processes.setdefault(fmt.process, []).append(fmt.write)
+    if preview:
+        processes[SIDE].append(_write_preview)
+    return processes
 
-        with stages.stage("step_s", f"STEP assembly of {len(items)} solids"):
-            write_step_direct(iter_records(items), path, units)
-    else:
-        from .writers.step_cadquery import write_step
 
-        with stages.stage("step_s", f"STEP assembly of {len(items)} solids (cadquery)"):
-            write_step(_checked_solids(items), path, units)
+def _write_formats(ctx: WriteContext, writers: list[Callable[[WriteContext], None]]) -> None:
+    """The writers of one forked process, in turn."""
+    for write in writers:
+        write(ctx)
+
+
+def _write_preview(ctx: WriteContext) -> None:
+    from .writers.preview import write_preview
+
+    write_preview(ctx.mesh, ctx.shell.panel_polys, ctx.folder / "preview.png")
 
 
 def _write_tables(mesh: SCMCMesh, families: Families, rows: list[dict], report: OffsetReport,
@@ -312,81 +320,8 @@ def _write_tables(mesh: SCMCMesh, families: Families, rows: list[dict], report: 
     write_offset_report(report, folder / "offset-check.json", origin)
 
 
-def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, formats: tuple[str, ...],
-                  preview: bool, types: dict[str, str]) -> None:
-    """DXF sheets (with their type labels), PNG and glTF previews: numpy/ezdxf/matplotlib/
-    trimesh only, no OCCT, so it can run in a forked process."""
-    if "dxf" in formats:
-        from .writers.dxf import write_panel_dxfs
-
-        write_panel_dxfs(shell.outlines, os.path.join(folder, "panels"), types)
-    if "glb" in formats:
-        from .writers.glb import write_glb
-
-        write_glb(mesh, shell, os.path.join(folder, "gridshell.glb"))
-    if preview:
-        from .writers.preview import write_preview
-
-        write_preview(mesh, shell.panel_polys, os.path.join(folder, "preview.png"))
-
-
-def _write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: Path,
-               items: list[PrismItem]) -> None:
-    from .writers.rhino import write_3dm
-
-    write_3dm(mesh, shell, rows, folder / "gridshell.3dm", families, items)
-
-
-def _write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: Path,
-               items: list[PrismItem], origin: np.ndarray | None = None) -> None:
-    from .writers.ifc import write_ifc
-
-    write_ifc(mesh, shell, rows, folder / "gridshell.ifc", families, items, origin)
-
-
-def _write_report(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families,
-                  reports: tuple, folder: Path, tol_mm: float, nesting: Path | None,
-                  analysis: Path | None = None) -> None:
-    """``render.png``, ``node.png`` and ``report.html``, which embeds them."""
-    from .writers.render import render_gridshell, render_node
-    from .writers.report import write_report
-
-    render_gridshell(mesh, shell, folder / "render.png")
-    v = render_node(mesh, shell, folder / "node.png")
-    pictures = [((folder / "render.png").read_bytes(),
-                 "the gridshell: beams per family, node connectors, glass (translucent)"),
-                ((folder / "node.png").read_bytes(),
-                 f"node N{v} from inside: the torsion-free connector, its fins in the beam planes, "
-                 "the beams and the glass above")]
-    write_report(folder / "report.html", mesh, rows, reports[0], reports[1], families,
-                 tol_mm=tol_mm, pictures=pictures, nesting=nesting,
-                 sections=[] if analysis is None else [_analysis_section(analysis)])
-
-
-def _analysis_section(folder: Path) -> str:
-    from .analysis.outputs import report_section
-
-    return report_section(folder)
-
-
-def _refuse_invalid(bad: list[str]) -> None:
-    if bad:
-        raise SCMCError(f"{len(bad)} invalid solid(s), first {', '.join(bad[:5])}")
-
-
 def _invalid_solids(items: list[PrismItem]) -> list[str]:
     """Names of the parts whose B-rep fails BRepCheck_Analyzer."""
     from .brep import is_valid, prism_shape
 
     return [name for name, _, base, off in items if not is_valid(prism_shape(base, off))]
-
-
-def _checked_solids(items: list[PrismItem]) -> list[Any]:
-    """A :class:`~fabrication.writers.step_cadquery.NamedSolid` (build123d solid) per item,
-    each checked with BRepCheck_Analyzer."""
-    from .brep import is_valid, prism_solid
-    from .writers.step_cadquery import NamedSolid
-
-    parts = [NamedSolid(name, kind, prism_solid(base, off)) for name, kind, base, off in items]
-    _refuse_invalid([p.name for p in parts if not is_valid(p.solid)])
-    return parts
