@@ -21,10 +21,11 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+
 import numpy as np
 
 from scmc.checks import check_mesh
@@ -38,10 +39,11 @@ from scmc.validation import length_for_mesh
 from .families import DEFAULT_TOL_MM, Families, gridshell_families
 from .formats import FORMATS, SIDE, Format, WriteContext, refuse_invalid, resolve_formats
 from .geometry import Sizes
-from .gridshell import Gridshell, PrismItem, build_gridshell, prism_items
+from .gridshell import Gridshell, PrismItem, SectionSizes, build_gridshell, prism_items
 from .offsets import OffsetReport, check_offsets
 from .panels import DEFAULT_JOINT_M
 from .processes import Forked, fork_call
+from .schedule import ScheduleRow, schedule_rows
 from .site import local_mesh
 
 DEFAULTS_M = {"beam_height": 0.12, "beam_width": 0.06, "joint": DEFAULT_JOINT_M, "glass_thickness": 0.012,
@@ -70,7 +72,7 @@ class ExportOptions:
     nesting: str | None = None           # nesting folder summarised in report.html
     analysis: str | None = None          # 'scmc-fab analyse' folder shown in report.html
 
-    def resolved(self, units: str) -> dict[str, float]:
+    def resolved(self, units: str) -> SectionSizes:
         """All sizes in ``units``, validated (positive and finite)."""
         out = {}
         for name, default in DEFAULTS_M.items():
@@ -80,7 +82,7 @@ class ExportOptions:
                     or not math.isfinite(value) or value <= 0:
                 raise SCMCError(f"{name.replace('_', '-')} must be a positive number, got {value}")
             out[name] = float(value)
-        return out
+        return SectionSizes(**out)
 
     def check(self) -> None:
         """Refuse a tolerance or STEP writer that is not one of the accepted values."""
@@ -100,10 +102,11 @@ class ExportOptions:
         return tuple(f for f in chosen if f != "glb" or self.glb)
 
 
-def check_size_scale(mesh: SCMCMesh, sizes_in: dict[str, float]) -> None:
+def check_size_scale(mesh: SCMCMesh, sizes: SectionSizes | Mapping[str, float]) -> None:
     """Refuse a mesh with zero-length edges (no solid can be built on it, even with
     ``--force``), sizes so small against the mesh that the solids would degenerate, and sizes
-    larger than the whole mesh (whose prisms would overflow the geometry)."""
+    larger than the whole mesh (whose prisms would overflow the geometry); ``sizes`` may name
+    only some sizes (those a command takes)."""
     edges = mesh.vertices[mesh.edges]
     lengths = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)
     if not lengths.min() > 0:
@@ -116,7 +119,7 @@ def check_size_scale(mesh: SCMCMesh, sizes_in: dict[str, float]) -> None:
         v = int(np.argmin(g))
         raise SCMCError(f"node {v} has a zero Gauss vector: its node axis and beam planes are "
                         "undefined, no solid can be built")
-    for name, value in sizes_in.items():
+    for name, value in sizes.items():
         length_for_mesh(value, f"--{name.replace('_', '-')}", mesh.vertices, mesh.edges, mesh.units)
 
 
@@ -168,22 +171,22 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
     stages = _Stages(progress or Progress(STAGES, enabled=False))
     out_dir = Path(out_dir)
     output_folder(out_dir, options.force, inputs)   # refused before the work, not after
-    sizes_in = options.resolved(mesh.units)
-    check_size_scale(mesh, sizes_in)
+    sizes = options.resolved(mesh.units)
+    check_size_scale(mesh, sizes)
     options.check()
     formats = options.chosen_formats()
     nesting = nesting_folder(out_dir, options.nesting, mesh.n_faces) if "report" in formats else None
     with stages.stage("check_s", "invariants and offset check on every node"):
         invariants = verify_mesh(mesh, options.tol, options.force)
-        report = check_offsets(mesh, sizes_in["beam_height"], tol=options.tol, side=-1)
+        report = check_offsets(mesh, sizes.beam_height, tol=options.tol, side=-1)
         if not report.ok and not options.force:
             raise CheckFailed(report.summary() + "; use --force to export anyway")
     # checked where it sits (with its coordinates' resolution), built about its site origin
     mesh, origin = local_mesh(mesh)
     with stages.stage("geometry_s", "beam, node and panel geometry"):
-        shell = build_gridshell(mesh, sizes_in, force=options.force)
+        shell = build_gridshell(mesh, sizes, force=options.force)
     with staged_folder(out_dir, "export", options.force, inputs) as tmp:
-        families = _write_all(mesh, shell, sizes_in, (report, invariants), tmp, options, formats,
+        families = _write_all(mesh, shell, sizes, (report, invariants), tmp, options, formats,
                               nesting, stages, origin)
     n = mesh.n_edges + mesh.n_vertices + mesh.n_faces
     counts = {"beams": mesh.n_edges, "nodes": mesh.n_vertices, "panels": mesh.n_faces,
@@ -221,7 +224,7 @@ def nesting_folder(out_dir: Path, given: str | None, n_faces: int) -> Path | Non
         return None
 
 
-def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], reports: tuple,
+def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes: SectionSizes, reports: tuple,
                tmp: Path, options: ExportOptions, formats: tuple[str, ...], nesting: Path | None,
                stages: _Stages, origin: np.ndarray | None = None) -> Families:
     """Write every output into the fresh folder ``tmp``; returns the part types.
@@ -252,10 +255,8 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
                 forked += checkers
         with stages.stage("types_s", f"part types of {len(items)} parts "
                                      f"(tolerance {options.type_tol_mm:g} mm)"):
-            from .schedule import schedule_rows
-
             families = gridshell_families(mesh, shell, options.type_tol_mm)
-            rows = schedule_rows(mesh, shell, sizes_in, families)
+            rows = schedule_rows(mesh, shell, sizes, families)
         ctx = WriteContext(mesh, shell, rows, families, tmp, options, items, reports, origin, nesting,
                            analysis_folder(options.analysis) if "report" in formats else None,
                            stages.progress)
@@ -308,7 +309,7 @@ def _write_preview(ctx: WriteContext) -> None:
     write_preview(ctx.mesh, ctx.shell.panel_polys, ctx.folder / "preview.png")
 
 
-def _write_tables(mesh: SCMCMesh, families: Families, rows: list[dict], report: OffsetReport,
+def _write_tables(mesh: SCMCMesh, families: Families, rows: list[ScheduleRow], report: OffsetReport,
                   folder: Path, origin: np.ndarray | None = None) -> None:
     from .writers.offset_report import write_offset_report
     from .writers.schedule_csv import write_schedule_csv

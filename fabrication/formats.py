@@ -33,6 +33,7 @@ if TYPE_CHECKING:
     from .families import Families
     from .gridshell import Gridshell, PrismItem
     from .offsets import OffsetReport
+    from .schedule import ScheduleRow
 
 # the forked process of the DXF sheets, the glTF and the PNG preview (numpy, ezdxf,
 # matplotlib, trimesh: no OCCT)
@@ -49,7 +50,7 @@ class WriteContext:
 
     mesh: SCMCMesh
     shell: Gridshell
-    rows: list[dict]
+    rows: list[ScheduleRow]
     families: Families
     folder: Path
     options: ExportOptions

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -25,6 +25,23 @@ from .geometry import (BeamSet, NodeSet, Sizes, beam_prisms, connector_sizes, no
                        rowdot, vertex_solid_points)
 from .panels import FacePlanes, PanelOutline, face_planes, outlines_from, setback_polygons
 from .style import beam_kind, beam_name, node_name, panel_name
+
+
+@dataclass(frozen=True)
+class SectionSizes:
+    """The sizes an export is built for, in the mesh's units: beam section height h (family 2
+    takes t·h) and width b, the glass joint, the glass thickness and the clear gap between
+    steel and glass."""
+
+    beam_height: float
+    beam_width: float
+    joint: float
+    glass_thickness: float
+    glass_gap: float
+
+    def items(self) -> list[tuple[str, float]]:
+        """(name, size) of every size, in the order above."""
+        return [(f.name, getattr(self, f.name)) for f in fields(self)]
 
 
 @dataclass(frozen=True)
@@ -42,29 +59,29 @@ class Gridshell:
     outlines: list[PanelOutline]
 
 
-def build_gridshell(mesh: SCMCMesh, sizes_in: dict[str, float], force: bool = False) -> Gridshell:
+def build_gridshell(mesh: SCMCMesh, sizes: SectionSizes, force: bool = False) -> Gridshell:
     """Every beam, node and panel prism for the resolved sizes (mesh units).
 
     Faces must be tangential (S-CMC); with ``force`` a misfit is tolerated and the panels use
     the least-squares incircle. Sizes the mesh cannot carry (beyond its extent, below 1e-6
     of its edges) are refused before any prism is formed."""
-    sizes_in = {k: length_for_mesh(v, k.replace("_", " "), mesh.vertices, mesh.edges, mesh.units)
-                for k, v in sizes_in.items()}
-    sizes = connector_sizes(mesh, sizes_in["beam_height"], sizes_in["beam_width"], side=-1)
-    beams = beam_prisms(mesh, sizes)
-    nodes = node_prisms(mesh, sizes)
-    planes = face_planes(mesh, glass_side=-sizes.side)
+    given = replace(sizes, **{k: length_for_mesh(v, k.replace("_", " "), mesh.vertices, mesh.edges,
+                                                  mesh.units) for k, v in sizes.items()})
+    connector = connector_sizes(mesh, given.beam_height, given.beam_width, side=-1)
+    beams = beam_prisms(mesh, connector)
+    nodes = node_prisms(mesh, connector)
+    planes = face_planes(mesh, glass_side=-connector.side)
     if not force and np.any(planes.residual > 1e-6):
         f = int(np.argmax(planes.residual))
         raise SCMCError(f"face {f} has no incircle (misfit {planes.residual[f]:.2e} of its edge "
                         "length): not an S-CMC mesh")
-    joint = sizes_in["joint"]
+    joint = given.joint
     polys = setback_polygons(mesh, planes, joint / 2)
-    setback = glass_setback(mesh, planes, vertex_solid_points(beams, nodes, mesh)) + sizes_in["glass_gap"]
-    thick = sizes_in["glass_thickness"]
+    setback = glass_setback(mesh, planes, vertex_solid_points(beams, nodes, mesh)) + given.glass_gap
+    thick = given.glass_thickness
     check_glass_joints(mesh, planes, setback + thick, joint / 2)
     base = polys + setback * planes.normal[:, None]
-    return Gridshell(sizes=sizes, beams=beams, nodes=nodes, planes=planes, panel_polys=polys,
+    return Gridshell(sizes=connector, beams=beams, nodes=nodes, planes=planes, panel_polys=polys,
                      glass_base=base, glass_offset=thick * planes.normal, glass_setback=setback,
                      outlines=outlines_from(mesh, planes, polys, joint))
 

@@ -8,6 +8,7 @@ it (offset check, gridshell build, panel outlines) must refuse it too, as one cl
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -59,8 +60,7 @@ def test_offset_check_bounds_are_the_mesh_extent(mesh):
 
 @pytest.mark.parametrize("name", ["beam_height", "beam_width", "joint", "glass_thickness", "glass_gap"])
 def test_gridshell_build_refuses_absurd_sizes(mesh, name):
-    sizes = ExportOptions().resolved(mesh.units)
-    sizes[name] = 1e300
+    sizes = replace(ExportOptions().resolved(mesh.units), **{name: 1e300})
     with pytest.raises(InputRangeError, match=name.replace("_", " ")):
         build_gridshell(mesh, sizes)
 

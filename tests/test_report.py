@@ -57,7 +57,7 @@ def test_self_contained(page):
 def test_figures(page, dome):
     text, rows = page
     mesh, _ = dome
-    steel = sum(r["mass_kg"] for r in rows if r["kind"] != "panel")
+    steel = sum(r.mass_kg for r in rows if r.kind != "panel")
     assert f"Steel {steel:.6g} kg" in text
     for name in ("M faces planar", "incircle touching", "mean curvature", "edge-line distance h / t·h",
                  "beam plane ∋ node axis"):

@@ -110,7 +110,7 @@ def test_quantities_and_steel_mass_match_schedule(dome, dome_ifc):
     h_measured = heights[1].mean()
     assert np.ptp(heights[1]) < 1e-12 and np.ptp(heights[2]) < 1e-12
     assert heights[2].mean() / h_measured == pytest.approx(t_measured, abs=1e-12)
-    by_name = {row["id"]: row for row in rows}
+    by_name = {row.id: row.to_dict() for row in rows}
     steel = 0.0
     columns = {"Length": ("length_m", "axis_length_m"), "NetVolume": ("volume_m3",),
                "NetWeight": ("mass_kg",), "NetArea": ("area_m2",), "Perimeter": ("perimeter_m",),
@@ -131,7 +131,7 @@ def test_quantities_and_steel_mass_match_schedule(dome, dome_ifc):
             assert pset["family"] == row["family"]
         if row["kind"] != "panel":
             steel += qto["NetWeight"]
-    schedule = sum(r["mass_kg"] for r in rows if r["kind"] != "panel")
+    schedule = sum(r.mass_kg for r in rows if r.kind != "panel")
     assert abs(steel - schedule) <= 1e-9 * schedule
 
 

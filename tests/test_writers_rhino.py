@@ -55,17 +55,17 @@ def test_user_text_matches_schedule(reread):
     model, rows, _ = reread
     objects = _by_name(model)
     for row in rows:
-        text = dict(objects[row["id"]].Attributes.GetUserStrings())
-        assert text["kind"] == row["kind"]
-        for key, value in row.items():
+        text = dict(objects[row.id].Attributes.GetUserStrings())
+        assert text["kind"] == row.kind
+        for key, value in row.to_dict().items():
             if key in ("kind", "id"):
                 continue
             if isinstance(value, float):
                 assert float(text[key]) == pytest.approx(value, rel=1e-9, abs=0)
             else:
                 assert text[key] == str(value)
-        assert text["type"][0] == row["id"][0] and text["type"][1] == "T"
-    first = {row["kind"]: row["id"] for row in reversed(rows)}
+        assert text["type"][0] == row.id[0] and text["type"][1] == "T"
+    first = {row.kind: row.id for row in reversed(rows)}
     assert {"length_m", "height_m", "mass_kg"} <= set(dict(objects[first["beam"]].Attributes.GetUserStrings()))
     assert {"valence", "mass_kg"} <= set(dict(objects["N0"].Attributes.GetUserStrings()))
     assert {"area_m2", "mass_kg"} <= set(dict(objects["P0"].Attributes.GetUserStrings()))

@@ -41,7 +41,7 @@ from scmc.model import METRES_PER_UNIT
 from ..geometry import prism_loops
 from ..gridshell import prism_items
 from ..part21 import EntityWriter as _Writer, header, real as _r, reals as _reals, string as _s
-from ..schedule import GLASS_DENSITY, STEEL_DENSITY
+from ..schedule import GLASS_DENSITY, STEEL_DENSITY, BeamRow, NodeRow, ScheduleRow
 from ..style import KINDS
 
 if TYPE_CHECKING:
@@ -143,10 +143,10 @@ def _brep(w: _Writer, base: np.ndarray, offset: np.ndarray, scale: float) -> int
     return w.add(f"IFCFACETEDBREP(#{w.add(f'IFCCLOSEDSHELL({_refs(faces)})')})")
 
 
-def _element(w: _Writer, ctx: dict[str, int], name: str, kind: str, row: dict, brep: int,
+def _element(w: _Writer, ctx: dict[str, int], name: str, kind: str, row: ScheduleRow, brep: int,
              label: str | None, common: list[str]) -> int:
     """The element of one part, with its shape, quantities and property set."""
-    entity, predefined, object_type, _, qto = ELEMENTS[row["kind"]]
+    entity, predefined, object_type, _, qto = ELEMENTS[row.kind]
     w.add(f"IFCSTYLEDITEM(#{brep},(#{ctx['style ' + kind]}),$)")
     rep = w.add(f"IFCSHAPEREPRESENTATION(#{ctx['body']},'Body','Brep',(#{brep}))")
     shape = w.add(f"IFCPRODUCTDEFINITIONSHAPE($,$,(#{rep}))")
@@ -154,18 +154,18 @@ def _element(w: _Writer, ctx: dict[str, int], name: str, kind: str, row: dict, b
     otype = _s(object_type) if object_type else "$"
     element = w.add(f"{entity}({guid(name)},$,{_s(name)},$,{otype},#{ctx['placement']},#{shape},"
                     f"{tag},.{predefined}.)")
-    specs = QUANTITIES[row["kind"]]
-    values = _reals(np.array([row[col] for _, _, col in specs], dtype=float))
+    specs = QUANTITIES[row.kind]
+    values = _reals(np.array([getattr(row, col) for _, _, col in specs], dtype=float))
     quantities = [w.add(f"{q}('{qname}',$,$,{v},$)") for (q, qname, _), v in zip(specs, values)]
     qset = w.add(f"IFCELEMENTQUANTITY({guid(name + ' qto')},$,'{qto}',$,'scmc-fab schedule',"
                  f"{_refs(quantities)})")
     w.add(f"IFCRELDEFINESBYPROPERTIES({guid(name + ' quantities')},$,$,$,(#{element}),#{qset})")
     props = list(common)
-    if row["kind"] == "beam":
-        props += [f"'family',$,IFCINTEGER({int(row['family'])})",
-                  f"'section height',$,IFCPOSITIVELENGTHMEASURE({_r(float(row['height_m']))})"]
-    if row["kind"] == "node":
-        props.append(f"'valence',$,IFCINTEGER({int(row['valence'])})")
+    if isinstance(row, BeamRow):
+        props += [f"'family',$,IFCINTEGER({int(row.family)})",
+                  f"'section height',$,IFCPOSITIVELENGTHMEASURE({_r(float(row.height_m))})"]
+    if isinstance(row, NodeRow):
+        props.append(f"'valence',$,IFCINTEGER({int(row.valence)})")
     if label:
         props.append(f"'part type',$,IFCLABEL({_s(label)})")
     pids = [w.add(f"IFCPROPERTYSINGLEVALUE({p},$)") for p in props]
@@ -174,7 +174,7 @@ def _element(w: _Writer, ctx: dict[str, int], name: str, kind: str, row: dict, b
     return element
 
 
-def write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os.PathLike,
+def write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[ScheduleRow], path: str | os.PathLike,
               families: Families | None = None, prisms: list | None = None,
               site_origin=None) -> int:
     """Write ``gridshell.ifc``; ``rows`` are the schedule rows (beams, nodes, panels, as
@@ -196,9 +196,9 @@ def write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os
         label = labels.get(name)
         element = _element(w, ctx, name, kind, row, _brep(w, base, offset, scale), label, common)
         elements.append(element)
-        by_material[ELEMENTS[row["kind"]][3][0]].append(element)
+        by_material[ELEMENTS[row.kind][3][0]].append(element)
         if label:
-            by_type.setdefault((row["kind"], label), []).append(element)
+            by_type.setdefault((row.kind, label), []).append(element)
     w.add(f"IFCRELCONTAINEDINSPATIALSTRUCTURE({guid('contained')},$,$,$,{_refs(elements)},#{ctx['storey']})")
     for mat_name, related in by_material.items():
         if related:

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 import numpy as np
 
 from ..offsets import PROPERTIES
+from ..schedule import BeamRow, PanelRow, ScheduleRow
 
 if TYPE_CHECKING:
     from scmc.checks import CheckReport
@@ -89,17 +90,20 @@ def offset_section(report: OffsetReport, units: str) -> str:
             + "<p class=muted>Worst nodes:</p>" + _table(("node", "property", "residual"), worst))
 
 
-def quantities_section(rows: list[dict]) -> str:
-    def total(kind: str, key: str, family: int | None = None) -> float:
-        return float(sum(r[key] for r in rows if r["kind"] == kind
-                         and (family is None or r.get("family") == family)))
+def quantities_section(rows: list[ScheduleRow]) -> str:
+    def of_family(r: ScheduleRow, family: int) -> bool:
+        return isinstance(r, BeamRow) and r.family == family
 
-    beams = [(f"beams, family {f}", sum(1 for r in rows if r.get("family") == f),
+    def total(kind: str, key: str, family: int | None = None) -> float:
+        return float(sum(getattr(r, key) for r in rows if r.kind == kind
+                         and (family is None or of_family(r, family))))
+
+    beams = [(f"beams, family {f}", sum(1 for r in rows if of_family(r, f)),
               total("beam", "length_m", f), "", total("beam", "volume_m3", f), total("beam", "mass_kg", f))
              for f in (1, 2)]
-    nodes = ("node connectors", sum(1 for r in rows if r["kind"] == "node"), "", "",
+    nodes = ("node connectors", sum(1 for r in rows if r.kind == "node"), "", "",
              total("node", "volume_m3"), total("node", "mass_kg"))
-    glass = ("glass panels", sum(1 for r in rows if r["kind"] == "panel"), "", total("panel", "area_m2"),
+    glass = ("glass panels", sum(1 for r in rows if r.kind == "panel"), "", total("panel", "area_m2"),
              total("panel", "volume_m3"), total("panel", "mass_kg"))
     steel = total("beam", "mass_kg") + total("node", "mass_kg")
     table = _table(("parts", "count", "length [m]", "area [m²]", "volume [m³]", "mass [kg]"),
@@ -109,7 +113,7 @@ def quantities_section(rows: list[dict]) -> str:
             "(steel 7850 kg/m³, float glass 2500 kg/m³; the schedule's figures).</p>")
 
 
-def families_section(families: Families, rows: list[dict], tol_mm: float, mm_per_unit: float,
+def families_section(families: Families, rows: list[ScheduleRow], tol_mm: float, mm_per_unit: float,
                      top: int = 12) -> str:
     names = {"beam-1": "beams, family 1", "beam-2": "beams, family 2", "node": "node connectors",
              "panel": "glass panels"}
@@ -122,14 +126,14 @@ def families_section(families: Families, rows: list[dict], tol_mm: float, mm_per
            _table(("parts", "count", "types", "types with mirror images together",
                    "largest deviation [mm]", "sided"), summary)]
     panels = families.kinds["panel"]
-    by_id = {r["id"]: r for r in rows}
+    by_id = {r.id: r for r in rows if isinstance(r, PanelRow)}
     order = np.argsort(-panels.counts, kind="stable")[:top]
     lines = []
     for t in order:
         first = by_id[f"P{panels.members(t)[0]}"]
         mirror = ", ".join(panels.label(u) for u in panels.mirror_partners(int(t))) or "-"
-        lines.append((panels.label(int(t)), int(panels.counts[t]), first["area_m2"], first["bbox_x_m"],
-                      first["bbox_y_m"], mirror))
+        lines.append((panels.label(int(t)), int(panels.counts[t]), first.area_m2, first.bbox_x_m,
+                      first.bbox_y_m, mirror))
     out.append(f"<p class=muted>The {len(order)} most frequent panel types (of {panels.n_types}):</p>")
     out.append(_table(("type", "count", "area [m²]", "bbox x [m]", "bbox y [m]", "mirror type"), lines))
     return "\n".join(out)
@@ -162,7 +166,7 @@ def nesting_section(folder: Path) -> str:
     return "\n".join(out)
 
 
-def report_html(mesh: SCMCMesh, rows: list[dict], offsets: OffsetReport, check: CheckReport,
+def report_html(mesh: SCMCMesh, rows: list[ScheduleRow], offsets: OffsetReport, check: CheckReport,
                 families: Families | None = None, tol_mm: float = 0.1,
                 pictures: Sequence[tuple[bytes, str]] = (), nesting: Path | None = None,
                 title: str = "S-CMC gridshell", sections: Sequence[str] = ()) -> str:

@@ -39,6 +39,7 @@ if TYPE_CHECKING:
 
     from ..families import Families
     from ..gridshell import Gridshell
+    from ..schedule import ScheduleRow
 
 NAMESPACE = uuid.UUID("9b7f3e0a-51c4-4d8e-a2f1-6c0d3b8e7a14")
 UNIT_SYSTEMS = {"m": "Meters", "mm": "Millimeters"}
@@ -116,7 +117,7 @@ def _line(a: list, b: list):
     return rhino3dm.LineCurve(rhino3dm.Point3d(*a), rhino3dm.Point3d(*b))
 
 
-def gridshell_model(mesh: SCMCMesh, shell: Gridshell, rows: list[dict],
+def gridshell_model(mesh: SCMCMesh, shell: Gridshell, rows: list[ScheduleRow],
                     families: Families | None = None, prisms: list | None = None):
     """The ``rhino3dm.File3dm`` of the gridshell; ``rows`` are the schedule rows (one per part,
     beams, then nodes, then panels, as :func:`schedule.schedule_rows` gives them), ``prisms``
@@ -128,13 +129,13 @@ def gridshell_model(mesh: SCMCMesh, shell: Gridshell, rows: list[dict],
     layer = _layers(model)
     labels = families.labels_by_name() if families is not None else {}
     for row, (name, kind, base, offset) in zip(rows, prisms or prism_items(mesh, shell)):
-        text = {k: v for k, v in row.items() if k not in USER_TEXT_SKIP}
-        text["kind"] = row["kind"]
+        text = {k: v for k, v in row.to_dict().items() if k not in USER_TEXT_SKIP}
+        text["kind"] = row.kind
         if name in labels:
             text["type"] = labels[name]
         height = math.sqrt(float(offset.dot(offset)))   # the bits of np.linalg.norm(offset)
         model.Objects.AddExtrusion(_extrusion(base.tolist(), height),
-                                   _attributes(row["id"], layer[KIND_LAYER[kind]], text))
+                                   _attributes(row.id, layer[KIND_LAYER[kind]], text))
     V = mesh.vertices.tolist()
     family = mesh.family.tolist()
     for e, (a, b) in enumerate(mesh.edges.tolist()):
@@ -148,7 +149,7 @@ def gridshell_model(mesh: SCMCMesh, shell: Gridshell, rows: list[dict],
     return model
 
 
-def write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], path: str | os.PathLike,
+def write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[ScheduleRow], path: str | os.PathLike,
               families: Families | None = None, prisms: list | None = None) -> int:
     """Write ``gridshell.3dm`` (openNURBS version 8 archive, byte-reproducible: see the module
     docstring); returns the number of objects."""

@@ -7,22 +7,22 @@ import csv
 import io
 import os
 
-from ..schedule import SCHEDULE_COLUMNS
+from ..schedule import SCHEDULE_COLUMNS, ScheduleRow
 
 
-def schedule_csv(rows: list[dict]) -> str:
+def schedule_csv(rows: list[ScheduleRow]) -> str:
     """The rows as CSV text: the columns above (``type`` only when the rows have part types),
     floats to 10 significant digits."""
-    typed = bool(rows) and "type" in rows[0]
+    typed = bool(rows) and rows[0].type is not None
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=[c for c in SCHEDULE_COLUMNS if c != "type" or typed],
                             lineterminator="\n")
     writer.writeheader()
     for row in rows:
-        writer.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in row.items()})
+        writer.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in row.to_dict().items()})
     return buf.getvalue()
 
 
-def write_schedule_csv(rows: list[dict], path: str | os.PathLike) -> None:
+def write_schedule_csv(rows: list[ScheduleRow], path: str | os.PathLike) -> None:
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(schedule_csv(rows))

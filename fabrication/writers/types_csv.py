@@ -7,6 +7,7 @@ import io
 import os
 
 from ..families import Families, part_name
+from ..schedule import ScheduleRow
 
 TYPES_COLUMNS = ("kind", "type", "count", "mirror_types", "max_deviation_mm", "length_m", "height_m",
                  "valence", "axis_length_m", "area_m2", "bbox_x_m", "bbox_y_m", "mass_kg", "members")
@@ -14,11 +15,11 @@ _DIMENSIONS = ("length_m", "height_m", "valence", "axis_length_m", "area_m2", "b
                "mass_kg")
 
 
-def types_csv(families: Families, rows: list[dict], mm_per_unit: float) -> str:
+def types_csv(families: Families, rows: list[ScheduleRow], mm_per_unit: float) -> str:
     """``types.csv``: one row per part type (beams per family, nodes, panels) with its count,
     mirror-image types, the largest deviation of a member from the first, the first member's
     dimensions from the schedule ``rows`` and every member's name."""
-    by_id = {row["id"]: row for row in rows}
+    by_id = {row.id: row for row in rows}
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=TYPES_COLUMNS, lineterminator="\n")
     writer.writeheader()
@@ -26,7 +27,7 @@ def types_csv(families: Families, rows: list[dict], mm_per_unit: float) -> str:
         counts = types.counts
         for t in range(types.n_types):
             members = [part_name(kind, int(i)) for i in types.members(t)]
-            first = by_id[members[0]]
+            first = by_id[members[0]].to_dict()
             dev = float(types.deviation[types.type_of == t].max()) * mm_per_unit
             row = {"kind": kind, "type": types.label(t), "count": int(counts[t]),
                    "mirror_types": " ".join(types.label(u) for u in types.mirror_partners(t)),
@@ -37,7 +38,7 @@ def types_csv(families: Families, rows: list[dict], mm_per_unit: float) -> str:
     return buf.getvalue()
 
 
-def write_types_csv(families: Families, rows: list[dict], mm_per_unit: float,
+def write_types_csv(families: Families, rows: list[ScheduleRow], mm_per_unit: float,
                     path: str | os.PathLike) -> None:
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(types_csv(families, rows, mm_per_unit))
