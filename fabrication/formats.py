@@ -17,7 +17,7 @@ import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from scmc.errors import SCMCError
 from scmc.interrupts import deferred_signals
@@ -29,7 +29,6 @@ if TYPE_CHECKING:
     from scmc.model import SCMCMesh
     from scmc.progress import Progress
 
-    from .export import ExportOptions
     from .families import Families
     from .gridshell import Gridshell, PrismItem
     from .offsets import OffsetReport
@@ -38,6 +37,13 @@ if TYPE_CHECKING:
 # the forked process of the DXF sheets, the glTF and the PNG preview (numpy, ezdxf,
 # matplotlib, trimesh: no OCCT)
 SIDE = "DXF sheets and previews"
+
+
+class WriterOptions(Protocol):
+    """What the writers read of the export's options (:class:`fabrication.export.ExportOptions`)."""
+
+    step_writer: str      # "direct" or "cadquery"
+    type_tol_mm: float    # congruence tolerance of the part types, shown in the report
 
 
 @dataclass(frozen=True)
@@ -53,7 +59,7 @@ class WriteContext:
     rows: list[ScheduleRow]
     families: Families
     folder: Path
-    options: ExportOptions
+    options: WriterOptions
     items: list[PrismItem]
     reports: tuple[OffsetReport, CheckReport]
     origin: np.ndarray | None = None

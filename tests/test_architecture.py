@@ -74,7 +74,7 @@ def test_the_walk_sees_the_imports(graph):
     # the walk itself: known edges at module level, in a function and through a relative import
     assert "scmc.odcp" in graph["scmc.layout"]
     assert "fabrication.offsets" in graph["fabrication.cli.check"]      # inside run()
-    assert "fabrication.writers.step_direct" in graph["fabrication.export"]
+    assert "fabrication.writers.step_direct" in graph["fabrication.formats"]
     assert "scmc.model" in graph["fabrication.gridshell"]
 
 
