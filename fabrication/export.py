@@ -19,11 +19,13 @@ one): ``gridshell.step``, ``panels/P<face>.dxf``, ``gridshell.glb``, ``gridshell
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, MutableSequence, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from multiprocessing.connection import wait
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +52,7 @@ DEFAULTS_M = {"beam_height": 0.12, "beam_width": 0.06, "joint": DEFAULT_JOINT_M,
               "glass_gap": 0.005}
 STAGES = 7  # progress lines of one export
 CHECKERS = 2  # processes running BRepCheck_Analyzer
+CHECK_POLL = 0.2  # s between two looks at the checkers' counts
 STEP_WRITERS = ("direct", "cadquery")
 
 
@@ -241,6 +244,7 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes: SectionSizes, reports: t
     items = prism_items(mesh, shell)
     forked: list[Forked] = []
     checkers: list[Forked] = []
+    checked: Sequence[int] = ()    # solids each checker has checked so far (shared memory)
     try:
         if "step" in formats:
             # imported before forking, so the checkers inherit OCP (not build123d, which the
@@ -251,7 +255,9 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes: SectionSizes, reports: t
 
             if options.step_writer == "direct":
                 # two checkers: the B-rep check is the longest task and this leaves no core idle
-                checkers = [fork_call(_invalid_solids, items[k::CHECKERS]) for k in range(CHECKERS)]
+                checked = multiprocessing.get_context("fork").RawArray("q", CHECKERS)
+                checkers = [fork_call(_invalid_solids, items[k::CHECKERS], checked, k)
+                            for k in range(CHECKERS)]
                 forked += checkers
         with stages.stage("types_s", f"part types of {len(items)} parts "
                                      f"(tolerance {options.type_tol_mm:g} mm)"):
@@ -274,6 +280,8 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes: SectionSizes, reports: t
         with stages.stage("files_s", "schedule, part types and offset report"):
             _write_tables(mesh, families, rows, report, tmp, origin)
         with stages.stage("validity_s", f"validity of {len(items)} solids (BRepCheck_Analyzer)"):
+            if checkers and stages.progress.enabled:
+                _count_checks(checkers, checked, len(items), stages.progress)
             bad = sorted(name for c in checkers for name in c.result("checking the solids"))
             refuse_invalid(bad)
         with stages.stage("writers_s", ", ".join(writers)):
@@ -321,8 +329,26 @@ def _write_tables(mesh: SCMCMesh, families: Families, rows: list[ScheduleRow], r
     write_offset_report(report, folder / "offset-check.json", origin)
 
 
-def _invalid_solids(items: list[PrismItem]) -> list[str]:
-    """Names of the parts whose B-rep fails BRepCheck_Analyzer."""
+def _invalid_solids(items: list[PrismItem], checked: MutableSequence[int], k: int) -> list[str]:
+    """Names of the parts whose B-rep fails BRepCheck_Analyzer; ``checked[k]`` counts the
+    parts checked so far, for the parent's progress bar."""
     from .brep import is_valid, prism_shape
 
-    return [name for name, _, base, off in items if not is_valid(prism_shape(base, off))]
+    bad = []
+    for i, (name, _, base, off) in enumerate(items, 1):
+        if not is_valid(prism_shape(base, off)):
+            bad.append(name)
+        checked[k] = i
+    return bad
+
+
+def _count_checks(checkers: list[Forked], checked: Sequence[int], total: int,
+                  progress: Progress) -> None:
+    """Wait for the checkers, counting the solids they have checked on a bar of the running
+    stage (read from their shared counters every ``CHECK_POLL`` seconds)."""
+    bar = progress.bar(total, "solids checked")
+    pending = [c.pipe for c in checkers]
+    while pending:
+        ready = wait(pending, timeout=CHECK_POLL)
+        pending = [p for p in pending if p not in ready]
+        bar.advance(sum(checked) - bar.done)

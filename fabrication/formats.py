@@ -14,7 +14,7 @@ format is adding one entry to :data:`FORMATS`.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
@@ -89,6 +89,16 @@ def refuse_invalid(bad: list[str]) -> None:
         raise SCMCError(f"{len(bad)} invalid solid(s), first {', '.join(bad[:5])}")
 
 
+def counted(items: Iterable[Any], ctx: WriteContext, total: int, unit: str) -> Iterator[Any]:
+    """``items`` one by one, each counted on a bar of the running stage when the export shows
+    progress."""
+    bar = ctx.progress.bar(total, unit) if ctx.progress is not None else None
+    for item in items:
+        yield item
+        if bar is not None:
+            bar.advance()
+
+
 def _step_label(ctx: WriteContext) -> str:
     tail = " (cadquery)" if ctx.options.step_writer == "cadquery" else ""
     return f"STEP assembly of {len(ctx.items)} solids{tail}"
@@ -100,7 +110,8 @@ def _write_step(ctx: WriteContext) -> None:
     if ctx.options.step_writer == "direct":
         from .writers.step_direct import iter_records, write_step_direct
 
-        write_step_direct(iter_records(ctx.items), path, ctx.mesh.units)
+        write_step_direct(counted(iter_records(ctx.items), ctx, len(ctx.items), "solids written"),
+                          path, ctx.mesh.units)
     else:
         from .writers.step_cadquery import write_step
 
@@ -113,9 +124,10 @@ def _checked_solids(ctx: WriteContext) -> list[Any]:
     from .brep import is_valid, prism_solid
     from .writers.step_cadquery import NamedSolid
 
+    n = len(ctx.items)
     parts = [NamedSolid(name, kind, prism_solid(base, off))
-             for name, kind, base, off in ctx.items]
-    refuse_invalid([p.name for p in parts if not is_valid(p.solid)])
+             for name, kind, base, off in counted(ctx.items, ctx, n, "solids built")]
+    refuse_invalid([p.name for p in counted(parts, ctx, n, "solids checked") if not is_valid(p.solid)])
     return parts
 
 

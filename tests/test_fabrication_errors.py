@@ -178,8 +178,12 @@ def test_existing_output_replaced_only_on_success(mesh_file, tmp_path):
 def test_cli_success_and_progress(mesh_file, tmp_path):
     proc = run_cli("export", str(mesh_file), "--out", str(tmp_path / "fab"))
     assert proc.returncode == 0, proc.stderr
-    stages = [line for line in proc.stderr.splitlines() if line.startswith("[")]
-    assert len(stages) == 7 and all("done in" in s for s in stages)
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("[")]
+    stages = [line for line in lines if "done in" in line]
+    assert len(stages) == 7
+    # a stage long enough to log progress lines under its label ends with its line again, whole
+    opened = [line for line in lines if line.endswith(" ...")]
+    assert all(any(s.startswith(line + " done in") for s in stages) for line in opened)
     assert "beams" in proc.stdout and "distinct parts" in proc.stdout
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from functools import partial
 from pathlib import Path
 
 from fabrication.nesting.limits import DEFAULT_TIME_LIMIT
@@ -84,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     output_folder(out, args.force, inputs)   # refused before the work, not after
     with progress.stage("reading panel outlines"):
         parts = read_parts(args.source, joint=args.joint)
-    nest = nest_panels if args.method == "sparrow" else shelf_nest
+    nest = partial(nest_panels, progress=progress) if args.method == "sparrow" else shelf_nest
     with progress.stage(f"nesting {len(parts)} panels ({args.method})"):
         result = nest(parts, sheet, options)
     with progress.stage("checking the layout"):

@@ -23,6 +23,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from typing import Sequence
 
+from scmc.progress import Progress
+
 from .baseline import flat_boxes, shelf_nest
 from .congruence import congruent_classes
 from .geometry import area_lower_bound, check_parts_fit, index_parts
@@ -40,7 +42,7 @@ AHEAD_MIN_SHEETS = 2.0
 
 def nest_panels(parts: Sequence[Part], sheet: Sheet,
                 options: NestingOptions = NestingOptions(), *, workers: int = PARALLEL,
-                rounds: list | None = None) -> NestingResult:
+                rounds: list | None = None, progress: Progress | None = None) -> NestingResult:
     """Place every part on as few sheets as possible; raises :class:`SCMCError` on bad input.
 
     Deterministic for given parts, sheet and options unless the time limit cuts solves short
@@ -51,7 +53,8 @@ def nest_panels(parts: Sequence[Part], sheet: Sheet,
     list, receives the CPU seconds of every solve round by round (see
     :class:`~fabrication.nesting.search.Tally`; solves then run in threads, none ahead):
     with ``workers=1`` they measure the critical path of a run on two idle cores without
-    solving ahead, even on a loaded machine.
+    solving ahead, even on a loaded machine. ``progress`` (its stage running) gets a bar of
+    the parts placed, sheet by sheet.
     """
     start = time.perf_counter()
     sheet.check()
@@ -73,7 +76,8 @@ def nest_panels(parts: Sequence[Part], sheet: Sheet,
         order = pool_order(by_name.values(), options.seed)
         budget = plan_budget(order, sheet, options, start)
         with ThreadPoolExecutor(max(1, workers)) as executor:
-            search = Search(frame, options, budget, executor, shapes=shapes)
+            search = Search(frame, options, budget, executor, shapes=shapes,
+                            bar=progress.bar(len(order), "panels placed") if progress is not None else None)
             search.tally.rounds = rounds
             if zygote is not None:
                 search.ahead = solving_ahead(search, order, workers, zygote)
@@ -108,7 +112,7 @@ def solving_ahead(search: Search, order: list[Part], workers: int,
     solves looked up) asks for next."""
     def replay(solve) -> None:
         fill_sheets(order, replace(search, executor=InlineExecutor(), tally=Tally(),
-                                   solve=solve, ahead=None))
+                                   solve=solve, ahead=None, bar=None))
     zygote.job((search.frame, search.options, search.budget, search.shapes))
     return AheadPool(workers, zygote, replay, search.frame.usable_area, search.frame.limit)
 

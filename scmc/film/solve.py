@@ -424,6 +424,7 @@ def _solve_local(boundary: Boundary, *, volume, mean_curvature, height, h: float
         fold_sign = None
         steps = 0
         shrink = 1.0
+        bar = progress.bar(None, "steps") if progress is not None else None
         while True:
             if abs(q - target) <= (1e-12 if mode == "volume" else 1e-3) * scale_q:
                 break
@@ -466,6 +467,8 @@ def _solve_local(boundary: Boundary, *, volume, mean_curvature, height, h: float
             flips += _remesh(film)
             state = _State(mesh.x, state.lam)
             q = monitor(state)
+            if bar is not None:
+                bar.advance(note=f"{mode.replace('_', ' ')} {q:.6g} towards {target:g}")
             log.append({"volume": V, "mean_curvature": state.lam / 2, "newton": len(hist) - 1})
     timings["continuation"] = time.perf_counter() - t1
 

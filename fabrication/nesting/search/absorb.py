@@ -55,6 +55,7 @@ def absorb_last(groups: list[Group], search: Search) -> None:
     for attempt in range(ABSORB_ROUNDS):
         if not state.pending or search.out_of_time(f"absorb rounds {attempt + 1}+ skipped"):
             break
+        search.placed(0, f"emptying the last sheet, round {attempt + 1}")
         if not _absorb_round(groups, state, search, attempt):
             break
     names = {p.name for p in state.pending}

@@ -63,6 +63,8 @@ class Search:
     solve: Callable[..., StripRun] = solve_strip
     shapes: Shapes | None = None  # congruent parts, solved as one item with a demand
     ahead: Any = None  # an AheadPool (see .ahead) solving in forked processes, or None
+    bar: Any = None  # a scmc.progress.Bar counting the parts placed, or None (silent)
+    phase: str = ""  # what the solves are for, shown with the count (e.g. "filling S03")
 
     def run(self, subsets: Sequence[list[Part]], seeds: Sequence[int],
             quarter: Sequence[bool], labels: Sequence[str], boost: float = 1.0
@@ -87,7 +89,17 @@ class Search:
         self.tally.solves += len(runs)
         self.tally.evaluations += sum(r.evaluations for r in runs)
         self.tally.cut += [label for label, r in zip(labels, runs) if r.hit]
+        self.placed(0)
         return runs
+
+    def placed(self, parts: int, phase: str | None = None) -> None:
+        """Count ``parts`` more placed on the job's bar (if any), with the phase of the
+        search and the evaluations given so far."""
+        if phase is not None:
+            self.phase = phase
+        if self.bar is not None:
+            given = f"{self.tally.evaluations / 1e6:.1f} M evaluations"
+            self.bar.advance(parts, note=f"{self.phase}, {given}" if self.phase else given)
 
     def out_of_time(self, label: str) -> bool:
         """Whether the job's clock cap has passed (then ``label``, what is skipped, is

@@ -11,7 +11,7 @@ from .sheets import Group, fill_pool
 def fill_sheets(order: list[Part], search: Search) -> list[Group]:
     """Fill sheets in turn until every part is placed, then try to empty the last sheet into
     the others."""
-    groups = fill_pool(order, search, 0)
+    groups = fill_pool(order, search, 0, count=True)
     absorb_last(groups, search)
     return groups
 

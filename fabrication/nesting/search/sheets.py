@@ -43,18 +43,21 @@ def anchored(pool: list[Part]) -> list[Part]:
     return [pool[big]] + pool[:big] + pool[big + 1:]
 
 
-def fill_pool(pool: list[Part], search: Search, first: int) -> list[Group]:
+def fill_pool(pool: list[Part], search: Search, first: int, count: bool = False) -> list[Group]:
     """Sheets filled one after the other from ``pool`` (``first`` numbers the first one, for
-    its seed)."""
+    its seed); with ``count`` their parts are counted as placed (:meth:`Search.placed`)."""
     groups: list[Group] = []
     density = FIRST_DENSITY
     while pool:
         pool = anchored(pool)
         index = first + len(groups)
+        search.placed(0, f"filling S{index + 1:02d}")
         fill = fill_sheet(pool, search, density, search.options.seed + 1000 * index,
                           f"S{index + 1:02d}")
         chosen = [i for i, *_ in fill.trial.items]
         groups.append(Group([pool[i] for i in chosen], reindex(fill.trial, chosen)))
+        if count:
+            search.placed(len(chosen), f"S{index + 1:02d} filled")
         if len(chosen) < len(pool) and fill.reached > 0:
             density = min(max(fill.reached, 0.3), 0.95)  # the next sheet's first guess
         taken = set(chosen)
