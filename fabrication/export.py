@@ -2,12 +2,13 @@
 
 ``export_gridshell`` checks the orthotropic edge offset (:mod:`fabrication.offsets`), builds the
 gridshell model (:mod:`fabrication.gridshell`: one prism per beam, node connector and glass
-panel), finds its part types (:mod:`fabrication.families`), writes it with the writers of
-:mod:`fabrication.writers` (STEP by the direct writer or the slower cadquery route giving the
-same parts, glTF, DXF sheets, Rhino 3dm, IFC4, the report page with its rendered pictures,
-schedule and types CSV, offset report, preview), checks every solid's B-rep (:mod:`fabrication.brep`) with ``BRepCheck_Analyzer``, and
-does all of it in a fresh folder next to the target, renamed into place only once everything
-has succeeded (:func:`scmc.staging.staged_folder`).
+panel), finds its part types (:mod:`fabrication.families`), writes it in every chosen format
+(:data:`fabrication.formats.FORMATS`, each over its writers of :mod:`fabrication.writers`: STEP
+by the direct writer or the slower cadquery route giving the same parts, glTF, DXF sheets,
+Rhino 3dm, IFC4, the report page with its rendered pictures) with the schedule and types CSV,
+offset report and preview, checks every solid's B-rep (:mod:`fabrication.brep`) with
+``BRepCheck_Analyzer``, and does all of it in a fresh folder next to the target, renamed into
+place only once everything has succeeded (:func:`scmc.staging.staged_folder`).
 
 Outputs in ``out_dir`` per chosen format (:mod:`fabrication.formats`; default every installed
 one): ``gridshell.step``, ``panels/P<face>.dxf``, ``gridshell.glb``, ``gridshell.3dm``,
@@ -18,13 +19,14 @@ one): ``gridshell.step``, ``panels/P<face>.dxf``, ``gridshell.glb``, ``gridshell
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, MutableSequence, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from multiprocessing.connection import wait
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -37,17 +39,20 @@ from scmc.staging import output_folder, staged_folder
 from scmc.validation import length_for_mesh
 
 from .families import DEFAULT_TOL_MM, Families, gridshell_families
+from .formats import FORMATS, SIDE, Format, WriteContext, refuse_invalid, resolve_formats
 from .geometry import Sizes
-from .gridshell import Gridshell, PrismItem, build_gridshell, prism_items
+from .gridshell import Gridshell, PrismItem, SectionSizes, build_gridshell, prism_items
 from .offsets import OffsetReport, check_offsets
 from .panels import DEFAULT_JOINT_M
 from .processes import Forked, fork_call
+from .schedule import ScheduleRow, schedule_rows
 from .site import local_mesh
 
 DEFAULTS_M = {"beam_height": 0.12, "beam_width": 0.06, "joint": DEFAULT_JOINT_M, "glass_thickness": 0.012,
               "glass_gap": 0.005}
 STAGES = 7  # progress lines of one export
 CHECKERS = 2  # processes running BRepCheck_Analyzer
+CHECK_POLL = 0.2  # s between two looks at the checkers' counts
 STEP_WRITERS = ("direct", "cadquery")
 
 
@@ -70,7 +75,7 @@ class ExportOptions:
     nesting: str | None = None           # nesting folder summarised in report.html
     analysis: str | None = None          # 'scmc-fab analyse' folder shown in report.html
 
-    def resolved(self, units: str) -> dict[str, float]:
+    def resolved(self, units: str) -> SectionSizes:
         """All sizes in ``units``, validated (positive and finite)."""
         out = {}
         for name, default in DEFAULTS_M.items():
@@ -80,7 +85,7 @@ class ExportOptions:
                     or not math.isfinite(value) or value <= 0:
                 raise SCMCError(f"{name.replace('_', '-')} must be a positive number, got {value}")
             out[name] = float(value)
-        return out
+        return SectionSizes(**out)
 
     def check(self) -> None:
         """Refuse a tolerance or STEP writer that is not one of the accepted values."""
@@ -94,18 +99,17 @@ class ExportOptions:
     def chosen_formats(self) -> tuple[str, ...]:
         """The formats to write (:func:`fabrication.formats.resolve_formats`), glTF dropped
         when ``glb`` is off."""
-        from .formats import resolve_formats
-
         chosen = resolve_formats(self.formats)
         if not self.glb and self.formats is not None and "glb" in chosen:
             raise SCMCError("--formats asks for glb and --no-glb refuses it: give one of them")
         return tuple(f for f in chosen if f != "glb" or self.glb)
 
 
-def check_size_scale(mesh: SCMCMesh, sizes_in: dict[str, float]) -> None:
+def check_size_scale(mesh: SCMCMesh, sizes: SectionSizes | Mapping[str, float]) -> None:
     """Refuse a mesh with zero-length edges (no solid can be built on it, even with
     ``--force``), sizes so small against the mesh that the solids would degenerate, and sizes
-    larger than the whole mesh (whose prisms would overflow the geometry)."""
+    larger than the whole mesh (whose prisms would overflow the geometry); ``sizes`` may name
+    only some sizes (those a command takes)."""
     edges = mesh.vertices[mesh.edges]
     lengths = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)
     if not lengths.min() > 0:
@@ -118,7 +122,7 @@ def check_size_scale(mesh: SCMCMesh, sizes_in: dict[str, float]) -> None:
         v = int(np.argmin(g))
         raise SCMCError(f"node {v} has a zero Gauss vector: its node axis and beam planes are "
                         "undefined, no solid can be built")
-    for name, value in sizes_in.items():
+    for name, value in sizes.items():
         length_for_mesh(value, f"--{name.replace('_', '-')}", mesh.vertices, mesh.edges, mesh.units)
 
 
@@ -170,22 +174,22 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
     stages = _Stages(progress or Progress(STAGES, enabled=False))
     out_dir = Path(out_dir)
     output_folder(out_dir, options.force, inputs)   # refused before the work, not after
-    sizes_in = options.resolved(mesh.units)
-    check_size_scale(mesh, sizes_in)
+    sizes = options.resolved(mesh.units)
+    check_size_scale(mesh, sizes)
     options.check()
     formats = options.chosen_formats()
     nesting = nesting_folder(out_dir, options.nesting, mesh.n_faces) if "report" in formats else None
     with stages.stage("check_s", "invariants and offset check on every node"):
         invariants = verify_mesh(mesh, options.tol, options.force)
-        report = check_offsets(mesh, sizes_in["beam_height"], tol=options.tol, side=-1)
+        report = check_offsets(mesh, sizes.beam_height, tol=options.tol, side=-1)
         if not report.ok and not options.force:
             raise CheckFailed(report.summary() + "; use --force to export anyway")
     # checked where it sits (with its coordinates' resolution), built about its site origin
     mesh, origin = local_mesh(mesh)
     with stages.stage("geometry_s", "beam, node and panel geometry"):
-        shell = build_gridshell(mesh, sizes_in, force=options.force)
+        shell = build_gridshell(mesh, sizes, force=options.force)
     with staged_folder(out_dir, "export", options.force, inputs) as tmp:
-        families = _write_all(mesh, shell, sizes_in, (report, invariants), tmp, options, formats,
+        families = _write_all(mesh, shell, sizes, (report, invariants), tmp, options, formats,
                               nesting, stages, origin)
     n = mesh.n_edges + mesh.n_vertices + mesh.n_faces
     counts = {"beams": mesh.n_edges, "nodes": mesh.n_vertices, "panels": mesh.n_faces,
@@ -223,7 +227,7 @@ def nesting_folder(out_dir: Path, given: str | None, n_faces: int) -> Path | Non
         return None
 
 
-def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], reports: tuple,
+def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes: SectionSizes, reports: tuple,
                tmp: Path, options: ExportOptions, formats: tuple[str, ...], nesting: Path | None,
                stages: _Stages, origin: np.ndarray | None = None) -> Families:
     """Write every output into the fresh folder ``tmp``; returns the part types.
@@ -231,14 +235,16 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
     Forked processes share the work: ``CHECKERS`` of them rebuild every solid as a B-rep and
     run BRepCheck_Analyzer on it (they start first, needing nothing else); then this process
     finds the part types, which the DXF labels, the schedule and the trade formats carry, and
-    forks one process each for the DXF sheets with the previews, the 3dm, the IFC and the
-    report, while it writes the STEP text and the tables itself (none of them needs the
-    others' results until the end). ``reports`` are the offset check and the invariants,
-    verified where the mesh sits (``mesh`` is about its site ``origin``)."""
+    forks one process per writing process of the chosen formats (:data:`FORMATS`: the DXF
+    sheets with the previews, the 3dm, the IFC, the report), while it writes the STEP text
+    and the tables itself (none of them needs the others' results until the end).
+    ``reports`` are the offset check and the invariants, verified where the mesh sits
+    (``mesh`` is about its site ``origin``)."""
     report, invariants = reports
     items = prism_items(mesh, shell)
     forked: list[Forked] = []
     checkers: list[Forked] = []
+    checked: Sequence[int] = ()    # solids each checker has checked so far (shared memory)
     try:
         if "step" in formats:
             # imported before forking, so the checkers inherit OCP (not build123d, which the
@@ -249,34 +255,35 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
 
             if options.step_writer == "direct":
                 # two checkers: the B-rep check is the longest task and this leaves no core idle
-                checkers = [fork_call(_invalid_solids, items[k::CHECKERS]) for k in range(CHECKERS)]
+                checked = multiprocessing.get_context("fork").RawArray("q", CHECKERS)
+                checkers = [fork_call(_invalid_solids, items[k::CHECKERS], checked, k)
+                            for k in range(CHECKERS)]
                 forked += checkers
         with stages.stage("types_s", f"part types of {len(items)} parts "
                                      f"(tolerance {options.type_tol_mm:g} mm)"):
-            from .schedule import schedule_rows
-
             families = gridshell_families(mesh, shell, options.type_tol_mm)
-            rows = schedule_rows(mesh, shell, sizes_in, families)
-        writers = {"DXF sheets and previews": fork_call(_side_outputs, mesh, shell, str(tmp), formats,
-                                                        options.preview, families.labels_by_name())}
-        if "3dm" in formats:
-            writers["3dm"] = fork_call(_write_3dm, mesh, shell, rows, families, tmp, items)
-        if "ifc" in formats:
-            writers["IFC"] = fork_call(_write_ifc, mesh, shell, rows, families, tmp, items, origin)
-        if "report" in formats:
-            writers["report"] = fork_call(_write_report, mesh, shell, rows, families, reports, tmp,
-                                          options.type_tol_mm, nesting, analysis_folder(options.analysis))
+            rows = schedule_rows(mesh, shell, sizes, families)
+        ctx = WriteContext(mesh, shell, rows, families, tmp, options, items, reports, origin, nesting,
+                           analysis_folder(options.analysis) if "report" in formats else None,
+                           stages.progress)
+        chosen = [FORMATS[name] for name in formats]
+        writers = {label: fork_call(_write_formats, ctx, group)
+                   for label, group in _processes(chosen, options.preview).items()}
         forked += writers.values()
-        if "step" in formats:
-            _write_step(items, tmp / "gridshell.step", mesh.units, options.step_writer, stages)
-        else:
+        inline = [f for f in chosen if f.process is None]
+        for fmt in inline:
+            with stages.stage(f"{fmt.name}_s", fmt.label(ctx) if fmt.label else fmt.description):
+                fmt.write(ctx)
+        if "step" not in formats:
             with stages.stage("step_s", "no STEP (not among the formats)"):
                 pass
         with stages.stage("files_s", "schedule, part types and offset report"):
             _write_tables(mesh, families, rows, report, tmp, origin)
         with stages.stage("validity_s", f"validity of {len(items)} solids (BRepCheck_Analyzer)"):
+            if checkers and stages.progress.enabled:
+                _count_checks(checkers, checked, len(items), stages.progress)
             bad = sorted(name for c in checkers for name in c.result("checking the solids"))
-            _refuse_invalid(bad)
+            refuse_invalid(bad)
         with stages.stage("writers_s", ", ".join(writers)):
             for what, proc in writers.items():
                 proc.result(f"writing the {what}")
@@ -286,21 +293,31 @@ def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes_in: dict[str, float], rep
     return families
 
 
-def _write_step(items: list[PrismItem], path: Path, units: str, writer: str, stages: _Stages) -> None:
-    """``gridshell.step`` by the direct writer, or by cadquery from checked B-rep solids."""
-    if writer == "direct":
-        from .writers.step_direct import iter_records, write_step_direct
-
-        with stages.stage("step_s", f"STEP assembly of {len(items)} solids"):
-            write_step_direct(iter_records(items), path, units)
-    else:
-        from .writers.step_cadquery import write_step
-
-        with stages.stage("step_s", f"STEP assembly of {len(items)} solids (cadquery)"):
-            write_step(_checked_solids(items), path, units)
+def _processes(chosen: list[Format], preview: bool) -> dict[str, list[Callable[[WriteContext], None]]]:
+    """The writers of each forked process, processes in the order of their first format; the
+    DXF sheets' process always runs (the preview is written there, when asked for)."""
+    processes: dict[str, list[Callable[[WriteContext], None]]] = {SIDE: []}
+    for fmt in chosen:
+        if fmt.process is not None:
+            processes.setdefault(fmt.process, []).append(fmt.write)
+    if preview:
+        processes[SIDE].append(_write_preview)
+    return processes
 
 
-def _write_tables(mesh: SCMCMesh, families: Families, rows: list[dict], report: OffsetReport,
+def _write_formats(ctx: WriteContext, writers: list[Callable[[WriteContext], None]]) -> None:
+    """The writers of one forked process, in turn."""
+    for write in writers:
+        write(ctx)
+
+
+def _write_preview(ctx: WriteContext) -> None:
+    from .writers.preview import write_preview
+
+    write_preview(ctx.mesh, ctx.shell.panel_polys, ctx.folder / "preview.png")
+
+
+def _write_tables(mesh: SCMCMesh, families: Families, rows: list[ScheduleRow], report: OffsetReport,
                   folder: Path, origin: np.ndarray | None = None) -> None:
     from .writers.offset_report import write_offset_report
     from .writers.schedule_csv import write_schedule_csv
@@ -312,81 +329,26 @@ def _write_tables(mesh: SCMCMesh, families: Families, rows: list[dict], report: 
     write_offset_report(report, folder / "offset-check.json", origin)
 
 
-def _side_outputs(mesh: SCMCMesh, shell: Gridshell, folder: str, formats: tuple[str, ...],
-                  preview: bool, types: dict[str, str]) -> None:
-    """DXF sheets (with their type labels), PNG and glTF previews: numpy/ezdxf/matplotlib/
-    trimesh only, no OCCT, so it can run in a forked process."""
-    if "dxf" in formats:
-        from .writers.dxf import write_panel_dxfs
-
-        write_panel_dxfs(shell.outlines, os.path.join(folder, "panels"), types)
-    if "glb" in formats:
-        from .writers.glb import write_glb
-
-        write_glb(mesh, shell, os.path.join(folder, "gridshell.glb"))
-    if preview:
-        from .writers.preview import write_preview
-
-        write_preview(mesh, shell.panel_polys, os.path.join(folder, "preview.png"))
-
-
-def _write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: Path,
-               items: list[PrismItem]) -> None:
-    from .writers.rhino import write_3dm
-
-    write_3dm(mesh, shell, rows, folder / "gridshell.3dm", families, items)
-
-
-def _write_ifc(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families, folder: Path,
-               items: list[PrismItem], origin: np.ndarray | None = None) -> None:
-    from .writers.ifc import write_ifc
-
-    write_ifc(mesh, shell, rows, folder / "gridshell.ifc", families, items, origin)
-
-
-def _write_report(mesh: SCMCMesh, shell: Gridshell, rows: list[dict], families: Families,
-                  reports: tuple, folder: Path, tol_mm: float, nesting: Path | None,
-                  analysis: Path | None = None) -> None:
-    """``render.png``, ``node.png`` and ``report.html``, which embeds them."""
-    from .writers.render import render_gridshell, render_node
-    from .writers.report import write_report
-
-    render_gridshell(mesh, shell, folder / "render.png")
-    v = render_node(mesh, shell, folder / "node.png")
-    pictures = [((folder / "render.png").read_bytes(),
-                 "the gridshell: beams per family, node connectors, glass (translucent)"),
-                ((folder / "node.png").read_bytes(),
-                 f"node N{v} from inside: the torsion-free connector, its fins in the beam planes, "
-                 "the beams and the glass above")]
-    write_report(folder / "report.html", mesh, rows, reports[0], reports[1], families,
-                 tol_mm=tol_mm, pictures=pictures, nesting=nesting,
-                 sections=[] if analysis is None else [_analysis_section(analysis)])
-
-
-def _analysis_section(folder: Path) -> str:
-    from .analysis.outputs import report_section
-
-    return report_section(folder)
-
-
-def _refuse_invalid(bad: list[str]) -> None:
-    if bad:
-        raise SCMCError(f"{len(bad)} invalid solid(s), first {', '.join(bad[:5])}")
-
-
-def _invalid_solids(items: list[PrismItem]) -> list[str]:
-    """Names of the parts whose B-rep fails BRepCheck_Analyzer."""
+def _invalid_solids(items: list[PrismItem], checked: MutableSequence[int], k: int) -> list[str]:
+    """Names of the parts whose B-rep fails BRepCheck_Analyzer; ``checked[k]`` counts the
+    parts checked so far, for the parent's progress bar."""
     from .brep import is_valid, prism_shape
 
-    return [name for name, _, base, off in items if not is_valid(prism_shape(base, off))]
+    bad = []
+    for i, (name, _, base, off) in enumerate(items, 1):
+        if not is_valid(prism_shape(base, off)):
+            bad.append(name)
+        checked[k] = i
+    return bad
 
 
-def _checked_solids(items: list[PrismItem]) -> list[Any]:
-    """A :class:`~fabrication.writers.step_cadquery.NamedSolid` (build123d solid) per item,
-    each checked with BRepCheck_Analyzer."""
-    from .brep import is_valid, prism_solid
-    from .writers.step_cadquery import NamedSolid
-
-    parts = [NamedSolid(name, kind, prism_solid(base, off)) for name, kind, base, off in items]
-    _refuse_invalid([p.name for p in parts if not is_valid(p.solid)])
-    return parts
+def _count_checks(checkers: list[Forked], checked: Sequence[int], total: int,
+                  progress: Progress) -> None:
+    """Wait for the checkers, counting the solids they have checked on a bar of the running
+    stage (read from their shared counters every ``CHECK_POLL`` seconds)."""
+    bar = progress.bar(total, "solids checked")
+    pending = [c.pipe for c in checkers]
+    while pending:
+        ready = wait(pending, timeout=CHECK_POLL)
+        pending = [p for p in pending if p not in ready]
+        bar.advance(sum(checked) - bar.done)
