@@ -39,6 +39,7 @@ def log(**kw):
 
 import scmc.cli as cli
 from fabrication import export as ex
+from scmc.stages import Stages
 
 fork = ex.fork_call
 def traced(target, *args):
@@ -51,14 +52,14 @@ def traced(target, *args):
     return fork(wrapped, *args)
 ex.fork_call = traced
 
-stage = ex._Stages.stage
+stage = Stages.stage
 @contextmanager
 def timed(self, key, label):
     c0, w0 = cpu(), time.perf_counter() - T0
     with stage(self, key, label):
         yield
     log(name=key, start=w0, end=time.perf_counter() - T0, cpu=cpu() - c0, at=c0)
-ex._Stages.stage = timed
+Stages.stage = timed
 
 export = ex.export_gridshell
 def entered(*a, **k):

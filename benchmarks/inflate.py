@@ -32,7 +32,8 @@ import numpy as np
 from scmc.film import energy
 from scmc.film.wires import boundary_from_json_dict
 from scmc.film.triangulation import FIXED, initial_mesh, vertex_normals
-from scmc.film.solve import _Film, solve_film
+from scmc.film.solve import solve_film
+from scmc.film.system import FilmSystem
 from publish import publish, recording  # benchmarks/publish.py, beside this script
 
 SQUARE = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]]
@@ -83,7 +84,7 @@ def kangaroo_style(edge: float, target: float, cap_s: float, volume_weight: floa
 
     b = window()
     mesh = initial_mesh(b, edge)
-    film = _Film(mesh, b)
+    film = FilmSystem(mesh, b)
     x = mesh.x.copy()
     f = mesh.faces
     movable = mesh.kind != FIXED

@@ -21,10 +21,9 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
-import time
-from collections.abc import Callable, Iterator, Mapping, MutableSequence, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, MutableSequence, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from multiprocessing.connection import wait
 from pathlib import Path
 
@@ -35,6 +34,7 @@ from scmc.errors import CheckFailed, SCMCError
 from scmc.interrupts import deferred_signals
 from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
 from scmc.progress import Progress
+from scmc.stages import Stages
 from scmc.staging import output_folder, staged_folder
 from scmc.validation import length_for_mesh
 
@@ -53,7 +53,13 @@ DEFAULTS_M = {"beam_height": 0.12, "beam_width": 0.06, "joint": DEFAULT_JOINT_M,
 STAGES = 7  # progress lines of one export
 CHECKERS = 2  # processes running BRepCheck_Analyzer
 CHECK_POLL = 0.2  # s between two looks at the checkers' counts
-STEP_WRITERS = ("direct", "cadquery")
+
+
+class StepWriter(StrEnum):
+    """How gridshell.step is written: the fast text writer of the prisms, or cadquery's Assembly."""
+
+    DIRECT = "direct"
+    CADQUERY = "cadquery"
 
 
 @dataclass(frozen=True)
@@ -69,7 +75,7 @@ class ExportOptions:
     tol: float = 1e-9                    # relative tolerance of the offset check
     preview: bool = True                 # preview.png
     glb: bool = True                     # gridshell.glb
-    step_writer: str = "direct"          # "direct" (fast text writer) or "cadquery" (Assembly)
+    step_writer: StepWriter = StepWriter.DIRECT
     formats: str | None = None           # comma-separated (formats.py); None: all installed
     type_tol_mm: float = DEFAULT_TOL_MM  # congruence tolerance of the part types
     nesting: str | None = None           # nesting folder summarised in report.html
@@ -91,7 +97,7 @@ class ExportOptions:
         """Refuse a tolerance or STEP writer that is not one of the accepted values."""
         if not (isinstance(self.tol, (int, float)) and self.tol > 0):
             raise SCMCError(f"tolerance must be a positive number, got {self.tol}")
-        if self.step_writer not in STEP_WRITERS:
+        if self.step_writer not in tuple(StepWriter):
             raise SCMCError(f"step writer must be 'direct' or 'cadquery', got {self.step_writer!r}")
         if not (isinstance(self.type_tol_mm, (int, float)) and self.type_tol_mm > 0):
             raise SCMCError(f"type tolerance must be a positive number of mm, got {self.type_tol_mm}")
@@ -146,21 +152,6 @@ class ExportResult:
     extra: dict = field(default_factory=dict)
 
 
-class _Stages:
-    """Progress lines and the wall time of each stage, under its key in ``timings``."""
-
-    def __init__(self, progress: Progress) -> None:
-        self.progress = progress
-        self.timings: dict[str, float] = {}
-
-    @contextmanager
-    def stage(self, key: str, label: str) -> Iterator[None]:
-        clock = time.perf_counter()
-        with self.progress.stage(label):
-            yield
-        self.timings[key] = time.perf_counter() - clock
-
-
 def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: ExportOptions = ExportOptions(),
                      progress: Progress | None = None,
                      inputs: Sequence[str | os.PathLike] = ()) -> ExportResult:
@@ -171,7 +162,7 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
     be replaced (:func:`scmc.staging.output_folder`: ``inputs`` are the files it must not
     hold); nothing is left behind then.
     """
-    stages = _Stages(progress or Progress(STAGES, enabled=False))
+    stages = Stages(progress or Progress(STAGES, enabled=False))
     out_dir = Path(out_dir)
     output_folder(out_dir, options.force, inputs)   # refused before the work, not after
     sizes = options.resolved(mesh.units)
@@ -229,7 +220,7 @@ def nesting_folder(out_dir: Path, given: str | None, n_faces: int) -> Path | Non
 
 def _write_all(mesh: SCMCMesh, shell: Gridshell, sizes: SectionSizes, reports: tuple,
                tmp: Path, options: ExportOptions, formats: tuple[str, ...], nesting: Path | None,
-               stages: _Stages, origin: np.ndarray | None = None) -> Families:
+               stages: Stages, origin: np.ndarray | None = None) -> Families:
     """Write every output into the fresh folder ``tmp``; returns the part types.
 
     Forked processes share the work: ``CHECKERS`` of them rebuild every solid as a B-rep and

@@ -127,6 +127,10 @@ LONG_FUNCTIONS = {
     "scmc.net.figure.write_whole_film_preview": "a figure, drawn panel by panel",
     "scmc.film.triangulation._tube_mesh":
         "the structured lattice between two rings, built and checked in one pass",
+    "scmc.film.solve._continue":
+        "the continuation loop: predictor, corrector, step control and remeshing on one state",
+    "scmc.film.system.newton":
+        "Newton with its line search and the refreshed directions, one iterate at a time",
 }
 
 

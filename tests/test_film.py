@@ -9,7 +9,8 @@ import pytest
 from scmc.film import energy
 from scmc.film.wires import boundary_from_json_dict
 from scmc.film.triangulation import min_angle_deg
-from scmc.film.solve import FilmNotConverged, NoSolution, _Film, solve_film
+from scmc.film.solve import FilmNotConverged, NoSolution, solve_film
+from scmc.film.system import FilmSystem
 
 H_CAP = 0.5                                   # cap height on the unit circle
 R_CAP = (1 + H_CAP ** 2) / (2 * H_CAP)        # 1.25
@@ -68,7 +69,7 @@ def test_newton_converges_quadratically(caps):
 def test_residual_is_the_normal_force_balance(caps):
     """Recompute the reported residual from the written geometry alone."""
     res = caps[0.05]
-    film = _Film(res.mesh, circle_boundary(int(np.ceil(2 * np.pi / 0.05))))
+    film = FilmSystem(res.mesh, circle_boundary(int(np.ceil(2 * np.pi / 0.05))))
     ga, gv = film.gradients(res.x)
     inner = res.mesh.kind == 0
     n = res.normals[inner]
@@ -113,7 +114,7 @@ def test_exact_hessians_against_finite_differences():
 
 def test_reduced_hessian_equals_projected_full_hessian():
     res = solve_film(circle_boundary(24), volume=0.3, edge_length=0.3)
-    film = _Film(res.mesh, circle_boundary(24))
+    film = FilmSystem(res.mesh, circle_boundary(24))
     rng = np.random.default_rng(3)
     x = res.x + 0.02 * rng.normal(size=res.x.shape) * (res.mesh.kind == 0)[:, None]
     D = film.directions(x)
@@ -124,7 +125,7 @@ def test_reduced_hessian_equals_projected_full_hessian():
 
 def test_volume_is_independent_of_the_reference_point(caps):
     res = caps[0.1]
-    film = _Film(res.mesh, circle_boundary(int(np.ceil(2 * np.pi / 0.1))))
+    film = FilmSystem(res.mesh, circle_boundary(int(np.ceil(2 * np.pi / 0.1))))
     xa, fa = film._all(res.x)
     vols = [energy.volume(xa, fa, np.array(c)) for c in ([0, 0, 0], [5, -3, 2], [-40, 7, 100])]
     # round-off grows with the cube of the distance to the reference point

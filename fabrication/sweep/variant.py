@@ -99,8 +99,7 @@ def run_film(options: dict[str, Any], files: dict[str, tuple[str, bytes]]) -> di
     with tempfile.TemporaryDirectory(prefix="scmc-film-") as tmp:
         (Path(tmp) / name).write_bytes(boundary)
         try:
-            inflate_file(Path(tmp) / name, Path(tmp) / "film.ply", preview=False,
-                         progress=False, **opts)
+            inflate_file(Path(tmp) / name, Path(tmp) / "film.ply", preview=False, **opts)
         except Exception as exc:   # recorded as the variant's error, the sweep goes on
             error = one_line(exc).replace(f"{tmp}/", "")
             return {"error": error, "time": time.perf_counter() - clock}

@@ -47,13 +47,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from scmc.film import inflate_file
+    from scmc.film import INFLATE_STAGES, inflate_file
     from scmc.film.limits import DEFAULT_MAX_TRIANGLES
+    from scmc.progress import Progress
 
     result = inflate_file(args.boundary, args.output, volume=args.volume,
                           mean_curvature=args.mean_curvature, height=args.height,
                           edge_length=args.edge_length, preview=not args.no_preview,
-                          progress=not args.quiet, max_triangles=args.max_triangles or DEFAULT_MAX_TRIANGLES)
+                          progress=Progress(INFLATE_STAGES, enabled=not args.quiet),
+                          max_triangles=args.max_triangles or DEFAULT_MAX_TRIANGLES)
     if not args.quiet:
         print(f"film: H = {result.mean_curvature:.10g}, V = {result.volume:.10g}, "
               f"A = {result.area:.10g}, {len(result.faces)} triangles, min angle "

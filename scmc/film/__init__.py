@@ -12,11 +12,13 @@ import os
 from .wires import Boundary, BoundaryError, read_boundary_json
 from .limits import DEFAULT_MAX_TRIANGLES
 from .drawing import read_boundary_dxf
-from .solve import FilmResult, NoSolution, solve_film
+from ..progress import Progress
+from .solve import FilmResult, NoSolution, Target, solve_film
 
-__all__ = ["Boundary", "BoundaryError", "FilmResult", "NoSolution", "inflate_file", "read_boundary",
-           "read_boundary_dxf", "read_boundary_json",
-           "solve_film"]
+INFLATE_STAGES = 4          # meshing, continuation, Newton, writing
+
+__all__ = ["INFLATE_STAGES", "Boundary", "BoundaryError", "FilmResult", "NoSolution", "Target",
+           "inflate_file", "read_boundary", "read_boundary_dxf", "read_boundary_json", "solve_film"]
 
 
 def read_boundary(path: str | os.PathLike, edge_length: float | None = None) -> Boundary:
@@ -30,14 +32,13 @@ def read_boundary(path: str | os.PathLike, edge_length: float | None = None) -> 
 def inflate_file(boundary_path: str | os.PathLike, output: str | os.PathLike, *,
                  volume: float | None = None, mean_curvature: float | None = None,
                  height: float | None = None, edge_length: float | None = None,
-                 preview: bool = True, progress: bool = True,
+                 preview: bool = True, progress: Progress | None = None,
                  max_triangles: int = DEFAULT_MAX_TRIANGLES) -> FilmResult:
     """Read ``boundary_path`` (JSON or DXF), solve, write ``output`` (.ply/.obj) with the
     ``.json`` figures and ``.png`` picture beside it; nothing is written if anything fails,
     and no output may be the boundary file itself (``window.json`` as the figures of
-    ``window.ply``)."""
+    ``window.ply``). ``progress``: e.g. ``Progress(INFLATE_STAGES)``, silent by default."""
     from ..staging import output_path, refuse_inputs
-    from ..progress import Progress
     from .io import film_outputs, mesh_kind, write_film
 
     mesh_kind(output)
@@ -46,9 +47,9 @@ def inflate_file(boundary_path: str | os.PathLike, output: str | os.PathLike, *,
         output_path(p)            # refuse unwritable targets before the solve
     refuse_inputs(outputs, [boundary_path], "the boundary")
     boundary = read_boundary(boundary_path, edge_length)   # instant; its errors come alone
-    stages = Progress(4, enabled=progress)
+    progress = progress or Progress(INFLATE_STAGES, enabled=False)
     result = solve_film(boundary, volume=volume, mean_curvature=mean_curvature, height=height,
-                        edge_length=edge_length, progress=stages, max_triangles=max_triangles)
-    with stages.stage(f"writing {output}"):
+                        edge_length=edge_length, progress=progress, max_triangles=max_triangles)
+    with progress.stage(f"writing {output}"):
         write_film(result, output, boundary.curves, preview=preview)
     return result

@@ -14,39 +14,24 @@ is the flat region it bounds, so for a planar boundary ``V`` is the volume betwe
 the boundary's plane; a curve with free edges has its centre on their planes, which then bound
 the volume there.
 
-Unknowns (Surface Evolver's ``hessian_normal``): one displacement per movable vertex along its
-direction: the unit area-weighted normal inside (the direction of the volume gradient there),
-its projection on the plane for a vertex sliding on a plane, the line for a vertex sliding on
-two planes.  The directions are taken from the current geometry at every Newton iterate of the
-final solve (within one continuation step they stay fixed); tangential positions are set by the
-remeshing between continuation steps.  The reported residual is
-
-    rho = || D^T (grad A - lambda grad V) ||_2 / || grad A ||_2,
-
-with ``D`` the unit directions of the film as written (one column per movable vertex) and the
-denominator over all vertices, wires included (their tension never vanishes, so rho is defined
-for minimal films).
+The system and its Newton solver: :mod:`scmc.film.system`.
 """
 
 from __future__ import annotations
 
-import time
-from contextlib import nullcontext
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from ..errors import ConvergenceError, SCMCError
-from . import energy
+from ..progress import Progress
+from ..stages import Stages
+from .system import Constraint, FilmSystem, State, faces_flipped, newton, sensitivity
 from .wires import Boundary, best_fit_plane
 from .limits import DEFAULT_MAX_TRIANGLES, check_edge_length
-from .triangulation import FIXED, FREE, LINE, PLANE, FilmMesh, delaunay_flips, initial_mesh, min_angle_deg, \
-    tangential_smoothing, vertex_normals
-
-MODES = ("volume", "mean_curvature", "height")
-
+from .triangulation import FREE, FilmMesh, delaunay_flips, initial_mesh, min_angle_deg, tangential_smoothing, \
+    vertex_normals
 
 class NoSolution(SCMCError):
     """The prescribed volume, mean curvature or height has no film on this boundary."""
@@ -66,7 +51,7 @@ class FilmResult:
     faces: np.ndarray
     normals: np.ndarray
     mesh: FilmMesh
-    mode: str
+    mode: "Target"
     target: float
     mean_curvature: float
     volume: float
@@ -131,200 +116,7 @@ class FilmResult:
         }
 
 
-# ----------------------------------------------------------------------------- the system
-
-class _Film:
-    """Film mesh with its constraint planes; evaluates area and volume with derivatives."""
-
-    def __init__(self, mesh: FilmMesh, boundary: Boundary) -> None:
-        self.mesh = mesh
-        self.normals_p = np.array([p.normal for p in boundary.planes]).reshape(-1, 3)
-        self.ref = boundary.points.mean(axis=0)
-        self.size = boundary.size
-        self.cap = mesh.cap_faces()
-
-    def _all(self, x):
-        return np.vstack([x, self.mesh.centres]), np.vstack([self.mesh.faces, self.cap])
-
-    def values(self, x):
-        xa, fa = self._all(x)
-        return energy.area(x, self.mesh.faces), energy.volume(xa, fa, self.ref)
-
-    def gradients(self, x):
-        xa, fa = self._all(x)
-        return energy.area_gradient(x, self.mesh.faces), energy.volume_gradient(xa, fa, self.ref)[:len(x)]
-
-    def hessians(self, x):
-        n3 = 3 * len(x)
-        xa, fa = self._all(x)
-        ha = energy.area_hessian(x, self.mesh.faces)
-        hv = energy.volume_hessian(xa, fa, self.ref)[:n3, :n3]
-        return ha, hv
-
-    def reduced_hessian(self, x, lam: float, D: sp.csr_matrix) -> sp.csc_matrix:
-        """``D^T (d2A - lam d2V) D`` assembled from nine scalars per triangle."""
-        n = len(x)
-        d = np.zeros((n + len(self.mesh.centres), 3))
-        d[:n] = np.asarray(D.sum(axis=1)).reshape(n, 3)    # one column per movable vertex
-        dof = np.full(len(d), -1)
-        movable = np.nonzero(self.mesh.kind != FIXED)[0]
-        dof[movable] = np.arange(len(movable))
-        xa, fa = self._all(x)
-        ka = energy.area_hessian_along(x, self.mesh.faces, d[:n])
-        kv = energy.volume_hessian_along(xa, fa, self.ref, d)
-        K = energy.assemble_scalar(self.mesh.faces, ka, dof, len(movable))
-        if lam != 0.0:
-            K = K - lam * energy.assemble_scalar(fa, kv, dof, len(movable))
-        return K.tocsc()
-
-    def directions(self, x) -> sp.csr_matrix:
-        """``D``: one unit direction column per movable vertex (see the module docstring)."""
-        m = self.mesh
-        nrm = vertex_normals(x, m.faces)
-        movable = np.nonzero(m.kind != FIXED)[0]
-        d = nrm[movable].copy()
-        kind = m.kind[movable]
-        pl = kind == PLANE
-        if pl.any():
-            np_ = self.normals_p[m.plane_a[movable[pl]]]
-            d[pl] -= np.einsum("ij,ij->i", d[pl], np_)[:, None] * np_
-        ln = kind == LINE
-        if ln.any():
-            t = np.cross(self.normals_p[m.plane_a[movable[ln]]], self.normals_p[m.plane_b[movable[ln]]])
-            d[ln] = t * np.sign(np.einsum("ij,ij->i", t, nrm[movable[ln]]) + 1e-300)[:, None]
-        d /= np.linalg.norm(d, axis=1)[:, None]
-        rows = (3 * movable[:, None] + np.arange(3)).ravel()
-        cols = np.repeat(np.arange(len(movable)), 3)
-        return sp.csr_matrix((d.ravel(), (rows, cols)), shape=(3 * len(x), len(movable)))
-
-
-@dataclass
-class _State:
-    x: np.ndarray
-    lam: float
-
-
-@dataclass
-class _Constraint:
-    """What closes the system besides the force balance: ``volume`` (V = target), ``height``
-    (apex vertex at a height above the boundary plane) or ``mean_curvature`` (lambda fixed)."""
-
-    kind: str
-    target: float
-    apex: int = -1
-    plane_point: np.ndarray | None = None
-    plane_normal: np.ndarray | None = None
-
-    def value(self, film: _Film, x: np.ndarray) -> float:
-        if self.kind == "volume":
-            return film.values(x)[1] - self.target
-        if self.kind == "height":
-            return float((x[self.apex] - self.plane_point) @ self.plane_normal) - self.target
-        return 0.0
-
-    def gradient(self, film: _Film, x: np.ndarray, gv: np.ndarray) -> np.ndarray:
-        if self.kind == "volume":
-            return gv.ravel()
-        g = np.zeros(x.size)
-        g[3 * self.apex:3 * self.apex + 3] = self.plane_normal
-        return g
-
-
-def _relative_residual(r: np.ndarray, ga: np.ndarray) -> float:
-    return float(np.linalg.norm(r) / np.linalg.norm(ga))
-
-
-def _faces_flipped(x0, x1, faces) -> bool:
-    m0 = energy.face_normals(x0, faces)
-    m1 = energy.face_normals(x1, faces)
-    return bool((np.einsum("ij,ij->i", m0, m1) <= 0).any())
-
-
-def newton(film: _Film, state: _State, con: _Constraint, tol: float, max_iter: int,
-           D: sp.csr_matrix | None = None, max_step: float | None = None, refresh: bool = False):
-    """Newton on the normal-offset system with the exact sparse Hessian (bordered by the
-    constraint, solved by one sparse LU and two back-solves); backtracking keeps every triangle
-    oriented and the merit decreasing.  Returns (state, residual history, converged, K-solver)."""
-    x, lam = state.x, state.lam
-    if D is None:
-        D = film.directions(x)
-    history: list[float] = []
-    A0 = film.values(x)[0]
-    lin_scale = 1.0 / max(A0, 1e-300) if con.kind == "volume" else 1.0
-
-    def evaluate(x, lam):
-        ga, gv = film.gradients(x)
-        r = D.T @ (ga - lam * gv).ravel()
-        c = con.value(film, x)
-        return ga, gv, r, c
-
-    ga, gv, r, c = evaluate(x, lam)
-    last = None                       # the last factorisation, reused for the sensitivity
-    ctol = tol * (film.size ** 3 if con.kind == "volume" else film.size)
-    for it in range(max_iter + 1):
-        rho = _relative_residual(r, ga)
-        history.append(rho)
-        if rho <= tol and abs(c) <= ctol:
-            return _State(x, lam), history, True, (D, last)
-        if it == max_iter:
-            break
-        K = film.reduced_hessian(x, lam, D)
-        try:
-            lu = spla.splu(K)
-        except RuntimeError:
-            break
-        last = (lu, D)
-        b = D.T @ gv.ravel()
-        u = lu.solve(r)
-        if con.kind == "mean_curvature":
-            dphi, dlam = -u, 0.0
-        else:
-            a = D.T @ con.gradient(film, x, gv)
-            w = lu.solve(b)
-            aw = a @ w
-            if aw == 0 or not np.isfinite(aw):
-                break
-            dlam = (a @ u - c) / aw
-            dphi = -u + w * dlam
-        if not np.all(np.isfinite(dphi)):
-            break
-        alpha = 1.0
-        if max_step is not None and np.abs(dphi).max() > max_step:
-            alpha = max_step / np.abs(dphi).max()
-        merit = np.hypot(np.linalg.norm(r), c * lin_scale)
-        while alpha > 1e-4:
-            xt = x + alpha * (D @ dphi).reshape(-1, 3)
-            lt = lam + alpha * dlam
-            if not _faces_flipped(x, xt, film.mesh.faces):
-                gat, gvt, rt, ct = evaluate(xt, lt)
-                if np.hypot(np.linalg.norm(rt), ct * lin_scale) < merit or alpha == 1.0 and rho < 1e-6:
-                    break
-            alpha *= 0.5
-        else:
-            break
-        x, lam, ga, gv, r, c = xt, lt, gat, gvt, rt, ct
-        if refresh:
-            D = film.directions(x)
-            ga, gv, r, c = evaluate(x, lam)
-    return _State(x, lam), history, False, (D, last)
-
-
-def _sensitivity(film: _Film, state: _State, factor=None):
-    """Rates of lambda and of the normal offsets per unit volume at a converged state (from
-    the last Newton factorisation when given: a predictor and step control need no more)."""
-    ga, gv = film.gradients(state.x)
-    if factor is None:
-        D = film.directions(state.x)
-        lu = spla.splu(film.reduced_hessian(state.x, state.lam, D))
-    else:
-        lu, D = factor
-    b = D.T @ gv.ravel()
-    w = lu.solve(b)
-    bw = b @ w
-    return 1.0 / bw, (D @ (w / bw)).reshape(-1, 3)
-
-
-def _remesh(film: _Film) -> int:
+def _remesh(film: FilmSystem) -> int:
     tangential_smoothing(film.mesh, iterations=2)
     return delaunay_flips(film.mesh)
 
@@ -351,165 +143,197 @@ def _apex(x, p0, n, rate=None):
     return i, float((x[i] - p0) @ n)
 
 
+class Target(StrEnum):
+    """What the film is inflated to: its enclosed volume, its mean curvature or its apex height."""
+
+    VOLUME = "volume"
+    MEAN_CURVATURE = "mean_curvature"
+    HEIGHT = "height"
+
+    @property
+    def label(self) -> str:
+        return self.value.replace("_", " ")
+
+
 def solve_film(boundary: Boundary, *, volume: float | None = None,
                mean_curvature: float | None = None, height: float | None = None,
                edge_length: float | None = None, tol: float = 1e-10, max_newton: int = 12,
-               max_steps: int = 200, progress=None,
+               max_steps: int = 200, progress: Progress | None = None,
                max_triangles: int = DEFAULT_MAX_TRIANGLES) -> FilmResult:
     """Inflate the film spanned by ``boundary`` to a prescribed volume, mean curvature or apex
     height (exactly one), and converge Newton to the relative residual ``tol``.
 
     The edge length is checked against the boundary first (:mod:`scmc.film.limits`: at
     most ``max_triangles``); the film is solved about the boundary's centroid and moved back,
-    so a boundary in site coordinates converges as it does at the origin."""
+    so a boundary in site coordinates converges as it does at the origin. ``progress`` shows
+    the stages (meshing, continuation, Newton) and the continuation's steps."""
     h = edge_length if edge_length is not None else boundary.size / 40
     check_edge_length(boundary, h, max_triangles)
     origin = boundary.points.mean(axis=0)
-    result = _solve_local(boundary.translated(-origin), volume=volume, mean_curvature=mean_curvature,
-                          height=height, h=h, tol=tol, max_newton=max_newton, max_steps=max_steps,
-                          progress=progress)
+    mode, target = _target(volume, mean_curvature, height)
+    result = _solve_local(boundary.translated(-origin), mode, target, h=h, tol=tol,
+                          max_newton=max_newton, max_steps=max_steps, stages=Stages(progress))
     return result.translated(origin)
 
 
-def _solve_local(boundary: Boundary, *, volume, mean_curvature, height, h: float, tol: float,
-                 max_newton: int, max_steps: int, progress) -> FilmResult:
+def _target(volume: float | None, mean_curvature: float | None,
+            height: float | None) -> tuple[Target, float]:
     given = [v is not None for v in (volume, mean_curvature, height)]
     if sum(given) != 1:
         raise SCMCError("give exactly one of volume, mean curvature, height")
-    mode = MODES[given.index(True)]
+    mode = list(Target)[given.index(True)]
     target = float([volume, mean_curvature, height][given.index(True)])
     if not np.isfinite(target):
-        raise SCMCError(f"the {mode.replace('_', ' ')} must be finite")
-    if mode == "mean_curvature":
+        raise SCMCError(f"the {mode.label} must be finite")
+    return mode, target
+
+
+@dataclass
+class _Continued:
+    """Where the continuation in volume ended, and what it took."""
+
+    state: State
+    steps: int
+    flow_iterations: int
+    flips: int
+    log: list[dict]
+
+
+def _solve_local(boundary: Boundary, mode: Target, target: float, *, h: float, tol: float,
+                 max_newton: int, max_steps: int, stages: Stages) -> FilmResult:
+    if mode is Target.MEAN_CURVATURE:
         _flux_bound(boundary, target)
-    stage = progress.stage if progress is not None else (lambda label: nullcontext())
-    timings = {}
-    t0 = time.perf_counter()
-    with stage(f"meshing the boundary (edge length {h:.4g})"):
-        mesh = initial_mesh(boundary, h)
-    film = _Film(mesh, boundary)
-    timings["mesh"] = time.perf_counter() - t0
-    if mode == "volume" and mesh.domain == "tube" and target <= 0:
-        raise NoSolution(f"{boundary.source}: no film with volume {target:g}: a tube between two "
-                         f"curves encloses a positive volume")
-    plane = _plane_of(boundary, mesh) if mode == "height" else None
-    if mode == "height" and target < 0:
-        raise NoSolution(f"apex height {target:g} is negative: the apex is the highest point "
-                         f"above the boundary plane")
-
-    with stage("inflating: continuation in volume with remeshing"):
-        t1 = time.perf_counter()
-        V_init = film.values(mesh.x)[1]
-        factor = None
-        state, hist, ok, _ = newton(film, _State(mesh.x, 0.0), _Constraint("volume", V_init),
-                                    1e-8, 20, max_step=0.2 * film.size)
-        if not ok:
-            raise FilmNotConverged(f"{boundary.source}: the initial film did not converge "
-                                   f"(residual {hist[-1]:.3g})")
-        mesh.x = state.x
-        flow_its = len(hist) - 1
-        flips = 0
-        log = []
-        V = V_init
-
-        def monitor(st):
-            if mode == "volume":
-                return V          # the continuation parameter (remeshing moves the film's volume)
-            if mode == "mean_curvature":
-                return st.lam / 2
-            return _apex(st.x, *plane)[1]
-
-        q = monitor(state)
-        scale_q = {"volume": film.size ** 3, "mean_curvature": 1.0 / film.size, "height": film.size}[mode]
-        fold_sign = None
-        steps = 0
-        shrink = 1.0
-        bar = progress.bar(None, "steps") if progress is not None else None
-        while True:
-            if abs(q - target) <= (1e-12 if mode == "volume" else 1e-3) * scale_q:
-                break
-            if steps >= max_steps:
-                raise FilmNotConverged(f"{boundary.source}: continuation did not reach the "
-                                       f"{mode.replace('_', ' ')} {target:g} in {max_steps} steps "
-                                       f"(at {q:.6g})")
-            dlam_dV, dx_dV = _sensitivity(film, state, factor)
-            dq = {"volume": 1.0, "mean_curvature": 0.5 * dlam_dV,
-                  "height": float(dx_dV[_apex(state.x, *plane, dx_dV)[0]] @ plane[1]) if plane else 0.0}[mode]
-            if fold_sign is not None and np.sign(dq) != fold_sign and np.sign(target - q) * fold_sign > 0 \
-                    and mode != "volume":
-                raise NoSolution(f"{boundary.source}: no film with {mode.replace('_', ' ')} {target:g}: "
-                                 f"along the inflation it peaks at about {q:.6g}")
-            fold_sign = np.sign(dq) if dq != 0 else fold_sign
-            if dq == 0:
-                raise NoSolution(f"{boundary.source}: the {mode.replace('_', ' ')} does not change "
-                                 f"with the volume here")
-            dV_max = 0.12 * film.size / max(np.abs(dx_dV).max(), 1e-300) * shrink
-            dV = float(np.clip((target - q) / dq, -dV_max, dV_max))
-            trial_V = V + dV
-            pred = _State(state.x + dx_dV * dV, state.lam + dlam_dV * dV)
-            if _faces_flipped(state.x, pred.x, mesh.faces):
-                pred = _State(state.x, state.lam)
-            st, hist, ok, (_, last) = newton(film, pred, _Constraint("volume", trial_V), 1e-7, 10,
-                                     max_step=0.1 * film.size)
-            flow_its += len(hist) - 1
-            steps += 1
-            if not ok:
-                shrink *= 0.5
-                if shrink < 1e-4:
-                    raise FilmNotConverged(f"{boundary.source}: continuation stalled at volume {V:.6g} "
-                                           f"(residual {hist[-1]:.3g}); the film folds or the "
-                                           f"{mode.replace('_', ' ')} is out of reach")
-                continue
-            shrink = min(1.0, shrink * 2)
-            factor = last if last is not None else None
-            state, V = st, trial_V
-            mesh.x = state.x
-            flips += _remesh(film)
-            state = _State(mesh.x, state.lam)
-            q = monitor(state)
-            if bar is not None:
-                bar.advance(note=f"{mode.replace('_', ' ')} {q:.6g} towards {target:g}")
-            log.append({"volume": V, "mean_curvature": state.lam / 2, "newton": len(hist) - 1})
-    timings["continuation"] = time.perf_counter() - t1
-
-    with stage(f"Newton to the residual {tol:g}"):
-        t2 = time.perf_counter()
-        if mode == "volume":
-            con = _Constraint("volume", target)
-        elif mode == "mean_curvature":
-            state = _State(state.x, 2 * target)
-            con = _Constraint("mean_curvature", target)
-        else:
-            con = _Constraint("height", target, _apex(state.x, *plane)[0], *plane)
-        for _ in range(4):
-            final, history, ok, D = newton(film, state, con, tol, max_newton, refresh=True)
-            if not ok:
-                raise FilmNotConverged(f"{boundary.source}: Newton did not reach the residual {tol:g} "
-                                       f"in {max_newton} iterations (residual {history[-1]:.3g})")
-            if mode != "height" or _apex(final.x, *plane)[0] == con.apex:
-                break
-            con.apex = _apex(final.x, *plane)[0]     # another vertex became the highest
-            state = final
-    timings["newton"] = time.perf_counter() - t2
+    with stages.total("total"):
+        mesh = stages.run("mesh", f"meshing the boundary (edge length {h:.4g})", initial_mesh, boundary, h)
+        film = FilmSystem(mesh, boundary)
+        if mode is Target.VOLUME and mesh.domain == "tube" and target <= 0:
+            raise NoSolution(f"{boundary.source}: no film with volume {target:g}: a tube between "
+                             f"two curves encloses a positive volume")
+        plane = _plane_of(boundary, mesh) if mode is Target.HEIGHT else None
+        if mode is Target.HEIGHT and target < 0:
+            raise NoSolution(f"apex height {target:g} is negative: the apex is the highest point "
+                             f"above the boundary plane")
+        run = stages.run("continuation", "inflating: continuation in volume with remeshing",
+                         _continue, film, boundary, mode, target, plane, max_steps, stages.progress)
+        final, history = stages.run("newton", f"Newton to the residual {tol:g}", _converge,
+                                    film, boundary, run.state, mode, target, plane, tol, max_newton)
     mesh.x = final.x
     A, Vf = film.values(final.x)
     normals = vertex_normals(final.x, mesh.faces)
-    inner = mesh.kind == FREE
-    gradient_angle = None
-    if final.lam != 0 and inner.any():
-        # how far the full area gradient (the paper's mesh Gauss map) is from the normals
-        ga = film.gradients(final.x)[0][inner] * np.sign(final.lam)
-        cos = np.einsum("ij,ij->i", ga, normals[inner]) / np.linalg.norm(ga, axis=1)
-        gradient_angle = float(np.degrees(np.arccos(np.clip(cos, -1, 1))).max())
-    timings["total"] = time.perf_counter() - t0
     return FilmResult(
         x=final.x, faces=mesh.faces.copy(), normals=normals, mesh=mesh,
         mode=mode, target=target, mean_curvature=final.lam / 2, volume=Vf, area=A,
         apex_height=_apex(final.x, *plane)[1] if plane else None,
-        residual_history=history, continuation_steps=steps, flow_iterations=flow_its,
+        residual_history=history, continuation_steps=run.steps, flow_iterations=run.flow_iterations,
         newton_iterations=len(history) - 1, min_angle_deg=min_angle_deg(final.x, mesh.faces),
-        flips=flips, timings=timings, units=boundary.units, continuation=log,
-        gradient_angle_deg=gradient_angle, edge_length=h)
+        flips=run.flips, timings=stages.timings, units=boundary.units, continuation=run.log,
+        gradient_angle_deg=_gradient_angle(film, final, normals), edge_length=h)
+
+
+def _continue(film: FilmSystem, boundary: Boundary, mode: Target, target: float, plane,
+              max_steps: int, progress: Progress) -> _Continued:
+    """From the spanning film, inflated in steps of volume (predictor from the exact
+    sensitivity, Newton, remeshing) until the target quantity is reached."""
+    mesh = film.mesh
+    V_init = film.values(mesh.x)[1]
+    factor = None
+    state, hist, ok, _ = newton(film, State(mesh.x, 0.0), Constraint("volume", V_init),
+                                1e-8, 20, max_step=0.2 * film.size)
+    if not ok:
+        raise FilmNotConverged(f"{boundary.source}: the initial film did not converge "
+                               f"(residual {hist[-1]:.3g})")
+    mesh.x = state.x
+    run = _Continued(state, 0, len(hist) - 1, 0, [])
+    V = V_init
+
+    def monitor(st):
+        if mode is Target.VOLUME:
+            return V          # the continuation parameter (remeshing moves the film's volume)
+        if mode is Target.MEAN_CURVATURE:
+            return st.lam / 2
+        return _apex(st.x, *plane)[1]
+
+    q = monitor(state)
+    scale_q = {Target.VOLUME: film.size ** 3, Target.MEAN_CURVATURE: 1.0 / film.size,
+               Target.HEIGHT: film.size}[mode]
+    fold_sign = None
+    shrink = 1.0
+    bar = progress.bar(None, "steps")
+    while abs(q - target) > (1e-12 if mode is Target.VOLUME else 1e-3) * scale_q:
+        if run.steps >= max_steps:
+            raise FilmNotConverged(f"{boundary.source}: continuation did not reach the "
+                                   f"{mode.label} {target:g} in {max_steps} steps (at {q:.6g})")
+        dlam_dV, dx_dV = sensitivity(film, state, factor)
+        dq = {Target.VOLUME: 1.0, Target.MEAN_CURVATURE: 0.5 * dlam_dV,
+              Target.HEIGHT: float(dx_dV[_apex(state.x, *plane, dx_dV)[0]] @ plane[1]) if plane else 0.0}[mode]
+        if fold_sign is not None and np.sign(dq) != fold_sign and np.sign(target - q) * fold_sign > 0 \
+                and mode is not Target.VOLUME:
+            raise NoSolution(f"{boundary.source}: no film with {mode.label} {target:g}: "
+                             f"along the inflation it peaks at about {q:.6g}")
+        fold_sign = np.sign(dq) if dq != 0 else fold_sign
+        if dq == 0:
+            raise NoSolution(f"{boundary.source}: the {mode.label} does not change with the volume here")
+        dV_max = 0.12 * film.size / max(np.abs(dx_dV).max(), 1e-300) * shrink
+        dV = float(np.clip((target - q) / dq, -dV_max, dV_max))
+        trial_V = V + dV
+        pred = State(state.x + dx_dV * dV, state.lam + dlam_dV * dV)
+        if faces_flipped(state.x, pred.x, mesh.faces):
+            pred = State(state.x, state.lam)
+        st, hist, ok, (_, last) = newton(film, pred, Constraint("volume", trial_V), 1e-7, 10,
+                                         max_step=0.1 * film.size)
+        run.flow_iterations += len(hist) - 1
+        run.steps += 1
+        if not ok:
+            shrink *= 0.5
+            if shrink < 1e-4:
+                raise FilmNotConverged(f"{boundary.source}: continuation stalled at volume {V:.6g} "
+                                       f"(residual {hist[-1]:.3g}); the film folds or the "
+                                       f"{mode.label} is out of reach")
+            continue
+        shrink = min(1.0, shrink * 2)
+        factor = last if last is not None else None
+        state, V = st, trial_V
+        mesh.x = state.x
+        run.flips += _remesh(film)
+        state = State(mesh.x, state.lam)
+        q = monitor(state)
+        bar.advance(note=f"{mode.label} {q:.6g} towards {target:g}")
+        run.log.append({"volume": V, "mean_curvature": state.lam / 2, "newton": len(hist) - 1})
+    run.state = state
+    return run
+
+
+def _converge(film: FilmSystem, boundary: Boundary, state: State, mode: Target, target: float,
+              plane, tol: float, max_newton: int) -> tuple[State, list[float]]:
+    """Newton on the target's own constraint to the residual ``tol`` (for the apex height,
+    again while another vertex becomes the highest)."""
+    if mode is Target.VOLUME:
+        con = Constraint("volume", target)
+    elif mode is Target.MEAN_CURVATURE:
+        state = State(state.x, 2 * target)
+        con = Constraint("mean_curvature", target)
+    else:
+        con = Constraint("height", target, _apex(state.x, *plane)[0], *plane)
+    for _ in range(4):
+        final, history, ok, D = newton(film, state, con, tol, max_newton, refresh=True)
+        if not ok:
+            raise FilmNotConverged(f"{boundary.source}: Newton did not reach the residual {tol:g} "
+                                   f"in {max_newton} iterations (residual {history[-1]:.3g})")
+        if mode is not Target.HEIGHT or _apex(final.x, *plane)[0] == con.apex:
+            break
+        con.apex = _apex(final.x, *plane)[0]     # another vertex became the highest
+        state = final
+    return final, history
+
+
+def _gradient_angle(film: FilmSystem, final: State, normals: np.ndarray) -> float | None:
+    """How far the full area gradient (the paper's mesh Gauss map) is from the normals."""
+    inner = film.mesh.kind == FREE
+    if final.lam == 0 or not inner.any():
+        return None
+    ga = film.gradients(final.x)[0][inner] * np.sign(final.lam)
+    cos = np.einsum("ij,ij->i", ga, normals[inner]) / np.linalg.norm(ga, axis=1)
+    return float(np.degrees(np.arccos(np.clip(cos, -1, 1))).max())
 
 
 def _flux_bound(boundary: Boundary, H: float) -> None:
