@@ -165,23 +165,17 @@ def boundary_length_rows(mesh: QuadMesh, y: np.ndarray, t: float, lengths: np.nd
     return F, J
 
 
-def solve_signed_odcp_edge_lengths(mesh: QuadMesh, t: float, rho_start: np.ndarray,
-                                   lengths: np.ndarray, options: ODCPOptions = ODCPOptions(),
-                                   boundary_angles: np.ndarray | None = None) -> ODCPResult:
-    """The ODCP through folds whose boundary vertices satisfy, instead of an angle or a held
-    radius, Σ_{w ~ v} |M_w − M_v| = L_v: the S-CMC's edges at each boundary vertex as long as
-    the film's chords between the same nodes (``lengths`` (V,), at H = 1). Boundary vertices
-    with a finite ``boundary_angles`` entry keep their angle condition."""
-    check_t(t)
-    start = time.perf_counter()
-    V = mesh.n_vertices
+def edge_length_system(mesh: QuadMesh, t: float, signs: np.ndarray, lengths: np.ndarray,
+                       boundary_angles: np.ndarray | None = None):
+    """``system(x, jacobian) -> (F, J)`` of :func:`solve_signed_odcp_edge_lengths` (square: V + F
+    rows and unknowns), the rows (indices into F) of its length conditions and the boundary
+    vertices they belong to (those without an angle), in the same order;
+    ``signs`` (V,) the vertices' σ. ∂F/∂L_v is −1 on v's length row and 0 elsewhere."""
     bd = mesh.is_boundary_vertex
     by_angle = _angle_vertices(mesh, boundary_angles)
-    x0 = np.asarray(rho_start, float)
-    x0 = np.where(x0 < 0, -1.0, 1.0) * np.clip(np.abs(x0), 1e-6, np.pi / 2 - 1e-6)
     phi = np.where(by_angle, np.nan_to_num(np.asarray(boundary_angles, float) if boundary_angles
                                            is not None else 0.0, nan=np.pi), np.pi)
-    rhs = signed_targets(mesh, phi, np.where(x0[:V] < 0, -1, 1))
+    rhs = signed_targets(mesh, phi, signs)
     rhs[bd & ~by_angle] = 0.0
     angle_rows = np.r_[~bd | by_angle, np.ones(mesh.n_faces, bool)]
     length_rows = (bd & ~by_angle)[bd]
@@ -195,6 +189,24 @@ def solve_signed_odcp_edge_lengths(mesh: QuadMesh, t: float, rho_start: np.ndarr
         if not jac:
             return F, None
         return F, sp.vstack([J[angle_rows], JG[length_rows]]).tocsr()
+
+    n_angle = int(angle_rows.sum())
+    return system, n_angle + np.arange(int(length_rows.sum())), np.nonzero(bd & ~by_angle)[0]
+
+
+def solve_signed_odcp_edge_lengths(mesh: QuadMesh, t: float, rho_start: np.ndarray,
+                                   lengths: np.ndarray, options: ODCPOptions = ODCPOptions(),
+                                   boundary_angles: np.ndarray | None = None) -> ODCPResult:
+    """The ODCP through folds whose boundary vertices satisfy, instead of an angle or a held
+    radius, Σ_{w ~ v} |M_w − M_v| = L_v: the S-CMC's edges at each boundary vertex as long as
+    the film's chords between the same nodes (``lengths`` (V,), at H = 1). Boundary vertices
+    with a finite ``boundary_angles`` entry keep their angle condition."""
+    check_t(t)
+    start = time.perf_counter()
+    V = mesh.n_vertices
+    x0 = np.asarray(rho_start, float)
+    x0 = np.where(x0 < 0, -1.0, 1.0) * np.clip(np.abs(x0), 1e-6, np.pi / 2 - 1e-6)
+    system, _, _ = edge_length_system(mesh, t, np.where(x0[:V] < 0, -1, 1), lengths, boundary_angles)
 
     def bounded(x, jac):
         if np.all(np.abs(x) < np.pi / 2):

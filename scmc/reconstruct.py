@@ -7,6 +7,7 @@ diagnostics in ``meta``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -32,7 +33,9 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
               stages: Stages | None = None,
               boundary_phi: np.ndarray | None = None,
               held_start: np.ndarray | None = None,
-              boundary_lengths: np.ndarray | None = None) -> Solution:
+              boundary_lengths: np.ndarray | None = None,
+              fit_lengths: Callable[[ODCPResult, Callable[[Packing], bool]], ODCPResult] | None = None
+              ) -> Solution:
     """Run the S-CMC construction on a smooth curvature-line net.
 
     ``t`` defaults to sqrt(1 + q ε²) from the net's Hopf constant. The S-CMC mesh is
@@ -46,14 +49,17 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
     ``stages`` records the stages' times (and shows their progress); the solution's
     ``timings`` are its record. ``boundary_lengths`` (V,), with a folded ``held_start``: that
     solve is followed by one whose boundary vertices match these sums of their edges' lengths
-    instead of holding their radii (:func:`scmc.dirichlet.solve_signed_odcp_edge_lengths`).
+    instead of holding their radii (:func:`scmc.dirichlet.solve_signed_odcp_edge_lengths`);
+    ``fit_lengths(odcp, acceptable)``, when given, then returns the packing of fitted targets
+    (:func:`scmc.net.boundary_fit.fit_boundary_lengths`), in the same stage; ``acceptable``
+    tells which packings fold only where the surface does.
     """
     check_scale(scale)
     stages = stages or Stages()
     timed = stages.run
     t = net.t if t is None else float(t)
     odcp, sigma_v, sigma_f = _solve_packing(net, t, options, stages, boundary_phi, held_start,
-                                            boundary_lengths)
+                                            boundary_lengths, fit_lengths)
     packing = odcp.packing
     folded = bool((sigma_v < 0).any() or (sigma_f < 0).any())
     layout = timed("layout_s", "layout on the sphere", layout_on_sphere, net.mesh, packing, net.normals)
@@ -82,7 +88,8 @@ def solve_net(net: CurvatureNet, scale: float = 1.0, units: str = "m", branch: B
 
 def _solve_packing(net: CurvatureNet, t: float, options: ODCPOptions, stages: Stages,
                    boundary_phi: np.ndarray | None, held_start: np.ndarray | None,
-                   boundary_lengths: np.ndarray | None) -> tuple[ODCPResult, np.ndarray, np.ndarray]:
+                   boundary_lengths: np.ndarray | None,
+                   fit_lengths=None) -> tuple[ODCPResult, np.ndarray, np.ndarray]:
     """The ODCP of the net (see :func:`solve_net` for the boundary conditions) and the node and
     face signs it was solved with; a folded packing whose signs are not the film's is refused."""
     if held_start is not None:
@@ -103,9 +110,20 @@ def _solve_packing(net: CurvatureNet, t: float, options: ODCPOptions, stages: St
                           lambda: solve(net.mesh, t, x0, options, boundary_phi).require())
         if folded and boundary_lengths is not None:
             held = odcp.packing.signed_all()
-            odcp = stages.run("odcp_lengths_s", "ODCP with the boundary edges as long as the film's",
-                              lambda: solve_signed_odcp_edge_lengths(
-                                  net.mesh, t, held, boundary_lengths, options, boundary_phi).require())
+
+            start_radius = np.abs(held_start[:net.mesh.n_vertices])
+
+            def acceptable(packing: Packing) -> bool:
+                return not _lone_sign_changes(net, packing, sigma_v, start_radius).any()
+
+            def lengths_solve() -> ODCPResult:
+                res = solve_signed_odcp_edge_lengths(net.mesh, t, held, boundary_lengths, options,
+                                                     boundary_phi).require()
+                return res if fit_lengths is None else fit_lengths(res, acceptable)
+
+            odcp = stages.run("odcp_lengths_s", "ODCP with the boundary edges as long as the film's"
+                              + (", fitted to the film" if fit_lengths is not None else ""),
+                              lengths_solve)
         if folded:
             _refuse_distant_sign_changes(net, odcp.packing, sigma_v, t,
                                          np.abs(held_start[:net.mesh.n_vertices]))
@@ -166,13 +184,11 @@ FOLD_RINGS = 2     # a measured net's fold may move by this many rows of nodes
 FOLD_SMALL = 0.25  # or anywhere its starting small radius is below this × the median
 
 
-def _refuse_distant_sign_changes(net: CurvatureNet, packing: Packing, sigma_v: np.ndarray,
-                                 t: float, start_radius: np.ndarray) -> None:
-    """On a measured net the start's parabolic line is only known to a row or two, so the
-    packing's folds may differ from it there, and their count with them; a node whose sign
-    changed farther than FOLD_RINGS rows from every node of the other starting sign is a fold
-    where the surface has none — unless its starting small radius was itself near zero
-    (below FOLD_SMALL of the median: a parabolic point touching a wire)."""
+def _lone_sign_changes(net: CurvatureNet, packing: Packing, sigma_v: np.ndarray,
+                       start_radius: np.ndarray) -> np.ndarray:
+    """(V,) the nodes whose sign changed farther than FOLD_RINGS rows from every node of the
+    other starting sign, and whose starting small radius was not itself near zero (below
+    FOLD_SMALL of the median: a parabolic point touching a wire)."""
     mesh = net.mesh
     a, b = mesh.edges[:, 0], mesh.edges[:, 1]
     A = sp.coo_matrix((np.ones(len(a)), (a, b)), shape=(mesh.n_vertices,) * 2)
@@ -183,7 +199,15 @@ def _refuse_distant_sign_changes(net: CurvatureNet, packing: Packing, sigma_v: n
         near, far = A @ near, A @ far
     moved = packing.sigma_vertex != sigma_v
     lone = moved & ~np.where(sigma_v > 0, near > 0, far > 0)
-    lone &= start_radius > FOLD_SMALL * np.median(start_radius)
+    return lone & (start_radius > FOLD_SMALL * np.median(start_radius))
+
+
+def _refuse_distant_sign_changes(net: CurvatureNet, packing: Packing, sigma_v: np.ndarray,
+                                 t: float, start_radius: np.ndarray) -> None:
+    """On a measured net the start's parabolic line is only known to a row or two, so the
+    packing's folds may differ from it there, and their count with them; a lone sign change
+    (:func:`_lone_sign_changes`) is a fold where the surface has none."""
+    lone = _lone_sign_changes(net, packing, sigma_v, start_radius)
     if lone.any():
         v = int(np.argmax(lone))
         x, y, z = net.points[v]

@@ -132,9 +132,7 @@ def test_rectangle_umbilics_are_a_mirror_pair_stable_under_refinement(rectangle)
     """Two simple zeros on the long axis, symmetric under x ↦ −x, y ↦ −y (never assumed),
     at the same place on a coarser film."""
     res = generate(MeshSpec(rectangle, edge_length=CELL))
-    rep = check_mesh(res.mesh, tol=1e-9)
-    assert all(r.residual <= r.tol for r in rep.rows)
-    assert 1 - res.mesh.meta["net"]["uncovered_fraction"] >= 0.90
+    _check(res)
     p = np.array(sorted([u.position for u in res.route.umbilics], key=lambda x: x[0]))
     assert [u.order for u in res.route.umbilics] == [1, 1]
     assert np.abs(p[0, :2] + p[1, :2]).max() < 0.1 * CELL      # mirror images of each other
@@ -143,6 +141,19 @@ def test_rectangle_umbilics_are_a_mirror_pair_stable_under_refinement(rectangle)
                                  edge=0.05), edge_length=2 * CELL))
     q = np.array(sorted([u.position for u in coarse.route.umbilics], key=lambda x: x[0]))
     assert np.linalg.norm(q - p, axis=1).max() < CELL
+
+
+def test_the_boundary_fit_brings_the_rectangles_corners_onto_the_film(rectangle):
+    """Where a parabolic line meets a wire, the edge-length boundary alone leaves the corner
+    cells more than 1 % of the span off the film; the fitted chord targets bring them within."""
+    plain = generate(MeshSpec(rectangle, edge_length=CELL, fit_boundary=False))
+    fitted = generate(MeshSpec(rectangle, edge_length=CELL))
+    before = plain.mesh.meta["distance_to_input"]["max_over_span"]
+    after = fitted.mesh.meta["distance_to_input"]["max_over_span"]
+    assert before > 0.01 and after < 0.01 and after < 0.6 * before
+    fit = fitted.mesh.meta["net"]["boundary_fit"]
+    assert fit["max_over_span_before"] == pytest.approx(before, rel=1e-9)
+    assert fitted.mesh.n_faces == plain.mesh.n_faces            # the same net, another boundary
 
 
 def test_a_sphere_piece_and_a_minimal_surface_are_still_refused():

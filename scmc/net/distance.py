@@ -59,3 +59,15 @@ def distance_to_surface(surf: TriSurface, points: np.ndarray, k: int = 12
     best = np.argmin(d, axis=1)
     r = np.arange(len(points))
     return d[r, best], foot[r, best]
+
+
+def similarity_fit(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(s, rotation, translation) minimising Σ |s·rot·src + tr − dst|² (Umeyama 1991)."""
+    mu_s, mu_d = src.mean(0), dst.mean(0)
+    a, b = src - mu_s, dst - mu_d
+    U, S, Vt = np.linalg.svd(b.T @ a)
+    d = np.sign(np.linalg.det(U @ Vt))
+    D = np.diag([1.0, 1.0, d])
+    rot = U @ D @ Vt
+    s = float(np.trace(np.diag(S) @ D) / np.sum(a * a))
+    return s, rot, mu_d - s * rot @ mu_s

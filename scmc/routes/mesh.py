@@ -26,7 +26,9 @@ from ..surfaces.curvature_net import CurvatureNet
 from ..net import DEFAULT_MAX_H_SPREAD, MAX_NET_CELLS
 from ..net.curvature import MINIMAL_LEVEL, SPREAD_QUANTILE, CMCReport, Curvature, cmc_report, curvature
 from ..net.cones import ConeChart, cone_chart
-from ..net.distance import distance_to_surface
+from ..net.boundary_fit import FIT_STEPS, BoundaryFit, fit_boundary_lengths
+from ..net.distance import distance_to_surface, similarity_fit
+from ..odcp import ODCPResult
 from ..net.isothermic import IsothermicChart, isothermic_chart, round_sides, signed_areas
 from ..net.planar import snap_planar_sides
 from ..net.quadnet import GridNet, grid_net
@@ -52,7 +54,9 @@ class MeshSpec:
     ``units``: the input's unit when the file does not say. ``max_h_spread`` the CMC test's
     tolerance. ``hopf_fit``: the check route for a film with an n-fold rotational symmetry
     (its synclastic core only). ``core_only``: on the whole-film route, the synclastic cells
-    alone. ``max_cells`` refuses a larger net before it is traced.
+    alone. ``max_cells`` refuses a larger net before it is traced. ``fit_boundary``: on the
+    whole-film route, the boundary's chord targets fitted to the film
+    (:mod:`scmc.net.boundary_fit`).
     """
 
     surface: str | os.PathLike | TriSurface | FilmResult
@@ -64,6 +68,7 @@ class MeshSpec:
     hopf_fit: bool = False
     core_only: bool = False
     max_cells: int = MAX_NET_CELLS
+    fit_boundary: bool = True
 
 
 @dataclass
@@ -104,18 +109,6 @@ class Route:
     @property
     def units(self) -> str:
         return self.spec.units or self.surf.units or "m"
-
-
-def similarity_fit(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """(s, rotation, translation) minimising Σ |s·rot·src + tr − dst|² (Umeyama 1991)."""
-    mu_s, mu_d = src.mean(0), dst.mean(0)
-    a, b = src - mu_s, dst - mu_d
-    U, S, Vt = np.linalg.svd(b.T @ a)
-    d = np.sign(np.linalg.det(U @ Vt))
-    D = np.diag([1.0, 1.0, d])
-    rot = U @ D @ Vt
-    s = float(np.trace(np.diag(S) @ D) / np.sum(a * a))
-    return s, rot, mu_d - s * rot @ mu_s
 
 
 def place_mesh(mesh: SCMCMesh, s: float, rot: np.ndarray, tr: np.ndarray, units: str) -> SCMCMesh:
@@ -273,18 +266,40 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
     phi = None if phi_fn is None else phi_fn(grid.mesh, points, normals)
     held = None if start_fn is None else start_fn(grid.mesh, points, normals)
     lengths = None if held is None else node_edge_lengths(grid.mesh, points)
+    fits: list[BoundaryFit] = []
+
+    def fit(odcp: ODCPResult, acceptable) -> ODCPResult:
+        fits.append(fit_boundary_lengths(grid.mesh, odcp.packing.t, normals, points / H, surf, odcp,
+                                         lengths, phi, route.options.odcp,
+                                         route.stages.progress.bar(FIT_STEPS, "fit steps"), acceptable))
+        return fits[-1].odcp
+
     sol = solve_net(net, scale=1.0, units=units, t=route.options.t, options=route.options.odcp,
-                    stages=route.stages, boundary_phi=phi, held_start=held, boundary_lengths=lengths)
+                    stages=route.stages, boundary_phi=phi, held_start=held, boundary_lengths=lengths,
+                    fit_lengths=fit if route.spec.fit_boundary else None)
+    if fits:
+        net_extra = {**net_extra, "boundary_fit": fits[-1].info}
     s, rot, tr = similarity_fit(sol.mesh.vertices, points / H)
     mesh = place_mesh(sol.mesh, s, rot, tr, units)
     dist, _ = distance_to_surface(surf, mesh.vertices)
     origin = np.asarray(surf.info.get("origin", np.zeros(3)), float)   # the input's local origin
     mesh = place_mesh(mesh, 1.0, np.eye(3), origin, mesh.units)
-    span = surf.span
     route.stages.add("total_s", "total", time.perf_counter() - route.start)
     sim = {"scale": s, "scale_over_input": s * H, "rotation_angle_deg":
            float(np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1, 1))))}
-    mesh.meta.update({
+    mesh.meta.update(_meta(route, net, grid, umb, eps, planar, origin, sim, dist, net_extra))
+    diagnostics = MeshDiagnostics(surface=surf, curvature=curv, cmc=cmc, umbilics=umb, chart=chart,
+                                  grid=grid, unplaced=sol, distance=dist, similarity=sim)
+    return replace(sol, mesh=mesh, spec=route.spec, route=diagnostics)
+
+
+def _meta(route: Route, net: CurvatureNet, grid: GridNet, umb: list[Umbilic], eps: float,
+          planar: list, origin: np.ndarray, sim: dict, dist: np.ndarray,
+          net_extra: dict[str, Any]) -> dict[str, Any]:
+    """The mesh route's entries of ``meta``: the input, the net, the placement, the distance."""
+    surf, curv, cmc = route.surf, route.curv, route.cmc
+    H, span = cmc.H_mean, surf.span
+    return {
         "software": f"scmc-fab {__version__}",
         "source": net.params,
         "input": {"triangles": surf.n_faces, "vertices": surf.n_vertices, "H": H,
@@ -303,10 +318,7 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
         "distance_to_input": {"max": float(dist.max()), "rms": float(np.sqrt(np.mean(dist ** 2))),
                               "max_over_span": float(dist.max() / span), "span": span},
         "timings_s": dict(route.stages.timings),
-    })
-    diagnostics = MeshDiagnostics(surface=surf, curvature=curv, cmc=cmc, umbilics=umb, chart=chart,
-                                  grid=grid, unplaced=sol, distance=dist, similarity=sim)
-    return replace(sol, mesh=mesh, spec=route.spec, route=diagnostics)
+    }
 
 
 def _generate_hopf(route: Route) -> Solution:

@@ -1,0 +1,212 @@
+"""The boundary of a whole film's S-CMC fitted to the film: an outer least-squares problem on
+the chord targets of the boundary nodes.
+
+The whole-film route solves the ODCP with its boundary nodes' edges as long as the film's chords
+(:func:`scmc.dirichlet.solve_signed_odcp_edge_lengths`). That is exact for the packing but only
+a guess for the shape: where a parabolic line meets a wire, the S-CMC's corner cells bend away
+from the film by more than 1 % of the span. The targets are therefore the unknowns of a fit:
+
+- **unknowns** c (K,): L = L₀ + s · B c, B hat functions along each boundary loop (about
+  :data:`FIT_BASIS` in all, by the loops' lengths), s the median target: the fit bends the
+  boundary, it does not move single nodes;
+- **residual**: per node, the distance of the S-CMC, placed by the best similarity onto the
+  net's points, to the film; minimised in the :data:`FIT_NORM`-norm, close to the largest
+  distance and smooth enough for Gauss–Newton;
+- **sensitivities**: the packing's exactly, by the implicit function theorem on the ODCP's own
+  Jacobian at the solution (dx/dL = J⁻¹ on the length rows: one sparse LU per step, K solves);
+  the layout and the placed S-CMC of x + h dx/dc_k, which are explicit in x, by a forward
+  difference, projected on the direction from each node's closest point on the film;
+- **steps**: Levenberg–Marquardt, a step kept only if it lowers the norm (with the packing
+  solved again exactly at the new targets), at most :data:`FIT_STEPS` of them, stopping when a
+  step gains less than :data:`FIT_GAIN`.
+
+The interior stays exact: every packing the fit keeps is a converged ODCP, whatever its targets.
+Tellier et al. (AAG 2018, Sec. 7) name this outer loop as the way to reach boundaries that are
+not planar curvature lines.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from ..dirichlet import edge_length_system, solve_signed_odcp_edge_lengths
+from ..discrete import discrete_gauss_map, scmc_mesh
+from ..layout import layout_on_sphere
+from ..mesh import QuadMesh
+from ..odcp import ODCPOptions, ODCPResult, Packing, packing_from_signed
+from .distance import distance_to_surface, similarity_fit
+from .trisurface import TriSurface
+
+FIT_BASIS = 24          # hat functions along the boundary, in all
+FIT_NORM = 8            # the p of the p-norm of the distances that is minimised
+FIT_STEPS = 8           # Levenberg–Marquardt steps at most
+FIT_GAIN = 0.002        # a step gaining less (relative, in the norm) ends the fit
+FIT_FD = 1e-6           # forward-difference step in c for the layout and the S-CMC
+FIT_TRIES = 8           # damping increases before a step is given up
+
+
+@dataclass
+class BoundaryFit:
+    """The fitted chord targets and how the fit went (``info`` as written to ``meta``)."""
+
+    lengths: np.ndarray                 # (V,) the fitted targets L
+    odcp: ODCPResult                    # the packing solved at them
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class _Problem:
+    mesh: QuadMesh
+    t: float
+    normals: np.ndarray
+    target: np.ndarray                  # the net's points on the film: where the S-CMC is placed
+    film: TriSurface
+    phi: np.ndarray | None
+    options: ODCPOptions
+    span: float
+    acceptable: Callable[[Packing], bool] | None
+
+    def placed(self, x: np.ndarray) -> np.ndarray:
+        """(V, 3) the S-CMC of the signed radii x, placed as the route places it (the best
+        similarity onto the net's points), in the film's units."""
+        packing = packing_from_signed(x, self.mesh.n_vertices, self.t, False)
+        lay = layout_on_sphere(self.mesh, packing, self.normals)
+        G = discrete_gauss_map(lay.vertex_centres, packing.R_vertex)
+        X = np.asarray(scmc_mesh(self.mesh, G, packing, "plus", lay.edge_tangents)[0], float)
+        s, rot, tr = similarity_fit(X, self.target)
+        return X @ rot.T * s + tr
+
+    def distances(self, x: np.ndarray) -> np.ndarray:
+        """(V,) distance to the film of the placed S-CMC of x, over the span."""
+        return distance_to_surface(self.film, self.placed(x))[0] / self.span
+
+    def directions(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The placed S-CMC of x and, per node, the unit vector from its closest point on the
+        film to it (the film's normal there where the node lies on the film): the gradient
+        of its distance."""
+        X = self.placed(x)
+        d, foot = distance_to_surface(self.film, X)
+        u = X - foot
+        on = d <= 1e-12 * self.span
+        u[on] = self.normals[on]
+        return X, u / np.linalg.norm(u, axis=1)[:, None]
+
+    def solve(self, x0: np.ndarray, lengths: np.ndarray) -> ODCPResult:
+        return solve_signed_odcp_edge_lengths(self.mesh, self.t, x0, lengths, self.options, self.phi)
+
+
+def fit_boundary_lengths(mesh: QuadMesh, t: float, normals: np.ndarray, target: np.ndarray,
+                         film: TriSurface, odcp: ODCPResult, lengths: np.ndarray,
+                         phi: np.ndarray | None = None,
+                         options: ODCPOptions = ODCPOptions(), bar=None,
+                         acceptable: Callable[[Packing], bool] | None = None) -> BoundaryFit:
+    """Fit the chord targets ``lengths`` (V,) of the edge-length solve ``odcp`` so that its
+    S-CMC lies on ``film`` (see the module docstring). ``target`` are the net's points on the
+    film (where the S-CMC is placed by a similarity), ``phi`` the boundary angles the solve
+    keeps; ``bar`` (a :class:`scmc.progress.Bar`) counts the steps; ``acceptable(packing)``
+    refuses a step whose packing folds where the surface does not."""
+    clock = time.perf_counter()
+    pb = _Problem(mesh, t, normals, target, film, phi, replace(options, polish=False), film.span,
+                  acceptable)
+    x = odcp.packing.signed_all()
+    V = mesh.n_vertices
+    _, rows, verts = edge_length_system(mesh, t, np.where(x[:V] < 0, -1, 1), lengths, phi)
+    B = _hat_basis(mesh, verts)
+    scale = float(np.median(lengths[verts]))
+    c = np.zeros(B.shape[1])
+    d = pb.distances(x)
+    before, f = float(d.max()), _norm(d)
+    mu, steps, kept = 1e-2, 0, odcp
+    while steps < FIT_STEPS:
+        A = _sensitivity(pb, x, lengths + scale * (B @ c), rows, verts, B * scale, d)
+        trial = _damped_step(pb, x, lengths, scale, B, c, d, f, A, mu)
+        if trial is None:
+            break
+        c_new, res, d_new, f_new, mu = trial
+        gain = (f - f_new) / f
+        c, kept, x, d, f, steps = c_new, res, res.packing.signed_all(), d_new, f_new, steps + 1
+        if bar is not None:
+            bar.advance(note=f"largest distance {100 * d.max():.3g} % of the span")
+        if gain < FIT_GAIN:
+            break
+    fitted = lengths.copy()
+    fitted[verts] = (lengths + scale * (B @ c))[verts]
+    if steps:   # the fit's packings skip the polish; the kept one is solved with the caller's options
+        kept = solve_signed_odcp_edge_lengths(mesh, t, x, fitted, options, phi).require()
+    return BoundaryFit(lengths=fitted, odcp=kept, info={
+        "unknowns": int(B.shape[1]), "steps": steps, "norm": FIT_NORM,
+        "max_over_span_before": before, "max_over_span_after": float(d.max()),
+        "largest_change": float(np.abs(scale * (B @ c))[verts].max() / scale) if len(verts) else 0.0,
+        "seconds": time.perf_counter() - clock})
+
+
+def _norm(d: np.ndarray) -> float:
+    return float(np.sum(d ** FIT_NORM) ** (1.0 / FIT_NORM))
+
+
+def _hat_basis(mesh: QuadMesh, verts: np.ndarray) -> np.ndarray:
+    """(V, K) hat functions along each boundary loop, on the vertices with a length row."""
+    loops = [np.asarray(lp) for lp in mesh.boundary_loops]
+    total = sum(len(lp) for lp in loops)
+    columns = []
+    for lp in loops:
+        n = len(lp)
+        k = max(4, int(round(FIT_BASIS * n / total)))
+        pos = np.arange(n)
+        for centre in np.linspace(0.0, n, k, endpoint=False):
+            hat = np.zeros(mesh.n_vertices)
+            gap = np.abs(((pos - centre + n / 2) % n) - n / 2)
+            hat[lp] = np.clip(1.0 - gap / (n / k), 0.0, None)
+            columns.append(hat)
+    B = np.stack(columns, axis=1)
+    keep = np.zeros(mesh.n_vertices, bool)
+    keep[verts] = True
+    B[~keep] = 0.0
+    return B[:, np.abs(B).sum(axis=0) > 0]
+
+
+def _sensitivity(pb: _Problem, x: np.ndarray, lengths: np.ndarray, rows: np.ndarray,
+                 verts: np.ndarray, dL: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """(V, K) ∂(distance)/∂c: the packing's derivative by the implicit function theorem (F = 0
+    at x; ∂F/∂L = −I on the length rows), the rest by a forward difference along it."""
+    system, _, _ = edge_length_system(pb.mesh, pb.t, np.where(x[:pb.mesh.n_vertices] < 0, -1, 1),
+                                      lengths, pb.phi)
+    _, J = system(x, True)
+    lu = spla.splu(J.tocsc())
+    X, u = pb.directions(x)
+    A = np.zeros((len(d), dL.shape[1]))
+    for k in range(dL.shape[1]):
+        rhs = np.zeros(J.shape[0])
+        rhs[rows] = dL[verts, k]
+        dx = lu.solve(rhs)
+        A[:, k] = np.einsum("ij,ij->i", pb.placed(x + FIT_FD * dx) - X, u) / (FIT_FD * pb.span)
+    return A
+
+
+def _damped_step(pb: _Problem, x: np.ndarray, lengths: np.ndarray, scale: float, B: np.ndarray,
+                 c: np.ndarray, d: np.ndarray, f: float, A: np.ndarray, mu: float):
+    """A Levenberg–Marquardt step on the p-norm (Gauss–Newton on d^(p/2)), its damping raised
+    until the solved packing lowers the norm; None when none does."""
+    w = (d / max(d.max(), 1e-300)) ** (FIT_NORM / 2 - 1)
+    Aw = A * w[:, None]
+    g = Aw.T @ (w * d)
+    M = Aw.T @ Aw
+    K = len(c)
+    for _ in range(FIT_TRIES):
+        dc = -np.linalg.solve(M + mu * np.trace(M) / K * np.eye(K), g)
+        res = pb.solve(x, lengths + scale * (B @ (c + dc)))
+        # a kept packing folds only where the surface does: the fit bends the boundary, it
+        # does not move a parabolic line away from the film's
+        if res.success and (pb.acceptable is None or pb.acceptable(res.packing)):
+            d_new = pb.distances(res.packing.signed_all())
+            f_new = _norm(d_new)
+            if f_new < f:
+                return c + dc, res, d_new, f_new, max(mu / 3, 1e-6)
+        mu *= 4
+    return None
