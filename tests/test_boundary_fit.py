@@ -77,3 +77,24 @@ def test_the_fit_lowers_the_distance_and_keeps_the_packing_exact(triangle):
         info["max_over_span_after"], rel=1e-9)
     report = check_mesh(fitted.mesh, tol=1e-9)
     assert report.ok, report.summary()
+
+
+def test_the_command_line_can_keep_the_chord_lengths(tmp_path, triangle):
+    """``generate mesh --no-boundary-fit`` is the library's fit_boundary=False, byte for byte in
+    its geometry; without the flag the file records the fit."""
+    import json
+
+    from scmc.film.io import write_mesh
+    from conftest import run_cli
+
+    surf, plain = triangle
+    ply = tmp_path / "film.ply"
+    write_mesh(ply, "ply", surf.vertices, surf.faces, np.zeros_like(surf.vertices))
+    out = tmp_path / "net.json"
+    proc = run_cli("generate", "mesh", str(ply), "--edge-length", "0.1", "--no-boundary-fit",
+                   "-o", str(out), "--no-preview", "-q")
+    assert proc.returncode == 0, proc.stderr
+    meta = json.loads(out.read_text())["meta"]
+    assert "boundary_fit" not in meta["net"]
+    assert meta["distance_to_input"]["max_over_span"] == pytest.approx(
+        plain.mesh.meta["distance_to_input"]["max_over_span"], rel=1e-9)

@@ -103,6 +103,9 @@ def _add_mesh(kinds: argparse._SubParsersAction) -> None:
     mesh.add_argument("--synclastic-core", action="store_true",
                       help="a film that is anticlastic somewhere: keep only its synclastic cells "
                            "(no folds) instead of the whole film")
+    mesh.add_argument("--no-boundary-fit", action="store_true",
+                      help="a whole film: keep the boundary edges as long as the film's chords "
+                           "instead of fitting them so that the S-CMC lies on the film")
     output_options(mesh)
     mesh.set_defaults(func=run_mesh)
 
@@ -181,6 +184,7 @@ def run_mesh(args: argparse.Namespace) -> int:
     refuse_inputs(outputs, [args.surface], "the surface")   # before the work it would undo
     spec = MeshSpec(args.surface, cells=args.cells, edge_length=args.edge_length, step=args.step,
                     max_h_spread=args.max_h_spread, units=args.units, hopf_fit=args.hopf_fit,
-                    core_only=args.synclastic_core, max_cells=args.max_cells)
+                    core_only=args.synclastic_core, max_cells=args.max_cells,
+                    fit_boundary=not args.no_boundary_fit)
     _write(spec, Options(t=args.t), args)
     return 0
