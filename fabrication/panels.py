@@ -91,19 +91,33 @@ def face_planes(mesh: SCMCMesh, glass_side: int = 1) -> FacePlanes:
 def check_face_shapes(mesh: SCMCMesh) -> None:
     """Refuse, before any plane or incircle is computed, a face too thin or too uneven for
     float64 to carry (a collapsed edge, a corner far away from the others, a flat sliver):
-    its plane and incircle would be NaN. Compared without dividing, so no warning can arise."""
+    its plane and incircle would be NaN. Compared without dividing, so no warning can arise.
+    Refuse too a face that is not convex (a crossed fold face), by its panel's name."""
     P = mesh.vertices[mesh.faces]
     lengths = np.linalg.norm(np.roll(P, -1, axis=1) - P, axis=2)
     longest = lengths.max(axis=1)
     area = np.linalg.norm(polygon_area_vector(P), axis=1)
     short = lengths.min(axis=1) <= MIN_FACE_RATIO * longest
-    flat = area <= MIN_FACE_RATIO * longest ** 2
+    # a fold face may come out crossed (a "candy wrapper", type B): its corners turn both ways
+    # about the face's best-fit normal, by angles no rounding explains; no glass panel has its shape
+    centred = P - P.mean(axis=1, keepdims=True)
+    normal = np.linalg.svd(centred)[2][:, -1]
+    edges = np.roll(P, -1, axis=1) - P
+    turn = np.einsum("fki,fi->fk", np.cross(edges, np.roll(edges, -1, axis=1)), normal)
+    crossed = ~short & (turn.min(axis=1) < 0) & (turn.max(axis=1) > 0) \
+        & (np.abs(turn).max(axis=1) > MIN_FACE_RATIO * longest ** 2)
+    flat = ~crossed & (area <= MIN_FACE_RATIO * longest ** 2)
     if np.any(short | flat):
         f = int(np.flatnonzero(short | flat)[0])
         what = (f"its edges range from {lengths[f].min():.3g} to {longest[f]:.3g} {mesh.units}"
                 if short[f] else f"its area {area[f]:.3g} {mesh.units}² is nil against its "
                                  f"longest edge {longest[f]:.3g} {mesh.units}")
         raise SCMCError(f"face {f} is degenerate ({what}): no panel plane can be computed")
+    if crossed.any():
+        f = int(np.flatnonzero(crossed)[0])
+        raise SCMCError(f"panel P{f} is not convex (its corners turn both ways, as a crossed fold "
+                        f"face does; {int(crossed.sum())} such face(s)): no glass panel can be cut "
+                        "to it")
 
 
 def setback_polygons(mesh: SCMCMesh, planes: FacePlanes, setback: float) -> np.ndarray:

@@ -114,3 +114,19 @@ def test_glass_above_all_steel_and_set_back(case):
     face_area = np.linalg.norm(polygon_area_vector(mesh.vertices[shell.planes.loops]), axis=1)
     k = (shell.planes.inradius - 0.01) / shell.planes.inradius
     assert np.allclose(area, k ** 2 * face_area, rtol=1e-9)
+
+
+def test_a_crossed_face_is_refused_by_its_panel_name():
+    """A fold face that comes out crossed (corners turning both ways) has no glass panel: the
+    panels refuse it by name rather than cut a bow tie."""
+    from dataclasses import replace
+
+    from fabrication.panels import panel_outlines
+    from scmc.errors import SCMCError
+
+    mesh = generate(UnduloidSpec(0.3, (6, 4), 0.1), Options(scale=10)).mesh
+    assert len(panel_outlines(mesh)) == mesh.n_faces            # every face convex as solved
+    faces = mesh.faces.copy()
+    faces[5] = faces[5][[0, 2, 1, 3]]                            # the same four corners, crossed
+    with pytest.raises(SCMCError, match=r"panel P5 is not convex"):
+        panel_outlines(replace(mesh, faces=faces))

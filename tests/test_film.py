@@ -189,3 +189,21 @@ def test_same_input_same_film_bytes():
     assert ply_bytes(runs[0].x, runs[0].faces, runs[0].normals) == \
         ply_bytes(runs[1].x, runs[1].faces, runs[1].normals)
     assert runs[0].figures()["residual_history"] == runs[1].figures()["residual_history"]
+
+
+def test_the_pictures_mean_curvature_is_the_films_own():
+    """The film picture colours H averaged over discs: on an inflated window it is the solver's
+    H (its Lagrange multiplier / 2) at every interior vertex to a fraction of a percent, where
+    the pointwise estimate it replaced strays by tens of percent."""
+    from scmc.film.figure import disc_mean_curvature, principal_curvatures
+    from scmc.film.wires import boundary_from_json_dict
+
+    b = boundary_from_json_dict({"format": "scmc-boundary", "version": 1, "units": "m",
+                                 "curves": [[[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]]]})
+    res = solve_film(b, volume=1.0, edge_length=0.08)
+    H, D = principal_curvatures(res.x, res.faces)
+    Hd, rho = disc_mean_curvature(res.x, res.faces, H, D)
+    inner = np.isfinite(Hd)
+    assert inner.sum() > 0.8 * len(Hd) and rho > 0
+    assert np.abs(Hd[inner] / res.mean_curvature - 1).max() < 2e-3
+    assert np.abs(H[inner] / res.mean_curvature - 1).max() > 0.05
