@@ -1,9 +1,10 @@
 """Whole films through `generate mesh`: the six windows of docs/whole-films.md, one table.
 
 For each film (made here by `inflate`'s library call) the default route is run at 0.05 m cells
-(1.5 m on the 48.5 m courtyard quarter) and, side by side, the synclastic core alone
-(``core_only``, no folds) and, where the boundary has an n-fold rotation, the `--hopf-fit`
-route of the symmetric core: covered area, distance to the film, umbilics, fold faces, time.
+(1 m on the 48.5 m courtyard quarter) and, side by side, the same without the boundary fit
+(``fit_boundary=False``), the synclastic core alone (``core_only``, no folds) and, where the
+boundary has an n-fold rotation, the `--hopf-fit` route of the symmetric core: covered area,
+distance to the film and its worst node, umbilics, fold faces, time.
 
     python benchmarks/whole_film.py [--quick]
 
@@ -38,7 +39,7 @@ CASES = {
     "rectangle 2 x 1, V = 0.3": ([[-1, -0.5, 0], [1, -0.5, 0], [1, 0.5, 0], [-1, 0.5, 0]], {"volume": 0.3}, 0.03, 0.05),
     "quadrilateral, V = 0.6": ([[-1, -0.8, 0], [1.1, -1, 0], [0.8, 0.9, 0], [-0.9, 0.7, 0]], {"volume": 0.6}, 0.04, 0.05),
     "saddle wire +-0.3, V = 0.5": ([[-1, -1, 0.3], [1, -1, -0.3], [1, 1, 0.3], [-1, 1, -0.3]], {"volume": 0.5}, 0.04, 0.05),
-    "courtyard quarter, rise 8": (None, {"height": 8.0}, 1.0, 1.5),
+    "courtyard quarter, rise 8": (None, {"height": 8.0}, 1.0, 1.0),
 }
 
 
@@ -61,10 +62,14 @@ def run(surf, cell, **kw) -> dict:
     seconds = time.perf_counter() - t0
     rep = check_mesh(res.mesh, tol=1e-9)
     net = res.mesh.meta["net"]
+    d = res.route.distance
+    worst = res.mesh.vertices[int(np.argmax(d))]
     types = face_types(res.route.grid.mesh, res.mesh.curvature_sign)
     return {"covered": 1 - net["uncovered_fraction"],
             "distance": res.mesh.meta["distance_to_input"]["max_over_span"],
             "checked": all(r.residual <= r.tol for r in rep.rows),
+            "worst": f"({worst[0]:.3g}, {worst[1]:.3g}, {worst[2]:.3g})"
+                     + (" boundary" if res.mesh.combinatorics.is_boundary_vertex[int(np.argmax(d))] else ""),
             "cells": net["cells"],
             "umbilics": " ".join(f"{u.order}@({u.position[0]:.3g},{u.position[1]:.3g})" for u in res.route.umbilics),
             "folds": face_type_counts(types).replace("synclastic", "syn").replace("anticlastic", "anti"),
@@ -80,24 +85,29 @@ def main() -> None:
     for name, (corners, how, edge, cell) in cases:
         surf = film(corners, how, edge)
         whole = run(surf, cell)
+        plain = run(surf, cell, fit_boundary=False)
         core = run(surf, cell, core_only=True)
         sym = run(surf, cell, hopf_fit=True)
-        rows.append((name, surf.n_faces, whole, core, sym))
-        print(json.dumps({"case": name, "whole": whole, "core": core, "hopf_fit": sym}), flush=True)
+        rows.append((name, surf.n_faces, whole, plain, core, sym))
+        print(json.dumps({"case": name, "whole": whole, "unfitted": plain, "core": core,
+                          "hopf_fit": sym}), flush=True)
     with recording() as printed:
         print()
-        print("| film | triangles | cells | covered (whole / core / --hopf-fit) | max distance / span | "
-              "checked 1e-9 | umbilics (order@position) | face types | s (whole / core) |")
-        print("|---|---|---|---|---|---|---|---|---|")
-        for name, n, w, c, s in rows:
+        print("| film | triangles | cells | covered (whole / core / --hopf-fit) | max distance / span "
+              "(fitted / unfitted) | worst node | checked 1e-9 | umbilics (order@position) | "
+              "face types | s (whole / unfitted / core) |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for name, n, w, u, c, s in rows:
             def pct(r):
                 return f"{100 * r['covered']:.1f} %" if "covered" in r else "refused"
             if "error" in w:
-                print(f"| {name} | {n} | – | refused: {w['error']} | | | | | |")
+                print(f"| {name} | {n} | – | refused: {w['error']} | | | | | | |")
                 continue
             print(f"| {name} | {n} | {w['cells']} | {pct(w)} / {pct(c)} / {pct(s)} | "
-                  f"{100 * w['distance']:.2f} % | {'yes' if w['checked'] else 'NO'} | {w['umbilics']} | "
-                  f"{w['folds']} | {w['seconds']:.1f} / {c.get('seconds', float('nan')):.1f} |")
+                  f"{100 * w['distance']:.2f} % / {100 * u.get('distance', float('nan')):.2f} % | "
+                  f"{w['worst']} | {'yes' if w['checked'] else 'NO'} | {w['umbilics']} | "
+                  f"{w['folds']} | {w['seconds']:.1f} / {u.get('seconds', float('nan')):.1f} / "
+                  f"{c.get('seconds', float('nan')):.1f} |")
     publish("whole_film", printed.getvalue())
 
 
