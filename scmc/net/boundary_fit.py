@@ -18,7 +18,9 @@ from the film by more than 1 % of the span. The targets are therefore the unknow
   difference, projected on the direction from each node's closest point on the film;
 - **steps**: Levenberg–Marquardt, a step kept only if it lowers the norm (with the packing
   solved again exactly at the new targets), at most :data:`FIT_STEPS` of them, stopping when a
-  step gains less than :data:`FIT_GAIN`.
+  step gains less than :data:`FIT_GAIN`. The positions' derivative is kept from step to step
+  (the directions from the film are taken anew) and taken again only when no step succeeds
+  with it.
 
 The interior stays exact: every packing the fit keeps is a converged ODCP, whatever its targets.
 Tellier et al. (AAG 2018, Sec. 7) name this outer loop as the way to reach boundaries that are
@@ -122,12 +124,19 @@ def fit_boundary_lengths(mesh: QuadMesh, t: float, normals: np.ndarray, target: 
     c = np.zeros(B.shape[1])
     d = pb.distances(x)
     before, f = float(d.max()), _norm(d)
-    mu, steps, kept = 1e-2, 0, odcp
+    mu, steps, kept, P, fresh = 1e-2, 0, odcp, None, False
     while steps < FIT_STEPS:
-        A = _sensitivity(pb, x, lengths + scale * (B @ c), rows, verts, B * scale, d)
+        if P is None:        # the positions' derivative, kept while the steps succeed with it
+            P, fresh = _position_sensitivity(pb, x, lengths + scale * (B @ c), rows, verts, B * scale), True
+        _, u = pb.directions(x)
+        A = np.einsum("vik,vi->vk", P, u) / pb.span
         trial = _damped_step(pb, x, lengths, scale, B, c, d, f, A, mu)
         if trial is None:
-            break
+            if fresh:
+                break
+            P = None         # taken where the packing was: taken again here
+            continue
+        fresh = False
         c_new, res, d_new, f_new, mu = trial
         gain = (f - f_new) / f
         c, kept, x, d, f, steps = c_new, res, res.packing.signed_all(), d_new, f_new, steps + 1
@@ -171,22 +180,23 @@ def _hat_basis(mesh: QuadMesh, verts: np.ndarray) -> np.ndarray:
     return B[:, np.abs(B).sum(axis=0) > 0]
 
 
-def _sensitivity(pb: _Problem, x: np.ndarray, lengths: np.ndarray, rows: np.ndarray,
-                 verts: np.ndarray, dL: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """(V, K) ∂(distance)/∂c: the packing's derivative by the implicit function theorem (F = 0
-    at x; ∂F/∂L = −I on the length rows), the rest by a forward difference along it."""
+def _position_sensitivity(pb: _Problem, x: np.ndarray, lengths: np.ndarray, rows: np.ndarray,
+                          verts: np.ndarray, dL: np.ndarray) -> np.ndarray:
+    """(V, 3, K) ∂(placed S-CMC)/∂c: the packing's derivative by the implicit function theorem
+    (F = 0 at x; ∂F/∂L = −I on the length rows), the layout's and the placement's by a forward
+    difference along it. The distances' derivative is its projection on the directions from
+    the film (:meth:`_Problem.directions`)."""
     system, _, _ = edge_length_system(pb.mesh, pb.t, np.where(x[:pb.mesh.n_vertices] < 0, -1, 1),
                                       lengths, pb.phi)
     _, J = system(x, True)
     lu = spla.splu(J.tocsc())
-    X, u = pb.directions(x)
-    A = np.zeros((len(d), dL.shape[1]))
+    X = pb.placed(x)
+    P = np.zeros(X.shape + (dL.shape[1],))
     for k in range(dL.shape[1]):
         rhs = np.zeros(J.shape[0])
         rhs[rows] = dL[verts, k]
-        dx = lu.solve(rhs)
-        A[:, k] = np.einsum("ij,ij->i", pb.placed(x + FIT_FD * dx) - X, u) / (FIT_FD * pb.span)
-    return A
+        P[:, :, k] = (pb.placed(x + FIT_FD * lu.solve(rhs)) - X) / FIT_FD
+    return P
 
 
 def _damped_step(pb: _Problem, x: np.ndarray, lengths: np.ndarray, scale: float, B: np.ndarray,
