@@ -20,7 +20,7 @@ demo: $(STAMP)
 	$(VENV)/bin/scmc-fab nest $(OUT)/fab --out $(OUT)/nesting
 
 test: $(STAMP)
-	$(PY) -m pytest -q -n auto
+	$(PY) -m pytest -q -n auto --dist worksteal
 
 clean:
 	rm -rf $(VENV) out

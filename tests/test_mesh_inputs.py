@@ -276,7 +276,7 @@ def test_evolver_film_by_default_is_one_folded_scmc_with_its_umbilic_on_the_axis
     order 2 on the axis, where the square's symmetry puts it, both curvature signs, check at
     1e-9, more than 90 % of the film covered and, at 0.05 m cells, within 1 % of it."""
     surf = read_surface(evolver_film.obj)
-    res = generate(MeshSpec(surf, edge_length=0.1))
+    res = generate(MeshSpec(surf, edge_length=0.05))     # the acceptance's cells
     net = res.mesh.meta["net"]
     assert net["route"] == "whole-film"
     [u] = net["umbilics"]
@@ -286,7 +286,4 @@ def test_evolver_film_by_default_is_one_folded_scmc_with_its_umbilic_on_the_axis
     assert (sign < 0).any() and (sign > 0).any()
     assert all(r.residual <= r.tol for r in check_mesh(res.mesh, tol=1e-9).rows)
     assert 1 - net["uncovered_fraction"] > 0.9
-    # at the acceptance's 0.05 m cells the S-CMC lies within 1 % of the span of Evolver's film
-    fine = generate(MeshSpec(surf, edge_length=0.05)).mesh
-    assert fine.meta["distance_to_input"]["max_over_span"] <= 0.01
-    assert check_mesh(fine, tol=1e-9).ok
+    assert res.mesh.meta["distance_to_input"]["max_over_span"] <= 0.01
