@@ -111,10 +111,10 @@ def _solve_packing(net: CurvatureNet, t: float, options: ODCPOptions, stages: St
         if folded and boundary_lengths is not None:
             held = odcp.packing.signed_all()
 
-            start_radius = np.abs(held_start[:net.mesh.n_vertices])
+            fixed = _fixed_signs(net, sigma_v, np.abs(held_start[:net.mesh.n_vertices]))
 
             def acceptable(packing: Packing) -> bool:
-                return not _lone_sign_changes(net, packing, sigma_v, start_radius).any()
+                return not ((packing.sigma_vertex != sigma_v) & fixed).any()
 
             def lengths_solve() -> ODCPResult:
                 res = solve_signed_odcp_edge_lengths(net.mesh, t, held, boundary_lengths, options,
@@ -184,10 +184,9 @@ FOLD_RINGS = 2     # a measured net's fold may move by this many rows of nodes
 FOLD_SMALL = 0.25  # or anywhere its starting small radius is below this × the median
 
 
-def _lone_sign_changes(net: CurvatureNet, packing: Packing, sigma_v: np.ndarray,
-                       start_radius: np.ndarray) -> np.ndarray:
-    """(V,) the nodes whose sign changed farther than FOLD_RINGS rows from every node of the
-    other starting sign, and whose starting small radius was not itself near zero (below
+def _fixed_signs(net: CurvatureNet, sigma_v: np.ndarray, start_radius: np.ndarray) -> np.ndarray:
+    """(V,) the nodes whose sign may not change: farther than FOLD_RINGS rows from every node
+    of the other starting sign, and with a starting small radius not itself near zero (below
     FOLD_SMALL of the median: a parabolic point touching a wire)."""
     mesh = net.mesh
     a, b = mesh.edges[:, 0], mesh.edges[:, 1]
@@ -197,17 +196,15 @@ def _lone_sign_changes(net: CurvatureNet, packing: Packing, sigma_v: np.ndarray,
     far = (sigma_v > 0).astype(float)
     for _ in range(FOLD_RINGS):
         near, far = A @ near, A @ far
-    moved = packing.sigma_vertex != sigma_v
-    lone = moved & ~np.where(sigma_v > 0, near > 0, far > 0)
-    return lone & (start_radius > FOLD_SMALL * np.median(start_radius))
+    return ~np.where(sigma_v > 0, near > 0, far > 0) & (start_radius > FOLD_SMALL * np.median(start_radius))
 
 
 def _refuse_distant_sign_changes(net: CurvatureNet, packing: Packing, sigma_v: np.ndarray,
                                  t: float, start_radius: np.ndarray) -> None:
     """On a measured net the start's parabolic line is only known to a row or two, so the
-    packing's folds may differ from it there, and their count with them; a lone sign change
-    (:func:`_lone_sign_changes`) is a fold where the surface has none."""
-    lone = _lone_sign_changes(net, packing, sigma_v, start_radius)
+    packing's folds may differ from it there, and their count with them; a sign change of a
+    node whose sign is fixed (:func:`_fixed_signs`) is a fold where the surface has none."""
+    lone = (packing.sigma_vertex != sigma_v) & _fixed_signs(net, sigma_v, start_radius)
     if lone.any():
         v = int(np.argmax(lone))
         x, y, z = net.points[v]

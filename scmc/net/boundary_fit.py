@@ -63,6 +63,17 @@ class BoundaryFit:
 
 
 @dataclass
+class _Measure:
+    """The placed S-CMC of one packing: its nodes X, their distances d to the film over the
+    span, and per node the unit vector u from its closest point on the film to it (the film's
+    normal where the node lies on the film): the gradient of its distance."""
+
+    X: np.ndarray
+    d: np.ndarray
+    u: np.ndarray
+
+
+@dataclass
 class _Problem:
     mesh: QuadMesh
     t: float
@@ -84,20 +95,14 @@ class _Problem:
         s, rot, tr = similarity_fit(X, self.target)
         return X @ rot.T * s + tr
 
-    def distances(self, x: np.ndarray) -> np.ndarray:
-        """(V,) distance to the film of the placed S-CMC of x, over the span."""
-        return distance_to_surface(self.film, self.placed(x))[0] / self.span
-
-    def directions(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The placed S-CMC of x and, per node, the unit vector from its closest point on the
-        film to it (the film's normal there where the node lies on the film): the gradient
-        of its distance."""
+    def measure(self, x: np.ndarray) -> _Measure:
+        """The placed S-CMC of x, its distances to the film and their gradients."""
         X = self.placed(x)
         d, foot = distance_to_surface(self.film, X)
         u = X - foot
         on = d <= 1e-12 * self.span
         u[on] = self.normals[on]
-        return X, u / np.linalg.norm(u, axis=1)[:, None]
+        return _Measure(X, d / self.span, u / np.linalg.norm(u, axis=1)[:, None])
 
     def solve(self, x0: np.ndarray, lengths: np.ndarray) -> ODCPResult:
         return solve_signed_odcp_edge_lengths(self.mesh, self.t, x0, lengths, self.options, self.phi)
@@ -122,26 +127,26 @@ def fit_boundary_lengths(mesh: QuadMesh, t: float, normals: np.ndarray, target: 
     B = _hat_basis(mesh, verts)
     scale = float(np.median(lengths[verts]))
     c = np.zeros(B.shape[1])
-    d = pb.distances(x)
-    before, f = float(d.max()), _norm(d)
+    m = pb.measure(x)
+    before, f = float(m.d.max()), _norm(m.d)
     mu, steps, kept, P, fresh = 1e-2, 0, odcp, None, False
     while steps < FIT_STEPS:
         if P is None:        # the positions' derivative, kept while the steps succeed with it
-            P, fresh = _position_sensitivity(pb, x, lengths + scale * (B @ c), rows, verts, B * scale), True
-        _, u = pb.directions(x)
-        A = np.einsum("vik,vi->vk", P, u) / pb.span
-        trial = _damped_step(pb, x, lengths, scale, B, c, d, f, A, mu)
+            P, fresh = _position_sensitivity(pb, x, m.X, lengths + scale * (B @ c), rows, verts,
+                                             B * scale), True
+        A = np.einsum("vik,vi->vk", P, m.u) / pb.span
+        trial = _damped_step(pb, x, lengths, scale, B, c, m.d, f, A, mu)
         if trial is None:
             if fresh:
                 break
             P = None         # taken where the packing was: taken again here
             continue
         fresh = False
-        c_new, res, d_new, f_new, mu = trial
+        c_new, res, m, f_new, mu = trial
         gain = (f - f_new) / f
-        c, kept, x, d, f, steps = c_new, res, res.packing.signed_all(), d_new, f_new, steps + 1
+        c, kept, x, f, steps = c_new, res, res.packing.signed_all(), f_new, steps + 1
         if bar is not None:
-            bar.advance(note=f"largest distance {100 * d.max():.3g} % of the span")
+            bar.advance(note=f"largest distance {100 * m.d.max():.3g} % of the span")
         if gain < FIT_GAIN:
             break
     fitted = lengths.copy()
@@ -150,7 +155,7 @@ def fit_boundary_lengths(mesh: QuadMesh, t: float, normals: np.ndarray, target: 
         kept = solve_signed_odcp_edge_lengths(mesh, t, x, fitted, options, phi).require()
     return BoundaryFit(lengths=fitted, odcp=kept, info={
         "unknowns": int(B.shape[1]), "steps": steps, "norm": FIT_NORM,
-        "max_over_span_before": before, "max_over_span_after": float(d.max()),
+        "max_over_span_before": before, "max_over_span_after": float(m.d.max()),
         "largest_change": float(np.abs(scale * (B @ c))[verts].max() / scale) if len(verts) else 0.0,
         "seconds": time.perf_counter() - clock})
 
@@ -180,17 +185,16 @@ def _hat_basis(mesh: QuadMesh, verts: np.ndarray) -> np.ndarray:
     return B[:, np.abs(B).sum(axis=0) > 0]
 
 
-def _position_sensitivity(pb: _Problem, x: np.ndarray, lengths: np.ndarray, rows: np.ndarray,
-                          verts: np.ndarray, dL: np.ndarray) -> np.ndarray:
+def _position_sensitivity(pb: _Problem, x: np.ndarray, X: np.ndarray, lengths: np.ndarray,
+                          rows: np.ndarray, verts: np.ndarray, dL: np.ndarray) -> np.ndarray:
     """(V, 3, K) ∂(placed S-CMC)/∂c: the packing's derivative by the implicit function theorem
     (F = 0 at x; ∂F/∂L = −I on the length rows), the layout's and the placement's by a forward
-    difference along it. The distances' derivative is its projection on the directions from
-    the film (:meth:`_Problem.directions`)."""
+    difference along it from X, the placed S-CMC of x. The distances' derivative is its
+    projection on the directions from the film (:class:`_Measure`)."""
     system, _, _ = edge_length_system(pb.mesh, pb.t, np.where(x[:pb.mesh.n_vertices] < 0, -1, 1),
                                       lengths, pb.phi)
     _, J = system(x, True)
     lu = spla.splu(J.tocsc())
-    X = pb.placed(x)
     P = np.zeros(X.shape + (dL.shape[1],))
     for k in range(dL.shape[1]):
         rhs = np.zeros(J.shape[0])
@@ -214,9 +218,9 @@ def _damped_step(pb: _Problem, x: np.ndarray, lengths: np.ndarray, scale: float,
         # a kept packing folds only where the surface does: the fit bends the boundary, it
         # does not move a parabolic line away from the film's
         if res.success and (pb.acceptable is None or pb.acceptable(res.packing)):
-            d_new = pb.distances(res.packing.signed_all())
-            f_new = _norm(d_new)
+            m = pb.measure(res.packing.signed_all())
+            f_new = _norm(m.d)
             if f_new < f:
-                return c + dc, res, d_new, f_new, max(mu / 3, 1e-6)
+                return c + dc, res, m, f_new, max(mu / 3, 1e-6)
         mu *= 4
     return None
