@@ -53,7 +53,7 @@ def disc_mean_curvature(x: np.ndarray, faces: np.ndarray, H: np.ndarray, D: np.n
                         ) -> tuple[np.ndarray, float]:
     """(V,) H averaged over the disc of radius ρ about every interior vertex (NaN on the
     boundary) from the discrete CMC condition, and ρ (as the CMC test chooses it)."""
-    from ..net.curvature import DISC_EDGES, DISC_RADIUS, area_volume_gradients, disc_sums
+    from ..net.curvature import disc_mean_curvatures, disc_radius
 
     he = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
     edges, count = np.unique(he, axis=0, return_counts=True)
@@ -61,15 +61,11 @@ def disc_mean_curvature(x: np.ndarray, faces: np.ndarray, H: np.ndarray, D: np.n
     interior[edges[count == 1].ravel()] = False
     kappa = float(np.median(np.hypot(H, D / 2)[interior])) if interior.any() else 0.0
     h = float(np.mean(np.linalg.norm(x[edges[:, 1]] - x[edges[:, 0]], axis=1)))
-    rho = max(DISC_RADIUS / kappa, DISC_EDGES * h) if kappa > 0 else DISC_EDGES * h
-    gA, gV = area_volume_gradients(x, faces)
+    rho = disc_radius(kappa, h)
     centres = np.nonzero(interior)[0]
     out = np.full(len(x), np.nan)
     if len(centres):
-        a, b = disc_sums(x, interior, centres, rho, np.hstack([gA, gV]))
-        bb = np.einsum("ij,ij->i", b, b)
-        out[centres] = np.where(bb > 0, np.einsum("ij,ij->i", a, b) / (2.0 * np.where(bb > 0, bb, 1.0)),
-                                np.nan)
+        out[centres] = disc_mean_curvatures(x, faces, interior, centres, rho)
     return out, rho
 
 

@@ -249,17 +249,14 @@ def cmc_report(surf: TriSurface, curv: Curvature) -> CMCReport:
     kappa = float(np.median(np.hypot(curv.H_face, np.abs(curv.hopf))))
     e = surf.edges[0]
     h = float(np.mean(np.linalg.norm(X[e[:, 1]] - X[e[:, 0]], axis=1)))
-    rho = max(DISC_RADIUS / kappa, DISC_EDGES * h) if kappa > 0 else DISC_EDGES * h
-    gA, gV = area_volume_gradients(X, F)
+    rho = disc_radius(kappa, h)
     area_v = np.bincount(F.ravel(), np.repeat(surf.face_areas, 3), minlength=surf.n_vertices)
     centres, weight = disc_centres(X, interior, area_v, rho)
-    a, b = disc_sums(X, interior, centres, rho, np.hstack([gA, gV]))
-    bb = np.einsum("ij,ij->i", b, b)
-    ok = bb > 0
+    Hr = disc_mean_curvatures(X, F, interior, centres, rho)
+    ok = np.isfinite(Hr)
     if not ok.any():
         raise SCMCError(f"{surf.source}: no interior vertex to estimate the mean curvature at")
-    centres, weight = centres[ok], weight[ok]
-    Hr = np.einsum("ij,ij->i", a[ok], b[ok]) / (2.0 * bb[ok])
+    centres, weight, Hr = centres[ok], weight[ok], Hr[ok]
     Hd = float(np.median(Hr))
     # a flat piece (κ̄ below FLAT_LEVEL / span) has H = 0 as well: a minimal surface, not a CMC
     span = float(np.ptp(X, axis=0).max())
@@ -272,6 +269,25 @@ def cmc_report(surf: TriSurface, curv: Curvature) -> CMCReport:
     return CMCReport(H_mean=H_fit, H_disc=Hd, spread=float(q), spread_max=float(dev[worst]),
                      spread_rms=float(np.sqrt(np.mean(dev ** 2))), worst_vertex=int(centres[worst]),
                      radius=float(rho), minimal=bool(minimal))
+
+
+def disc_radius(kappa: float, h: float) -> float:
+    """ρ = max(DISC_RADIUS/κ̄, DISC_EDGES·h̄): a fixed fraction of the radius of curvature, and
+    enough edges (mean length h̄) for the rim sums to converge."""
+    return max(DISC_RADIUS / kappa, DISC_EDGES * h) if kappa > 0 else DISC_EDGES * h
+
+
+def disc_mean_curvatures(X: np.ndarray, F: np.ndarray, interior: np.ndarray, centres: np.ndarray,
+                         rho: float) -> np.ndarray:
+    """(len(centres),) H_ρ = ⟨Σ ∇A, Σ ∇V⟩ / (2 |Σ ∇V|²) over the interior vertices within ρ of
+    each centre (see :func:`cmc_report`); NaN where the disc holds no volume gradient."""
+    gA, gV = area_volume_gradients(X, F)
+    a, b = disc_sums(X, interior, centres, rho, np.hstack([gA, gV]))
+    bb = np.einsum("ij,ij->i", b, b)
+    ok = bb > 0
+    Hr = np.full(len(centres), np.nan)
+    Hr[ok] = np.einsum("ij,ij->i", a[ok], b[ok]) / (2.0 * bb[ok])
+    return Hr
 
 
 def disc_centres(X: np.ndarray, interior: np.ndarray, area_v: np.ndarray, rho: float
