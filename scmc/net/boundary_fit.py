@@ -55,11 +55,13 @@ FIT_TRIES = 8           # damping increases before a step is given up
 
 @dataclass
 class BoundaryFit:
-    """The fitted chord targets and how the fit went (``info`` as written to ``meta``)."""
+    """The fitted chord targets and how the fit went (``info`` as written to ``meta``; its wall
+    time apart, in ``seconds``, so that the file does not depend on the machine)."""
 
     lengths: np.ndarray                 # (V,) the fitted targets L
     odcp: ODCPResult                    # the packing solved at them
     info: dict[str, Any] = field(default_factory=dict)
+    seconds: float = 0.0
 
 
 @dataclass
@@ -156,8 +158,8 @@ def fit_boundary_lengths(mesh: QuadMesh, t: float, normals: np.ndarray, target: 
     return BoundaryFit(lengths=fitted, odcp=kept, info={
         "unknowns": int(B.shape[1]), "steps": steps, "norm": FIT_NORM,
         "max_over_span_before": before, "max_over_span_after": float(m.d.max()),
-        "largest_change": float(np.abs(scale * (B @ c))[verts].max() / scale) if len(verts) else 0.0,
-        "seconds": time.perf_counter() - clock})
+        "largest_change": float(np.abs(scale * (B @ c))[verts].max() / scale) if len(verts) else 0.0},
+        seconds=time.perf_counter() - clock)
 
 
 def _norm(d: np.ndarray) -> float:

@@ -272,6 +272,7 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
         fits.append(fit_boundary_lengths(grid.mesh, odcp.packing.t, normals, points / H, surf, odcp,
                                          lengths, phi, route.options.odcp,
                                          route.stages.progress.bar(FIT_STEPS, "fit steps"), acceptable))
+        route.stages.add("boundary_fit_s", "boundary fit", fits[-1].seconds)
         return fits[-1].odcp
 
     sol = solve_net(net, scale=1.0, units=units, t=route.options.t, options=route.options.odcp,
