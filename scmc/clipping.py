@@ -50,6 +50,12 @@ class WireSet:
     outline: np.ndarray
     wall: Wall = Wall.VERTICAL
 
+    def shifted(self, offset: np.ndarray) -> "WireSet":
+        """The same wires translated by ``offset`` (3,)."""
+        o = np.asarray(offset, float)
+        return WireSet(wires=tuple(Wire(w.points + o, w.closed, w.name) for w in self.wires),
+                       outline=self.outline + o, wall=self.wall)
+
     def as_meta(self) -> dict[str, Any]:
         return {"wall": str(self.wall), "outline": np.asarray(self.outline, float).tolist(),
                 "wires": [{"name": w.name, "closed": bool(w.closed),

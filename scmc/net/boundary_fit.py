@@ -42,12 +42,15 @@ from ..discrete import discrete_gauss_map, scmc_mesh
 from ..layout import layout_on_sphere
 from ..mesh import QuadMesh
 from ..odcp import ODCPOptions, ODCPResult, Packing, packing_from_signed
-from .distance import distance_to_surface, similarity_fit
+from ..clipping import plane_gap
+from .distance import distance_to_surface
+from .reach import NODE_GOAL, WireReach, place_on  # NODE_GOAL: a wire's gap is weighted by
+# NODE_GOAL / its own goal, so the norm weighs each residual against what it is allowed
 from .trisurface import TriSurface
 
-FIT_BASIS = 24          # hat functions along the boundary, in all
+FIT_BASIS = 64          # hat functions along the boundary, in all
 FIT_NORM = 8            # the p of the p-norm of the distances that is minimised
-FIT_STEPS = 8           # Levenberg–Marquardt steps at most
+FIT_STEPS = 30          # Levenberg–Marquardt steps at most
 FIT_GAIN = 0.002        # a step gaining less (relative, in the norm) ends the fit
 FIT_FD = 1e-6           # forward-difference step in c for the layout and the S-CMC
 FIT_TRIES = 8           # damping increases before a step is given up
@@ -66,13 +69,17 @@ class BoundaryFit:
 
 @dataclass
 class _Measure:
-    """The placed S-CMC of one packing: its nodes X, their distances d to the film over the
-    span, and per node the unit vector u from its closest point on the film to it (the film's
-    normal where the node lies on the film): the gradient of its distance."""
+    """The placed S-CMC of one packing: its nodes X, the residuals d over the span (the
+    distances to the film of the nodes on it, then the wire samples' gaps to the S-CMC's
+    faces), per such node the unit vector u from its closest point on the film to it (the
+    film's normal where the node lies on the film): the gradient of its distance; per wire
+    sample the face over it and the sign of its gap."""
 
     X: np.ndarray
     d: np.ndarray
     u: np.ndarray
+    wire_faces: np.ndarray | None = None
+    wire_sign: np.ndarray | None = None
 
 
 @dataclass
@@ -86,25 +93,63 @@ class _Problem:
     options: ODCPOptions
     span: float
     acceptable: Callable[[Packing], bool] | None
+    reach: WireReach | None = None
+
+    @property
+    def wire_weight(self) -> float:
+        return NODE_GOAL / self.reach.tol if self.reach is not None else 1.0
+
+    @property
+    def on_film(self) -> np.ndarray:
+        return np.ones(self.mesh.n_vertices, bool) if self.reach is None else self.reach.on_film
 
     def placed(self, x: np.ndarray) -> np.ndarray:
         """(V, 3) the S-CMC of the signed radii x, placed as the route places it (the best
-        similarity onto the net's points), in the film's units."""
+        similarity onto the net's points on the film), in the film's units."""
         packing = packing_from_signed(x, self.mesh.n_vertices, self.t, False)
         lay = layout_on_sphere(self.mesh, packing, self.normals)
         G = discrete_gauss_map(lay.vertex_centres, packing.R_vertex)
         X = np.asarray(scmc_mesh(self.mesh, G, packing, "plus", lay.edge_tangents)[0], float)
-        s, rot, tr = similarity_fit(X, self.target)
-        return X @ rot.T * s + tr
+        return place_on(X, self.target, self.on_film, self.reach, self.normals, self.mesh.faces)
 
     def measure(self, x: np.ndarray) -> _Measure:
-        """The placed S-CMC of x, its distances to the film and their gradients."""
+        """The placed S-CMC of x, its residuals and their gradients."""
         X = self.placed(x)
-        d, foot = distance_to_surface(self.film, X)
-        u = X - foot
-        on = d <= 1e-12 * self.span
-        u[on] = self.normals[on]
-        return _Measure(X, d / self.span, u / np.linalg.norm(u, axis=1)[:, None])
+        on = self.on_film
+        d, foot = distance_to_surface(self.film, X[on])
+        u = X[on] - foot
+        at = d <= 1e-12 * self.span
+        u[at] = self.normals[on][at]
+        m = _Measure(X, d / self.span, u / np.linalg.norm(u, axis=1)[:, None])
+        if self.reach is not None:
+            faces, gap = self.reach.gaps(X, self.mesh.faces)
+            m.d = np.r_[m.d, self.wire_weight * np.abs(gap) / self.span]
+            m.wire_faces, m.wire_sign = faces, np.where(gap < 0, -1.0, 1.0)
+        return m
+
+    def jacobian(self, P: np.ndarray, m: _Measure) -> np.ndarray:
+        """(rows of d, K) ∂d/∂c from the positions' derivative P (V, 3, K)."""
+        A = np.einsum("vik,vi->vk", P[self.on_film], m.u) / self.span
+        if self.reach is None:
+            return A
+        quads = self.mesh.faces[m.wire_faces]
+        tau = 1e-6 * self.span / max(float(np.abs(P).max()), 1e-300)
+        g0 = plane_gap(m.X, quads, self.reach.samples)
+        Aw = np.stack([(plane_gap(m.X + tau * P[:, :, k], quads, self.reach.samples) - g0) / tau
+                       for k in range(P.shape[2])], axis=1)
+        return np.vstack([A, self.wire_weight * Aw * m.wire_sign[:, None] / self.span])
+
+    def per_wire(self, m: _Measure) -> list[float]:
+        """Per wire its largest gap over the span."""
+        if self.reach is None:
+            return []
+        g = m.d[int(self.on_film.sum()):] / self.wire_weight
+        return [float(g[self.reach.sample_wire == k].max()) for k in range(len(self.reach.wires.wires))]
+
+    def split(self, m: _Measure) -> tuple[float, float]:
+        """The largest node distance and the largest wire gap, over the span."""
+        n = int(self.on_film.sum())
+        return float(m.d[:n].max()), float(m.d[n:].max()) / self.wire_weight if len(m.d) > n else 0.0
 
     def solve(self, x0: np.ndarray, lengths: np.ndarray) -> ODCPResult:
         return solve_signed_odcp_edge_lengths(self.mesh, self.t, x0, lengths, self.options, self.phi)
@@ -114,15 +159,18 @@ def fit_boundary_lengths(mesh: QuadMesh, t: float, normals: np.ndarray, target: 
                          film: TriSurface, odcp: ODCPResult, lengths: np.ndarray,
                          phi: np.ndarray | None = None,
                          options: ODCPOptions = ODCPOptions(), bar=None,
-                         acceptable: Callable[[Packing], bool] | None = None) -> BoundaryFit:
+                         acceptable: Callable[[Packing], bool] | None = None,
+                         reach: WireReach | None = None) -> BoundaryFit:
     """Fit the chord targets ``lengths`` (V,) of the edge-length solve ``odcp`` so that its
     S-CMC lies on ``film`` (see the module docstring). ``target`` are the net's points on the
     film (where the S-CMC is placed by a similarity), ``phi`` the boundary angles the solve
     keeps; ``bar`` (a :class:`scmc.progress.Bar`) counts the steps; ``acceptable(packing)``
-    refuses a step whose packing folds where the surface does not."""
+    refuses a step whose packing folds where the surface does not. With ``reach`` (a net past
+    the fixed wires) the residuals are the distances of the nodes on the film and the gaps
+    of the wires to the S-CMC's faces."""
     clock = time.perf_counter()
     pb = _Problem(mesh, t, normals, target, film, phi, replace(options, polish=False), film.span,
-                  acceptable)
+                  acceptable, reach)
     x = odcp.packing.signed_all()
     V = mesh.n_vertices
     _, rows, verts = edge_length_system(mesh, t, np.where(x[:V] < 0, -1, 1), lengths, phi)
@@ -130,13 +178,14 @@ def fit_boundary_lengths(mesh: QuadMesh, t: float, normals: np.ndarray, target: 
     scale = float(np.median(lengths[verts]))
     c = np.zeros(B.shape[1])
     m = pb.measure(x)
-    before, f = float(m.d.max()), _norm(m.d)
+    before, f = pb.split(m), _norm(m.d)
+    wire_before = pb.per_wire(m)
     mu, steps, kept, P, fresh = 1e-2, 0, odcp, None, False
     while steps < FIT_STEPS:
         if P is None:        # the positions' derivative, kept while the steps succeed with it
             P, fresh = _position_sensitivity(pb, x, m.X, lengths + scale * (B @ c), rows, verts,
                                              B * scale), True
-        A = np.einsum("vik,vi->vk", P, m.u) / pb.span
+        A = pb.jacobian(P, m)
         trial = _damped_step(pb, x, lengths, scale, B, c, m.d, f, A, mu)
         if trial is None:
             if fresh:
@@ -155,9 +204,12 @@ def fit_boundary_lengths(mesh: QuadMesh, t: float, normals: np.ndarray, target: 
     fitted[verts] = (lengths + scale * (B @ c))[verts]
     if steps:   # the fit's packings skip the polish; the kept one is solved with the caller's options
         kept = solve_signed_odcp_edge_lengths(mesh, t, x, fitted, options, phi).require()
+    after = pb.split(m)
     return BoundaryFit(lengths=fitted, odcp=kept, info={
         "unknowns": int(B.shape[1]), "steps": steps, "norm": FIT_NORM,
-        "max_over_span_before": before, "max_over_span_after": float(m.d.max()),
+        "max_over_span_before": before[0], "max_over_span_after": after[0],
+        **({"wire_over_span_before": before[1], "wire_over_span_after": after[1],
+            "wire_before_per_wire": wire_before} if reach else {}),
         "largest_change": float(np.abs(scale * (B @ c))[verts].max() / scale) if len(verts) else 0.0},
         seconds=time.perf_counter() - clock)
 
@@ -219,7 +271,8 @@ def _damped_step(pb: _Problem, x: np.ndarray, lengths: np.ndarray, scale: float,
         res = pb.solve(x, lengths + scale * (B @ (c + dc)))
         # a kept packing folds only where the surface does: the fit bends the boundary, it
         # does not move a parabolic line away from the film's
-        if res.success and (pb.acceptable is None or pb.acceptable(res.packing)):
+        ok = res.success and (pb.acceptable is None or pb.acceptable(res.packing))
+        if ok:
             m = pb.measure(res.packing.signed_all())
             f_new = _norm(m.d)
             if f_new < f:

@@ -29,6 +29,7 @@ from .cones import ConeChart, cone_chart
 from .curvature import Curvature
 from .conformal import conformal_map, insert_vertex, refine_fan
 from .holomorphic import WholeHopf, continued_sqrt, whole_hopf
+from .band import Band, extend_past_wires, map_vertices
 from .trisurface import TriSurface, surface_from_arrays
 from .umbilics import Umbilic
 
@@ -48,6 +49,7 @@ class WholeFilmChart:
     umbilics: list[Umbilic]
     step: float
     info: dict = field(default_factory=dict)
+    band: Band | None = None          # the film extended past its fixed wires (the chart's surface)
 
 
 def locate_z(surf: TriSurface, z: np.ndarray, zk: complex) -> tuple[int, np.ndarray]:
@@ -113,8 +115,10 @@ def insert_zeros(surf: TriSurface, z: np.ndarray, hopf: WholeHopf
     return out, zz[j], cone_ids, umbilics
 
 
-def whole_film_chart(surf: TriSurface, curv: Curvature, H: float, step_fn) -> WholeFilmChart:
-    """The rounded chart of the whole film: fit, zeros, cones, integration and rounding."""
+def whole_film_chart(surf: TriSurface, curv: Curvature, H: float, step_fn,
+                     past_wires: bool = False) -> WholeFilmChart:
+    """The rounded chart of the whole film: fit, zeros, cones, integration and rounding;
+    with ``past_wires`` on the film and a band beyond its fixed wires (:mod:`scmc.net.band`)."""
     if len(surf.boundary_loops) != 1:
         raise SCMCError(f"{surf.source}: the film has {len(surf.boundary_loops)} boundary "
                         "loops; the whole-film chart needs a disc (cut a hole open along a mirror)")
@@ -122,6 +126,10 @@ def whole_film_chart(surf: TriSurface, curv: Curvature, H: float, step_fn) -> Wh
     hopf, z, area_w = whole_hopf(surf, curv, z0, H, step_fn)
     step = hopf.info["step"]
     full, zf, cone_ids, umbilics = insert_zeros(surf, z, hopf)
+    band = None
+    if past_wires:
+        band = _band(surf, curv, full, zf, hopf, H, step)
+        full, zf = band.surf, band.z
 
     def fitted(s: TriSurface, c: Curvature) -> np.ndarray:
         return hopf.field(s, zf)
@@ -129,7 +137,19 @@ def whole_film_chart(surf: TriSurface, curv: Curvature, H: float, step_fn) -> Wh
     chart = cone_chart_on(full, cone_ids, [zr.order for zr in hopf.zeros], H, lambda a: step, fitted)
     exact_cone_fans(chart, hopf, zf, H, step)
     return WholeFilmChart(chart=chart, hopf=hopf, z=z, umbilics=umbilics, step=step,
-                          info={"chart_area": area_w, **hopf.info})
+                          info={"chart_area": area_w, **hopf.info}, band=band)
+
+
+def _band(surf: TriSurface, curv: Curvature, full: TriSurface, zf: np.ndarray, hopf: WholeHopf,
+          H: float, step: float) -> Band:
+    """The film with the zeros inserted (``full``, its z ``zf``) extended past its fixed
+    wires; the cell's length at each vertex from the fitted field, ε / √(H |q|)."""
+    near = map_vertices(surf.vertices, full.vertices)
+    q = np.abs(hopf.field(full, zf))
+    qv = np.bincount(full.faces.ravel(), np.repeat(q * full.face_areas, 3), minlength=full.n_vertices)
+    qv /= np.bincount(full.faces.ravel(), np.repeat(full.face_areas, 3), minlength=full.n_vertices)
+    cell = step / np.sqrt(H * np.maximum(qv, 1e-6 * H))
+    return extend_past_wires(full, zf, curv.normals[near], curv.shape[near], cell)
 
 
 def cone_chart_on(surf: TriSurface, cone_ids: list[int], orders: list[int], H: float, step_fn,

@@ -30,6 +30,7 @@ from .hopf import restrict_grid
 from .quadnet import GridNet
 from .trace import cone_grid
 from .cone_net import WholeFilmChart, whole_film_chart
+from .reach import cell_length, kept_cells, wire_reach
 
 CORE_K = 0.05            # kept cells: fitted K ≥ this × H² at their four corners (core only)
 MIRROR_NODES = 5         # a mirror side this long keeps Φ = π
@@ -125,9 +126,11 @@ def generate_whole_film(route, finish):
 
     surf, curv, cmc, stage = route.surf, route.curv, route.cmc, route.stages.run
     core_only = route.spec.core_only
+    past = route.spec.reach_wires and not core_only
     H = cmc.H_mean
-    wc = stage("chart_s", "Hopf differential of the whole film and its isothermic chart",
-               whole_film_chart, surf, curv, H, route.step)
+    wc = stage("chart_s", "Hopf differential of the whole film and its isothermic chart"
+               + (", past its fixed wires" if past else ""),
+               whole_film_chart, surf, curv, H, route.step, past)
     eps = wc.step
     estimate = wc.info["chart_area"] / eps ** 2
     whole = stage("round_s", f"trace the whole film's grid of step {eps:.6g}", cone_grid,
@@ -140,7 +143,12 @@ def generate_whole_film(route, finish):
         grid = restrict_grid(whole, keep)
         grid = restrict_grid(grid, largest_cell_component(grid, np.ones(grid.mesh.n_faces, bool)))
     else:
+        if wc.band is not None:
+            pts = whole.interpolate(wc.chart.surf, wc.chart.surf.vertices)
+            grid = restrict_grid(grid, kept_cells(whole, pts, wc.band, cell_length(whole, wc.chart.surf)))
         grid = restrict_grid(grid, largest_cell_component(grid, np.ones(grid.mesh.n_faces, bool)))
+    reach = None if wc.band is None else wire_reach(wc.band, grid, cell_length(grid, wc.chart.surf),
+                                                 route.spec.wire_tol)
 
     def start_fn(mesh, points, normals):
         return signed_start(wc, grid, H, curvature_signs(mesh, points, normals)[2])
@@ -154,11 +162,12 @@ def generate_whole_film(route, finish):
              "whole_net": {"cells": whole.mesh.n_faces, "vertices": whole.mesh.n_vertices,
                            "negative_K_nodes": int(np.sum(K_node < 0))}}
     out = finish(route, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, eps, extra,
-                 start_fn=start_fn, phi_fn=mirror_angles)
+                 start_fn=start_fn, phi_fn=mirror_angles, reach=reach)
     net = out.mesh.meta["net"]
     film_area = float(surf.face_areas.sum())
     net["cut_cells"] = max(0, int(round(estimate)) - grid.mesh.n_faces)
-    net["uncovered_fraction"] = float(max(0.0, 1.0 - quad_area(out.mesh.vertices, out.mesh.faces) / film_area))
+    if reach is None:
+        net["uncovered_fraction"] = float(max(0.0, 1.0 - quad_area(out.mesh.vertices, out.mesh.faces) / film_area))
     out.route.whole = whole
     out.route.whole_chart = wc
     return out

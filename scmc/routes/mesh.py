@@ -27,7 +27,7 @@ from ..net import DEFAULT_MAX_H_SPREAD, MAX_NET_CELLS
 from ..net.curvature import MINIMAL_LEVEL, SPREAD_QUANTILE, CMCReport, Curvature, cmc_report, curvature
 from ..net.cones import ConeChart, cone_chart
 from ..net.boundary_fit import FIT_STEPS, BoundaryFit, fit_boundary_lengths
-from ..net.distance import distance_to_surface, similarity_fit
+from ..net.distance import distance_to_surface
 from ..odcp import ODCPResult
 from ..net.isothermic import IsothermicChart, isothermic_chart, round_sides, signed_areas
 from ..net.planar import snap_planar_sides
@@ -36,6 +36,7 @@ from ..film.solve import FilmResult
 from ..net.trisurface import TriSurface, local_surface, read_surface
 from ..net.trace import cone_grid
 from ..net.umbilics import Umbilic, find_umbilics
+from ..net.reach import WireReach, placement, wire_fit_summary
 from .options import Options
 
 UMBILIC_LEVEL = 0.02           # |κ1 − κ2|/2 below this fraction of H almost everywhere: a sphere
@@ -56,7 +57,10 @@ class MeshSpec:
     (its synclastic core only). ``core_only``: on the whole-film route, the synclastic cells
     alone. ``max_cells`` refuses a larger net before it is traced. ``fit_boundary``: on the
     whole-film route, the boundary's chord targets fitted to the film
-    (:mod:`scmc.net.boundary_fit`).
+    (:mod:`scmc.net.boundary_fit`). ``reach_wires``: the net is traced one row past the fixed
+    wires (:mod:`scmc.net.band`) and its boundary fitted so that the wires lie on the S-CMC,
+    which the file records for clipping (:mod:`scmc.clipping`); a fit that leaves a wire
+    farther than ``wire_tol`` × the span from the S-CMC is refused unless ``allow_unfitted``.
     """
 
     surface: str | os.PathLike | TriSurface | FilmResult
@@ -69,6 +73,9 @@ class MeshSpec:
     core_only: bool = False
     max_cells: int = MAX_NET_CELLS
     fit_boundary: bool = True
+    reach_wires: bool = True
+    wire_tol: float = 0.002
+    allow_unfitted: bool = False
 
 
 @dataclass
@@ -247,11 +254,13 @@ def _generate_synclastic(route: Route) -> Solution:
 
 
 def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurface, on_curv: Curvature,
-            eps: float, net_extra: dict[str, Any], phi_fn=None, start_fn=None) -> Solution:
+            eps: float, net_extra: dict[str, Any], phi_fn=None, start_fn=None,
+            reach: WireReach | None = None) -> Solution:
     """From the traced grid on ``on`` to the placed M+ and its metadata; ``phi_fn(mesh,
     points, normals)`` gives the boundary angles when the normals' own are not used,
     ``start_fn(mesh, points, normals)`` the signed small radii to start from, with the
-    boundary vertices' held instead of their angles."""
+    boundary vertices' held instead of their angles; ``reach``: the net goes past the fixed
+    wires, is fitted to them and placed by its nodes on the film."""
     surf, curv, cmc, units = route.surf, route.curv, route.cmc, route.units
     H, src = cmc.H_mean, surf.source
     points = grid.interpolate(on, on.vertices) * H
@@ -271,7 +280,8 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
     def fit(odcp: ODCPResult, acceptable) -> ODCPResult:
         fits.append(fit_boundary_lengths(grid.mesh, odcp.packing.t, normals, points / H, surf, odcp,
                                          lengths, phi, route.options.odcp,
-                                         route.stages.progress.bar(FIT_STEPS, "fit steps"), acceptable))
+                                         route.stages.progress.bar(FIT_STEPS, "fit steps"), acceptable,
+                                         reach))
         route.stages.add("boundary_fit_s", "boundary fit", fits[-1].seconds)
         return fits[-1].odcp
 
@@ -280,11 +290,19 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
                     fit_lengths=fit if route.spec.fit_boundary else None)
     if fits:
         net_extra = {**net_extra, "boundary_fit": fits[-1].info}
-    s, rot, tr = similarity_fit(sol.mesh.vertices, points / H)
+    on_film = np.ones(grid.mesh.n_vertices, bool) if reach is None else reach.on_film
+    s, rot, tr = placement(sol.mesh.vertices, points / H, on_film, reach, normals, grid.mesh.faces)
     mesh = place_mesh(sol.mesh, s, rot, tr, units)
     dist, _ = distance_to_surface(surf, mesh.vertices)
+    dist[~on_film] = 0.0                 # nodes past a wire are cut away at its wall
+    if reach is not None:
+        net_extra = {**net_extra, "wire_fit": wire_fit_summary(
+            reach, mesh.vertices, grid.mesh.faces, surf.span, fits[-1].info if fits else None,
+            route.spec.wire_tol, route.spec.allow_unfitted)}
     origin = np.asarray(surf.info.get("origin", np.zeros(3)), float)   # the input's local origin
     mesh = place_mesh(mesh, 1.0, np.eye(3), origin, mesh.units)
+    if reach is not None:
+        mesh.meta["wires"] = reach.wires.shifted(origin).as_meta()
     route.stages.add("total_s", "total", time.perf_counter() - route.start)
     sim = {"scale": s, "scale_over_input": s * H, "rotation_angle_deg":
            float(np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1, 1))))}
