@@ -20,7 +20,11 @@ from enum import StrEnum
 from typing import Any
 
 import numpy as np
+import shapely
 from scipy.spatial import cKDTree
+
+from .clip_region import cut_lines, edge_crossings, film_region, signed_area
+from .errors import SCMCError
 
 
 class Wall(StrEnum):
@@ -170,8 +174,172 @@ def wire_gaps(vertices: np.ndarray, faces: np.ndarray, wires: WireSet, spacing: 
     return out
 
 
-def clip_at_wires(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray, wires: WireSet
-                  ) -> Clipping:
+def clip_at_wires(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray, wires: WireSet,
+                  spacing: float | None = None) -> Clipping:
     """The S-CMC (``vertices`` (V, 3), quad ``faces`` (F, 4), ``edges`` (E, 2)) cut by the walls
-    of its fixed wires."""
-    raise NotImplementedError
+    of its fixed wires; the wires' distance to it from samples at most ``spacing`` apart
+    (default: a quarter of the mean edge's plan length).
+
+    Raises :class:`~scmc.errors.SCMCError` for a wire the S-CMC does not reach (or a bad one).
+    """
+    X = np.asarray(vertices, float)
+    F, Ed = np.asarray(faces, np.int64), np.asarray(edges, np.int64)
+    pairs = [(np.asarray(w.points, float), bool(w.closed)) for w in wires.wires]
+    _check_wires(wires, pairs)
+    plan = X[:, :2]
+    if spacing is None:
+        spacing = 0.25 * float(np.linalg.norm(plan[Ed[:, 1]] - plan[Ed[:, 0]], axis=1).mean())
+    gaps = wire_gaps(X, F, wires, spacing)
+    _check_reach(wires, gaps)
+    bounds = np.array([plan.min(axis=0), plan.max(axis=0)])
+    region = film_region(wires.outline, pairs, bounds)
+    segs, wire_of, seg_of = cut_lines(pairs, bounds)
+    ie, js, t, u = edge_crossings(plan[Ed[:, 0]], plan[Ed[:, 1]], segs)
+    node_inside = shapely.intersects_xy(region, plan[:, 0], plan[:, 1])
+    parts, n_cut = _edge_parts(X, Ed, node_inside, ie, t)
+    panels, counts = _panels(X, F, region)
+    if not panels:
+        raise SCMCError("no face of the S-CMC lies on the film's side of the wires")
+    crossing = X[Ed[ie, 0]] + t[:, None] * (X[Ed[ie, 1]] - X[Ed[ie, 0]])
+    beams = [_edge_beam(k, p, X, F, crossing[wire_of[js] == k], seg_of[js[wire_of[js] == k]],
+                        u[wire_of[js] == k]) for k, p in enumerate(pairs)]
+    info = {**counts, "edges cut": n_cut, "edges dropped": int(np.isnan(parts[:, 0, 0]).sum()),
+            "nodes inside": int(node_inside.sum())}
+    return Clipping(panels=panels, node_inside=node_inside, edge_parts=parts, edge_beams=beams,
+                    wire_distance=[_distance(*g) for g in gaps], info=info)
+
+
+def _check_wires(wires: WireSet, pairs: list[tuple[np.ndarray, bool]]) -> None:
+    if not pairs:
+        raise SCMCError("no wire to cut the S-CMC at")
+    for k, (P, closed) in enumerate(pairs):
+        name = wires.wires[k].name or str(k)
+        if P.ndim != 2 or P.shape[1] != 3 or len(P) < (3 if closed else 2) or not np.isfinite(P).all():
+            raise SCMCError(f"wire {name!r} must be at least {3 if closed else 2} finite (x, y, z) points")
+        step = np.linalg.norm(np.diff(P[:, :2], axis=0), axis=1)
+        if (step <= 1e-12 * max(float(np.ptp(P[:, :2], axis=0).max()), 1e-300)).any():
+            raise SCMCError(f"wire {name!r} repeats a point in plan (point {int(np.argmin(step)) + 1})")
+        if closed and signed_area(P[:, :2]) <= 0:
+            raise SCMCError(f"closed wire {name!r} must run anticlockwise seen from +z (the film on its left)")
+
+
+def _check_reach(wires: WireSet, gaps: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
+    """A wire every sample of which lies over a face of the S-CMC, or a one-line error."""
+    for k, (w, (S, f, _)) in enumerate(zip(wires.wires, gaps)):
+        miss = np.flatnonzero(f < 0)
+        name = w.name or str(k)
+        if len(miss) == len(S):
+            raise SCMCError(f"wire {name!r} does not cross the S-CMC: none of its {len(S)} samples "
+                            f"has a face under it")
+        if len(miss):
+            x, y, z = S[miss[0]]
+            raise SCMCError(f"the S-CMC does not reach wire {name!r}: {len(miss)} of its {len(S)} "
+                            f"samples have no face under them, the first at ({x:.6g}, {y:.6g}, {z:.6g})")
+
+
+def _edge_parts(X: np.ndarray, edges: np.ndarray, inside: np.ndarray, ie: np.ndarray,
+                t: np.ndarray) -> tuple[np.ndarray, int]:
+    """(E, 2, 3) the kept part of every edge: from its inside end to the first crossing, or
+    (an edge from outside) between its first two crossings; NaN for an edge wholly outside."""
+    E = len(edges)
+    A, B = X[edges[:, 0]], X[edges[:, 1]]
+    n = np.bincount(ie, minlength=E)
+    first = np.searchsorted(ie, np.arange(E))
+    t1 = np.where(n > 0, t[np.minimum(first, len(t) - 1)] if len(t) else 1.0, 1.0)
+    t2 = np.where(n > 1, t[np.minimum(first + 1, len(t) - 1)] if len(t) else 1.0, 1.0)
+    ina, inb = inside[edges[:, 0]], inside[edges[:, 1]]
+    lo = np.where(ina, 0.0, t1)
+    hi = np.where(ina, t1, t2)
+    keep = np.where(n > 0, (hi > lo) & (ina | inb | (n > 1)), ina & inb)
+    start = np.where((lo == 0.0)[:, None], A, A + lo[:, None] * (B - A))   # nodes as they are
+    stop = np.where((hi == 1.0)[:, None], B, A + hi[:, None] * (B - A))
+    parts = np.stack([start, stop], axis=1)
+    parts[~keep] = np.nan
+    return parts, int((keep & (n > 0)).sum())
+
+
+def _panels(X: np.ndarray, faces: np.ndarray, region) -> tuple[list[ClippedPanel], dict[str, int]]:
+    """The faces on the film's side: whole (covered by the region) or clipped by it in plan,
+    every clipped piece lifted onto its face's plane."""
+    quads = shapely.polygons(X[faces][:, :, :2])
+    whole = shapely.covered_by(quads, region)
+    cut = np.flatnonzero(~whole & shapely.intersects(quads, region))
+    pieces = shapely.intersection(quads[cut], region)
+    panels = {int(f): [ClippedPanel(int(f), X[faces[f]], False)] for f in np.flatnonzero(whole)}
+    area = np.abs(shapely.area(quads))
+    for f, geom in zip(cut, pieces):
+        parts = [g for g in shapely.get_parts(geom)
+                 if isinstance(g, shapely.Polygon) and g.area > 1e-12 * area[f]]
+        if parts:
+            panels[int(f)] = [ClippedPanel(int(f), _lift_ring(X, faces[f], g), True) for g in parts]
+    out = [p for f in sorted(panels) for p in panels[f]]
+    n_clipped = sum(p.clipped for p in out)
+    return out, {"faces kept": int(whole.sum()), "faces clipped": n_clipped,
+                 "faces dropped": len(faces) - len(panels)}
+
+
+def _lift_ring(X: np.ndarray, quad: np.ndarray, piece) -> np.ndarray:
+    """The piece's ring (k, 3) in the face's orientation, from its first node of the face, the
+    face's own nodes as they are and every other point lifted onto the face's plane."""
+    Q = X[quad]
+    ring = shapely.get_coordinates(piece.exterior)[:-1]
+    if np.sign(signed_area(ring)) != np.sign(signed_area(Q[:, :2])):
+        ring = ring[::-1]
+    scale = float(np.ptp(Q[:, :2], axis=0).max())
+    d = np.linalg.norm(ring[:, None, :] - Q[None, :, :2], axis=2)       # (k, 4)
+    node = np.where(d.min(axis=1) <= 1e-12 * scale, d.argmin(axis=1), -1)
+    short = np.linalg.norm(ring - np.roll(ring, -1, axis=0), axis=1) > 1e-12 * scale
+    ring, node = ring[short], node[short]
+    if (node >= 0).any():
+        start = int(np.argmin(np.where(node >= 0, node, 4)))
+        ring, node = np.roll(ring, -start, axis=0), np.roll(node, -start)
+    out = lift_to_plane(Q, ring)
+    out[node >= 0] = Q[node[node >= 0]]
+    return out
+
+
+def lift_to_plane(quad: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """(k, 3) the plan points ``xy`` (k, 2) on the plane of the quad (4, 3) that
+    :func:`plane_gap` measures against (centroid, normal from the diagonals)."""
+    c = quad.mean(axis=0)
+    n = np.cross(quad[2] - quad[0], quad[3] - quad[1])
+    z = c[2] - (n[0] * (xy[:, 0] - c[0]) + n[1] * (xy[:, 1] - c[1])) / n[2]
+    return np.column_stack([xy, z])
+
+
+def _edge_beam(k: int, wire: tuple[np.ndarray, bool], X: np.ndarray, faces: np.ndarray,
+               crossing: np.ndarray, seg: np.ndarray, u: np.ndarray) -> EdgeBeam:
+    """The beam along wire k: its crossings with the mesh edges (on the edges) and its own
+    corners (lifted onto the face under them) in wire order, one face per segment."""
+    W, closed = wire
+    f = plan_faces(X, faces, W)
+    corners = np.vstack([lift_to_plane(X[faces[g]], w[None, :2]) for g, w in zip(f, W)])
+    pts = np.vstack([corners, crossing])
+    key_seg = np.concatenate([np.arange(len(W)), seg])
+    key_u = np.concatenate([np.zeros(len(W)), u])
+    is_corner = np.concatenate([np.ones(len(W), bool), np.zeros(len(seg), bool)])
+    order = np.lexsort((~is_corner, key_u, key_seg))      # at one place the corner first
+    pts, is_corner = pts[order], is_corner[order]
+    scale = float(np.ptp(W[:, :2], axis=0).max())
+    nxt = np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1) <= 1e-12 * scale
+    dup = np.zeros(len(pts), bool)                        # a corner on an edge: the edge's point
+    dup[:-1] |= nxt & is_corner[:-1]
+    dup[1:] |= nxt & is_corner[1:] & ~dup[:-1]
+    pts = pts[~dup]
+    if closed:
+        pts = np.vstack([pts, pts[:1]])
+    mid = 0.5 * (pts[1:] + pts[:-1])
+    seg_faces = plan_faces(X, faces, mid)
+    if (seg_faces < 0).any():
+        raise SCMCError(f"the edge beam of wire {k} leaves the S-CMC near "
+                        f"({mid[seg_faces < 0][0, 0]:.6g}, {mid[seg_faces < 0][0, 1]:.6g})")
+    return EdgeBeam(wire=k, points=pts, faces=seg_faces)
+
+
+def _distance(samples: np.ndarray, face: np.ndarray, gap: np.ndarray) -> dict[str, float]:
+    """The wire's vertical distance to the gridshell: max and rms of the gaps, the worst."""
+    i = int(np.argmax(np.abs(gap)))
+    return {"max": float(np.abs(gap[i])), "rms": float(np.sqrt(np.mean(gap ** 2))),
+            "worst_gap": float(gap[i]), "worst_x": float(samples[i, 0]),
+            "worst_y": float(samples[i, 1]), "worst_z": float(samples[i, 2]),
+            "samples": float(len(samples))}

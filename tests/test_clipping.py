@@ -1,0 +1,239 @@
+"""The S-CMC of the square window cut at wires drawn on it (scmc.clipping.clip_at_wires).
+
+The answers come from elsewhere: plan areas from the shoelace formula and from shapely's union of
+the faces' plans, planes from the SVD of each face's nodes, wires put on the gridshell by this
+file's own lift (shapely's crossings with the mesh edges, z along those edges).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString, MultiLineString, Point, Polygon, box
+
+from scmc import MeshSpec, generate, read_boundary, solve_film
+from scmc.clipping import Wire, WireSet, clip_at_wires
+from scmc.errors import SCMCError
+
+SQUARE = np.array([[-0.7, -0.7], [0.7, -0.7], [0.7, 0.7], [-0.7, 0.7]])
+QUAD = np.array([[-0.7, -0.5], [0.65, -0.7], [0.55, 0.6], [-0.45, 0.7]])   # convex, irregular
+U_WIRE = np.array([[-0.7, 0.3], [-0.7, -0.7], [0.7, -0.7], [0.7, 0.3]])   # + a sliding side on top
+
+
+@pytest.fixture(scope="module")
+def mesh():
+    film = solve_film(read_boundary("examples/boundaries/window.json"), volume=1.0, edge_length=0.1)
+    m = generate(MeshSpec(film, edge_length=0.2)).mesh
+    return m.vertices, m.faces, m.edges
+
+
+def best_plane(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    c = P.mean(axis=0)
+    return c, np.linalg.svd(P - c)[2][-1]
+
+
+def on_gridshell(mesh, plan: np.ndarray, closed: bool, offset: float = 0.0) -> np.ndarray:
+    """The plan polyline with its crossings with every mesh edge, each point on the gridshell:
+    crossings at their height along the edge, the corners on the SVD plane of the face under
+    them; then raised by ``offset``."""
+    X, F, E = mesh
+    ring = np.vstack([plan, plan[:1]]) if closed else plan
+    edges = MultiLineString([X[e][:, :2] for e in E])
+    quads = [Polygon(X[f][:, :2]) for f in F]
+    out = []
+    for a, b in zip(ring[:-1], ring[1:]):
+        f = next(i for i, q in enumerate(quads) if q.covers(Point(a)))
+        c, n = best_plane(X[F[f]])
+        out.append([*a, c[2] - (n[0] * (a[0] - c[0]) + n[1] * (a[1] - c[1])) / n[2]])
+        seg = LineString([a, b])
+        hits = []
+        for e in E:
+            p = seg.intersection(LineString(X[e][:, :2]))
+            if isinstance(p, Point) and p.distance(Point(a)) > 1e-9 and p.distance(Point(b)) > 1e-9:
+                A, B = X[e]
+                s = np.dot(np.array(p.coords[0]) - A[:2], B[:2] - A[:2]) / np.sum((B[:2] - A[:2]) ** 2)
+                hits.append((seg.project(p), A + s * (B - A)))
+        out.extend(h[1] for h in sorted(hits, key=lambda h: h[0]))
+    if not closed:
+        b = ring[-1]
+        f = next(i for i, q in enumerate(quads) if q.covers(Point(b)))
+        c, n = best_plane(X[F[f]])
+        out.append([*b, c[2] - (n[0] * (b[0] - c[0]) + n[1] * (b[1] - c[1])) / n[2]])
+    return np.asarray(out, float) + [0.0, 0.0, offset]
+
+
+def closed_wire(mesh, plan, offset=0.0) -> WireSet:
+    W = on_gridshell(mesh, plan, True, offset)
+    return WireSet(wires=(Wire(W, True, "window"),), outline=W)
+
+
+def plan_area(clip) -> float:
+    return sum(abs(Polygon(p.polygon[:, :2]).area) for p in clip.panels)
+
+
+def union_of_faces(mesh):
+    X, F, _ = mesh
+    return shapely.union_all([Polygon(X[f][:, :2]) for f in F])
+
+
+@pytest.mark.parametrize("plan", [SQUARE, QUAD], ids=["square", "quadrilateral"])
+def test_kept_area_is_the_wire_polygon_on_the_mesh(mesh, plan):
+    clip = clip_at_wires(*mesh, closed_wire(mesh, plan))
+    x, y = plan[:, 0], plan[:, 1]
+    shoelace = 0.5 * abs(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    assert union_of_faces(mesh).covers(Polygon(plan))          # the mesh reaches the wire
+    assert plan_area(clip) == pytest.approx(shoelace, rel=1e-9)
+    assert plan_area(clip) == pytest.approx(union_of_faces(mesh).intersection(Polygon(plan)).area, rel=1e-9)
+    info = clip.info
+    assert info["faces kept"] + info["faces clipped"] + info["faces dropped"] == len(mesh[1])
+    assert info["faces clipped"] > 0 and info["faces kept"] > 0 and info["faces dropped"] > 0
+
+
+@pytest.mark.parametrize("plan", [SQUARE, QUAD], ids=["square", "quadrilateral"])
+def test_clipped_panels_planar_and_convex(mesh, plan):
+    X, F, _ = mesh
+    clip = clip_at_wires(*mesh, closed_wire(mesh, plan))
+    clipped = [p for p in clip.panels if p.clipped]
+    assert clipped
+    for p in clipped:
+        P = p.polygon
+        size = float(np.ptp(P, axis=0).max())
+        c, n = best_plane(P)
+        assert np.abs((P - c) @ n).max() <= 1e-12 * size
+        cf, nf = best_plane(X[F[p.face]])                       # in the face's own plane
+        assert np.abs((P - cf) @ nf).max() <= 1e-12 * size
+        turn = np.cross(np.roll(P, -1, axis=0) - P, np.roll(P, -2, axis=0) - np.roll(P, -1, axis=0)) @ nf
+        assert np.all(np.sign(turn) * np.sign(turn.sum()) >= -1e-12 * size ** 2)
+        assert Polygon(X[F[p.face]][:, :2]).buffer(1e-12).covers(Polygon(P[:, :2]))
+
+
+def test_edge_beam_on_its_faces_and_on_the_wire(mesh):
+    X, F, E = mesh
+    clip = clip_at_wires(*mesh, closed_wire(mesh, QUAD))
+    (beam,) = clip.edge_beams
+    P = beam.points
+    assert np.array_equal(P[0], P[-1]) and len(beam.faces) == len(P) - 1
+    for k, f in enumerate(beam.faces):                          # both ends on the segment's face
+        c, n = best_plane(X[F[f]])
+        assert np.abs((P[k:k + 2] - c) @ n).max() <= 1e-12
+    ring = LineString(np.vstack([QUAD, QUAD[:1]]))
+    assert max(ring.distance(Point(p[:2])) for p in P) <= 1e-12
+    length_plan = np.linalg.norm(np.diff(P[:, :2], axis=0), axis=1).sum()
+    assert length_plan == pytest.approx(ring.length, rel=1e-12)
+
+
+def test_edge_beam_is_the_lift_of_the_wire_plan(mesh):
+    """The beam is the plan polygon lifted onto the faces: longer than the chords between its
+    lifted corners, and the limit of ever denser lifted samples of the plan polygon (from below)."""
+    X, F, _ = mesh
+    corners = on_gridshell(mesh, SQUARE, True)[:0]
+    W = np.column_stack([SQUARE, np.zeros(4)])
+    quads = [Polygon(X[f][:, :2]) for f in F]
+
+    def lift(Q):
+        out = []
+        for q in Q:
+            f = next(i for i, g in enumerate(quads) if g.covers(Point(q[:2])))
+            c, n = best_plane(X[F[f]])
+            out.append([q[0], q[1], c[2] - (n[0] * (q[0] - c[0]) + n[1] * (q[1] - c[1])) / n[2]])
+        return np.array(out)
+
+    corners = lift(W)
+    ws = WireSet(wires=(Wire(corners, True, "corners"),), outline=corners)
+    beam = clip_at_wires(*mesh, ws).edge_beams[0].points
+    length = np.linalg.norm(np.diff(beam, axis=0), axis=1).sum()
+    chords = np.linalg.norm(np.diff(np.vstack([corners, corners[:1]]), axis=0), axis=1).sum()
+    assert length > chords
+    errors = []
+    for n in (20, 80, 320):
+        t = np.linspace(0, 4, 4 * n, endpoint=False)
+        k, s = np.floor(t).astype(int), (t - np.floor(t))[:, None]
+        S = lift(np.column_stack([W[k] + s * (W[(k + 1) % 4] - W[k])]))
+        dense = np.linalg.norm(np.diff(np.vstack([S, S[:1]]), axis=0), axis=1).sum()
+        assert dense <= length + 1e-12
+        errors.append(length - dense)
+    assert errors[0] > errors[1] > errors[2] and errors[2] < 1e-4 * length
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.05, -0.03])
+def test_wire_distance_is_the_offset(mesh, offset):
+    clip = clip_at_wires(*mesh, closed_wire(mesh, QUAD, offset))
+    (d,) = clip.wire_distance
+    assert d["max"] == pytest.approx(abs(offset), abs=1e-12)
+    assert d["rms"] == pytest.approx(abs(offset), abs=1e-12)
+
+
+def test_edge_parts_and_nodes(mesh):
+    X, F, E = mesh
+    clip = clip_at_wires(*mesh, closed_wire(mesh, SQUARE))
+    inside = (np.abs(X[:, 0]) < 0.7) & (np.abs(X[:, 1]) < 0.7)
+    assert np.array_equal(clip.node_inside, inside)
+    parts = clip.edge_parts
+    both, none = inside[E].all(axis=1), ~inside[E].any(axis=1)
+    assert np.array_equal(parts[both], X[E[both]])
+    assert np.isnan(parts[none]).all()                       # a convex wire: no edge goes in and out
+    cut = ~both & ~none
+    assert clip.info["edges cut"] == cut.sum() > 0
+    square = LineString(np.vstack([SQUARE, SQUARE[:1]]))
+    for e, (p, q) in zip(E[cut], parts[cut]):
+        i = e[0] if inside[e[0]] else e[1]
+        assert np.array_equal(p, X[i]) or np.array_equal(q, X[i])
+        end = q if np.array_equal(p, X[i]) else p
+        assert square.distance(Point(end[:2])) <= 1e-12
+        A, B = X[e]                                            # the crossing is on the edge
+        assert np.linalg.norm(np.cross(end - A, B - A)) / np.linalg.norm(B - A) <= 1e-12
+
+
+def test_open_wire_with_a_sliding_side(mesh):
+    """A U of wire closed by a sliding side along y = 0.3: the faces over the side are whole,
+    the cut goes on along the wire's straight extensions x = ±0.7."""
+    X, F, _ = mesh
+    W = on_gridshell(mesh, U_WIRE, False)
+    ws = WireSet(wires=(Wire(W, False, "U"),), outline=W)
+    clip = clip_at_wires(*mesh, ws)
+    expected = union_of_faces(mesh).intersection(box(-0.7, -0.7, 0.7, 10.0)).area
+    assert plan_area(clip) == pytest.approx(expected, rel=1e-9)
+    panels = {p.face: p for p in clip.panels}
+    plan = X[F][:, :, :2]
+    over_side = (plan[:, :, 1].min(axis=1) < 0.3) & (plan[:, :, 1].max(axis=1) > 0.3) \
+        & (np.abs(plan[:, :, 0]).max(axis=1) < 0.7)
+    assert over_side.any()
+    assert all(not panels[f].clipped for f in np.flatnonzero(over_side))
+    beam = clip.edge_beams[0].points
+    assert np.array_equal(beam[0], W[0]) and np.array_equal(beam[-1], W[-1])
+
+
+def test_clipping_twice_is_identical(mesh):
+    ws = closed_wire(mesh, QUAD)
+    a, b = clip_at_wires(*mesh, ws), clip_at_wires(*mesh, ws)
+
+    def dump(c):
+        return b"".join([c.node_inside.tobytes(), c.edge_parts.tobytes(), repr(c.info).encode(),
+                         repr(c.wire_distance).encode()]
+                        + [p.polygon.tobytes() + bytes([p.clipped]) for p in c.panels]
+                        + [e.points.tobytes() + e.faces.tobytes() for e in c.edge_beams])
+    assert dump(a) == dump(b)
+
+
+def test_bad_wires(mesh):
+    def fails(W, closed=True, outline=None):
+        W = np.asarray(W, float)
+        with pytest.raises(SCMCError) as err:
+            clip_at_wires(*mesh, WireSet(wires=(Wire(W, closed, "w"),),
+                                         outline=W if outline is None else outline))
+        assert "\n" not in str(err.value)
+        return str(err.value)
+
+    far = np.column_stack([SQUARE + 5.0, np.zeros(4)])
+    assert "does not cross the S-CMC" in fails(far)
+    big = np.column_stack([np.where(SQUARE > 0.6, 1.3, SQUARE), np.zeros(4)])   # a corner off
+    msg = fails(big)
+    assert "does not reach" in msg and "samples have no face under them, the first at" in msg
+    sq = np.column_stack([SQUARE, np.full(4, 0.3)])
+    assert "anticlockwise" in fails(sq[::-1])
+    assert "at least 3" in fails(sq[:2])
+    assert "finite" in fails(np.where(np.arange(12).reshape(4, 3) == 4, np.nan, sq))
+    assert "repeats a point" in fails(np.vstack([sq[:2], sq[1:]]))
+    U = np.column_stack([U_WIRE, np.full(4, 0.3)])
+    assert "not on the outline" in fails(U, closed=False, outline=sq)
