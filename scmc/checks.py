@@ -21,12 +21,16 @@ at the origin, where the tolerances stay as given).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .folds import face_type_counts, face_types
 from .scmc_mesh import SCMCMesh
 from .mesh import QuadMesh
+
+if TYPE_CHECKING:
+    from .clipping import WireSet
 
 
 @dataclass(frozen=True)
@@ -155,15 +159,68 @@ def sphere_radius_residual(G: np.ndarray, rho: np.ndarray, sign: np.ndarray, s: 
     return 0.5 * s * np.maximum(np.abs(x - np.sign(sign) * y) - u, 0.0)
 
 
-def check_mesh(mesh: SCMCMesh, tol: float = 1e-9) -> CheckReport:
-    """Recompute every scmc-mesh invariant and the discrete mean curvature (see module doc).
+def check_mesh(mesh: SCMCMesh, tol: float = 1e-9, wires: bool = False,
+               wire_tol: float | None = None) -> CheckReport:
+    """Recompute every scmc-mesh invariant and the discrete mean curvature (see module doc);
+    with ``wires``, a mesh that records its wires (``meta.wires``) is also cut at them and the
+    cut checked (:func:`wire_rows`).
 
     Raises :class:`~scmc.errors.CombinatoricsError` when the combinatorics are inconsistent
-    (orientation, non-manifold, families not alternating).
+    (orientation, non-manifold, families not alternating), :class:`~scmc.errors.SCMCError`
+    when the S-CMC does not reach a wire.
     """
     qm = mesh.combinatorics
     with np.errstate(all="ignore"):       # degenerate input shows as NaN residuals, i.e. FAIL
-        return _check(mesh, qm, tol)
+        report = _check(mesh, qm, tol)
+    if not wires or not mesh.meta.get("wires"):
+        return report
+    from .clipping import wires_from_meta      # shapely only for a mesh cut at its wires
+    ws = wires_from_meta(mesh.meta)
+    if ws is not None:
+        rows, info = wire_rows(mesh, ws, tol, wire_tol)
+        report.rows.extend(rows)
+        report.info.update(info)
+    return report
+
+
+def wire_rows(mesh: SCMCMesh, ws: WireSet, tol: float, wire_tol: float | None
+              ) -> tuple[list[CheckRow], dict[str, object]]:
+    """The S-CMC cut at its wires (:mod:`scmc.clip_checks`): clipped panels planar and convex,
+    the edge beam on its faces' planes (relative to the mean edge, widened like the rows on M
+    by the coordinates' resolution), and the wires' vertical distance to the gridshell against
+    ``wire_tol`` (a length; default 0.2 % of the outline's larger plan side)."""
+    from .clip_checks import beam_plane_distance, default_wire_tol, panel_planarity, panel_turn
+    from .clipping import Wire, WireSet, clip_at_wires
+    centre = mesh.vertices.mean(axis=0)   # about the centroid, as the rows on M
+    X = mesh.vertices - centre
+    local = WireSet(wires=tuple(Wire(w.points - centre, w.closed, w.name) for w in ws.wires),
+                    outline=ws.outline - centre, wall=ws.wall)
+    clip = clip_at_wires(X, mesh.faces, mesh.edges, local)
+    L = float(np.linalg.norm(X[mesh.edges[:, 1]] - X[mesh.edges[:, 0]], axis=1).mean())
+    floor_L = 4.0 * coordinate_resolution(mesh.vertices) / L
+    flat, flat_face = panel_planarity(clip)
+    turn, turn_face = panel_turn(clip)
+    beam = beam_plane_distance(X, mesh.faces, clip)
+    beam_face = np.concatenate([b.faces for b in clip.edge_beams])
+    wtol = default_wire_tol(ws.outline) if wire_tol is None else float(wire_tol)
+    gap = np.array([d["max"] for d in clip.wire_distance])
+    rows = []
+    for name, values, elements, where, tolerance in (
+            ("clipped panels planar", flat / L, flat_face, "face", tol + floor_L),
+            ("clipped panels convex (-sin worst turn)", turn, turn_face, "face", tol),
+            ("edge beam on its faces' planes", beam / L, beam_face, "face", tol + floor_L),
+            (f"wire distance to gridshell ({mesh.units})", gap, np.arange(len(gap)), "wire", wtol)):
+        r, i = _max(values)
+        rows.append(CheckRow(name, r, tolerance, int(elements[i]) if i >= 0 else -1, where))
+    k = int(np.argmax(gap))
+    worst = clip.wire_distance[k]
+    at = ", ".join(f"{worst[c] + centre[j]:.6g}" for j, c in enumerate(("worst_x", "worst_y", "worst_z")))
+    info = {"wires": len(ws.wires),
+            "cut faces": f"{clip.info['faces kept']} kept, {clip.info['faces clipped']} clipped, "
+                         f"{clip.info['faces dropped']} dropped",
+            "wire tolerance": f"{wtol:.3g} {mesh.units}",
+            "worst wire point": f"({at}) {mesh.units}, gap {worst['worst_gap']:.3g}"}
+    return rows, info
 
 
 def coordinate_resolution(X: np.ndarray) -> float:

@@ -293,18 +293,17 @@ def _lift_ring(X: np.ndarray, quad: np.ndarray, piece) -> np.ndarray:
     if (node >= 0).any():
         start = int(np.argmin(np.where(node >= 0, node, 4)))
         ring, node = np.roll(ring, -start, axis=0), np.roll(node, -start)
-    out = lift_to_plane(Q, ring)
+    out = lift_to_plane(X, np.broadcast_to(quad, (len(ring), 4)), ring)
     out[node >= 0] = Q[node[node >= 0]]
     return out
 
 
-def lift_to_plane(quad: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """(k, 3) the plan points ``xy`` (k, 2) on the plane of the quad (4, 3) that
-    :func:`plane_gap` measures against (centroid, normal from the diagonals)."""
-    c = quad.mean(axis=0)
-    n = np.cross(quad[2] - quad[0], quad[3] - quad[1])
-    z = c[2] - (n[0] * (xy[:, 0] - c[0]) + n[1] * (xy[:, 1] - c[1])) / n[2]
-    return np.column_stack([xy, z])
+def lift_to_plane(X: np.ndarray, quads: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """(N, 3) the plan points ``xy`` (N, 2) on the planes of their quads (N, 4): the planes
+    :func:`plane_gap` measures against, so the lifted points have no gap."""
+    P = np.column_stack([xy, np.zeros(len(xy))])
+    P[:, 2] = -plane_gap(X, quads, P)
+    return P
 
 
 def _edge_beam(k: int, wire: tuple[np.ndarray, bool], X: np.ndarray, faces: np.ndarray,
@@ -313,7 +312,7 @@ def _edge_beam(k: int, wire: tuple[np.ndarray, bool], X: np.ndarray, faces: np.n
     corners (lifted onto the face under them) in wire order, one face per segment."""
     W, closed = wire
     f = plan_faces(X, faces, W)
-    corners = np.vstack([lift_to_plane(X[faces[g]], w[None, :2]) for g, w in zip(f, W)])
+    corners = lift_to_plane(X, faces[f], W[:, :2])
     pts = np.vstack([corners, crossing])
     key_seg = np.concatenate([np.arange(len(W)), seg])
     key_u = np.concatenate([np.zeros(len(W)), u])

@@ -7,13 +7,18 @@ file's own lift (shapely's crossings with the mesh edges, z along those edges).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import shapely
 from shapely.geometry import LineString, MultiLineString, Point, Polygon, box
 
+from conftest import run_cli
 from scmc import MeshSpec, generate, read_boundary, solve_film
+from scmc.checks import check_mesh
 from scmc.clipping import Wire, WireSet, clip_at_wires
+from scmc.codec import read_scmc_mesh, write_scmc_mesh
 from scmc.errors import SCMCError
 
 SQUARE = np.array([[-0.7, -0.7], [0.7, -0.7], [0.7, 0.7], [-0.7, 0.7]])
@@ -127,7 +132,6 @@ def test_edge_beam_is_the_lift_of_the_wire_plan(mesh):
     """The beam is the plan polygon lifted onto the faces: longer than the chords between its
     lifted corners, and the limit of ever denser lifted samples of the plan polygon (from below)."""
     X, F, _ = mesh
-    corners = on_gridshell(mesh, SQUARE, True)[:0]
     W = np.column_stack([SQUARE, np.zeros(4)])
     quads = [Polygon(X[f][:, :2]) for f in F]
 
@@ -237,3 +241,71 @@ def test_bad_wires(mesh):
     assert "repeats a point" in fails(np.vstack([sq[:2], sq[1:]]))
     U = np.column_stack([U_WIRE, np.full(4, 0.3)])
     assert "not on the outline" in fails(U, closed=False, outline=sq)
+
+
+L_WIRE = np.array([[-0.7, -0.7], [0.7, -0.7], [0.7, 0.05], [0.05, 0.05], [0.05, 0.7], [-0.7, 0.7]])
+
+
+def test_reflex_wire(mesh):
+    """An L-shaped wire: its reflex corner lies inside a face, whose clipped panel follows entry
+    → corner → exit and so is not convex; the kept area is still the L's."""
+    clip = clip_at_wires(*mesh, closed_wire(mesh, L_WIRE))
+    x, y = L_WIRE[:, 0], L_WIRE[:, 1]
+    assert plan_area(clip) == pytest.approx(0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y), rel=1e-9)
+    corner = [p for p in clip.panels if p.clipped
+              and np.any(np.linalg.norm(p.polygon[:, :2] - [0.05, 0.05], axis=1) < 1e-12)]
+    assert len(corner) == 1 and len(corner[0].polygon) >= 5
+
+
+def wired_mesh(tmp_path, plan, offset):
+    film = solve_film(read_boundary("examples/boundaries/window.json"), volume=1.0, edge_length=0.1)
+    m = generate(MeshSpec(film, edge_length=0.2)).mesh
+    plain, wired = tmp_path / "plain.json", tmp_path / "wired.json"
+    write_scmc_mesh(m, plain)
+    ws = closed_wire((m.vertices, m.faces, m.edges), plan, offset)
+    write_scmc_mesh(dataclasses.replace(m, meta={**m.meta, "wires": ws.as_meta()}), wired)
+    return plain, wired
+
+
+WIRE_ROWS = ("clipped panels planar", "clipped panels convex (-sin worst turn)",
+             "edge beam on its faces' planes", "wire distance to gridshell (m)")
+
+
+def rows_of(stdout: str) -> dict[str, list[str]]:
+    return {name: line[len(name):].split() for line in stdout.splitlines()
+            for name in WIRE_ROWS if line.startswith(name)}
+
+
+def test_check_cuts_a_mesh_at_its_wires(tmp_path):
+    plain, wired = wired_mesh(tmp_path, QUAD, 0.0)
+    out = run_cli("check", str(wired))
+    assert out.returncode == 0, out.stderr
+    rows = rows_of(out.stdout)
+    assert sorted(rows) == sorted(WIRE_ROWS) and all(r[-1] == "PASS" for r in rows.values())
+    assert float(rows["wire distance to gridshell (m)"][0]) <= 1e-12
+    assert float(rows["clipped panels convex (-sin worst turn)"][0]) < 0     # strictly convex
+    assert "wires = 1, cut faces = 1 kept, " in out.stdout.splitlines()[0]
+    # the file without wires prints the invariants' table as before
+    before = run_cli("check", str(plain))
+    assert before.returncode == 0
+    assert before.stdout == check_mesh(read_scmc_mesh(plain)).table() + "\n"
+    assert check_mesh(read_scmc_mesh(wired)).table() == check_mesh(read_scmc_mesh(plain)).table()
+    assert out.stdout.splitlines()[2:13] == before.stdout.splitlines()[2:13]
+
+
+def test_check_fails_a_wire_off_the_gridshell(tmp_path):
+    _, wired = wired_mesh(tmp_path, QUAD, 0.05)
+    out = run_cli("check", str(wired))
+    assert out.returncode == 1
+    assert rows_of(out.stdout)["wire distance to gridshell (m)"][:2] == ["5.000e-02", "2.8e-03"]
+    assert rows_of(out.stdout)["wire distance to gridshell (m)"][-1] == "FAIL"
+    assert "wire distance to gridshell (m): 5.000e-02 > 2.8e-03 at wire 0" in out.stderr
+    assert run_cli("check", str(wired), "--wire-tol", "0.06").returncode == 0
+
+
+def test_check_fails_a_reflex_panel(tmp_path):
+    _, wired = wired_mesh(tmp_path, L_WIRE, 0.0)
+    out = run_cli("check", str(wired))
+    assert out.returncode == 1
+    row = rows_of(out.stdout)["clipped panels convex (-sin worst turn)"]
+    assert float(row[0]) > 0.1 and row[-1] == "FAIL"

@@ -26,6 +26,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     chk.add_argument("mesh", metavar="MESH.json")
     chk.add_argument("--tol", type=positive_float, default=1e-9,
                      help="relative tolerance (default 1e-9)")
+    chk.add_argument("--wire-tol", type=positive_float, default=None, metavar="LENGTH",
+                     help="a mesh with its wires (meta.wires): the largest vertical distance "
+                          "of a wire to the gridshell, in the mesh's units (default 0.2%% of "
+                          "the outline's larger plan side)")
     for extension in extensions(CHECK_GROUP):
         extension.add_arguments(chk)
     chk.set_defaults(func=run)
@@ -40,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     checks = extensions(CHECK_GROUP)
     for extension in checks:
         extension.prepare(mesh, args)      # refuse what it cannot check before any table
-    report = check_mesh(mesh, tol=args.tol)
+    report = check_mesh(mesh, tol=args.tol, wires=True, wire_tol=args.wire_tol)
     print(report.table())
     why = None if report.ok else report.summary()
     for extension in checks:
