@@ -2,10 +2,12 @@
 edges cross them (the plan geometry of :func:`scmc.clipping.clip_at_wires`).
 
 The film lies to the left of every wire; its outline (wires and sliding sides, anticlockwise
-seen from +z) bounds it. A sliding side never cuts: the region goes on past it, between the
-straight extensions of the two wires that end on it (the cut a mirrored film would make), as far
-as the box around the mesh. So a face across a mirror plane is kept whole, and one past both the
-mirror and a wire's extension is cut by that extension. A closed wire is the whole outline.
+seen from +z) bounds it. A sliding side never cuts: it is a mirror (the film meets its plane at
+a right angle and may be reflected in it), so past it the region is the outline's mirror image,
+bounded by the mirror images of the two wires that end on it. A face across a mirror is then
+kept whole, and one past both the mirror and a mirrored wire is cut by that wire's image. The
+corner past two mirrors (the image of an image) is not part of the film. A closed wire is the
+whole outline.
 
 Wires are passed as ``(points (N, 3), closed)`` pairs so this module needs none of the
 dataclasses of :mod:`scmc.clipping`.
@@ -17,7 +19,7 @@ from typing import Sequence
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon, box as shapely_box
+from shapely.geometry import Polygon
 
 from .errors import SCMCError
 
@@ -51,53 +53,62 @@ def _outline_index(outline: np.ndarray, point: np.ndarray, tol: float, what: str
 
 
 def sliding_runs(outline: np.ndarray, wires: Sequence[WireLike], tol: float
-                 ) -> list[tuple[int, int, np.ndarray, np.ndarray]]:
+                 ) -> list[tuple[int, int, int, int]]:
     """Per sliding side between two open wires: the outline indices where it starts (the end of
-    one wire) and ends (the start of the next), and those wires' end and start directions."""
+    one wire) and ends (the start of the next), and those two wires."""
     ends = []
     for k, (P, closed) in enumerate(wires):
         if closed:
             raise SCMCError(f"wire {k} is closed but the outline has other wires or sliding sides")
         ends.append((_outline_index(outline, P[0], tol, f"the start of wire {k}"),
-                     _outline_index(outline, P[-1], tol, f"the end of wire {k}"),
-                     P[-1, :2] - P[-2, :2], P[1, :2] - P[0, :2]))
-    ends.sort(key=lambda e: e[0])
+                     _outline_index(outline, P[-1], tol, f"the end of wire {k}"), k))
+    ends.sort()
     runs = []
-    for j, (_, stop, d_last, _) in enumerate(ends):
-        start_next, d_first = ends[(j + 1) % len(ends)][0], ends[(j + 1) % len(ends)][3]
+    for j, (_, stop, k) in enumerate(ends):
+        start_next, _, k_next = ends[(j + 1) % len(ends)]
         if stop != start_next:                 # wires meeting at a corner leave no sliding side
-            runs.append((stop, start_next, d_last, d_first))
+            runs.append((stop, start_next, k, k_next))
     return runs
 
 
+def reflect(P: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """The plan points P (N, 2) mirrored in the line through p and q."""
+    d = _unit(q - p)
+    r = P - p
+    return p + 2.0 * (r @ d)[:, None] * d - r
+
+
+Mirror = tuple[np.ndarray, np.ndarray, int, int]     # line p → q, the wires ending on it
+
+
 def film_region(outline: np.ndarray, wires: Sequence[WireLike], bounds: np.ndarray):
-    """The film's side of every wire in plan (a shapely geometry), within the box ``bounds``
-    ((2, 2): min and max corner, which must hold the mesh's plan)."""
+    """The film's side of every wire in plan (a shapely geometry) and the mirrors (one per
+    sliding side: its chord p → q and the wires that end and start on it). ``bounds`` ((2, 2):
+    min and max corner of the mesh's plan) sets the matching tolerance."""
     O = np.asarray(outline, float)[:, :2]
     if len(O) < 3 or not np.isfinite(O).all() or signed_area(O) <= 0:
         raise SCMCError("the wires' outline must be at least 3 finite points running "
                         "anticlockwise seen from +z")
     span = float(np.linalg.norm(bounds[1] - bounds[0]) + np.ptp(O, axis=0).max())
     if len(wires) == 1 and wires[0][1]:
-        return shapely.make_valid(Polygon(np.asarray(wires[0][0], float)[:, :2]))
+        return shapely.make_valid(Polygon(np.asarray(wires[0][0], float)[:, :2])), []
     pieces = [shapely.make_valid(Polygon(O))]
-    box = shapely_box(*(bounds[0] - span), *(bounds[1] + span))
-    for i, j, d_last, d_first in sliding_runs(O, wires, 1e-9 * span):
+    mirrors: list[Mirror] = []
+    for i, j, k, k_next in sliding_runs(O, wires, 1e-9 * span):
+        p, q = O[i], O[j]
+        image = shapely.make_valid(Polygon(reflect(O, p, q)))
+        pieces.append(image.intersection(_left_of(p, p - q, 2 * span)))   # past the mirror
         run = O[np.arange(i, i + (j - i) % len(O) + 1) % len(O)]
-        chord = O[j] - O[i]
-        band = box.intersection(_left_of(O[i], -chord, 2 * span)).intersection(
-            _left_of(O[i], d_last, 2 * span)).intersection(_left_of(O[j], d_first, 2 * span))
-        pieces.append(band)
         if len(run) > 2:                       # a bent sliding side: the part inside its chord
             pieces.append(shapely.make_valid(Polygon(run)))
-    return shapely.union_all(pieces)
+        mirrors.append((p, q, k, k_next))
+    return shapely.union_all(pieces), mirrors
 
 
-def cut_lines(wires: Sequence[WireLike], bounds: np.ndarray
+def cut_lines(wires: Sequence[WireLike], mirrors: Sequence[Mirror]
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The plan segments (S, 2, 2) that cut the S-CMC, with the wire (−1: the straight
-    extension of an open wire past its end) and the wire segment each one is."""
-    span = 2.0 * float(np.linalg.norm(bounds[1] - bounds[0]))
+    """The plan segments (S, 2, 2) that cut the S-CMC, with the wire (−1: a wire's mirror image
+    past a sliding side) and the wire segment each one is."""
     segs, wire_of, seg_of = [], [], []
     for k, (P, closed) in enumerate(wires):
         Q = np.asarray(P, float)[:, :2]
@@ -106,11 +117,12 @@ def cut_lines(wires: Sequence[WireLike], bounds: np.ndarray
         segs.append(np.stack([Q[:-1], Q[1:]], axis=1))
         wire_of.append(np.full(len(Q) - 1, k))
         seg_of.append(np.arange(len(Q) - 1))
-        if not closed:
-            d0, d1 = _unit(Q[1] - Q[0]), _unit(Q[-1] - Q[-2])
-            segs.append(np.array([[Q[0] - span * d0, Q[0]], [Q[-1], Q[-1] + span * d1]]))
-            wire_of.append(np.array([-1, -1]))
-            seg_of.append(np.array([-1, -1]))
+    for p, q, *ends in mirrors:
+        for k in sorted(set(ends)):
+            R = reflect(np.asarray(wires[k][0], float)[:, :2], p, q)
+            segs.append(np.stack([R[:-1], R[1:]], axis=1))
+            wire_of.append(np.full(len(R) - 1, -1))
+            seg_of.append(np.full(len(R) - 1, -1))
     return np.concatenate(segs), np.concatenate(wire_of), np.concatenate(seg_of)
 
 

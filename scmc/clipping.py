@@ -192,11 +192,11 @@ def clip_at_wires(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray, wi
     gaps = wire_gaps(X, F, wires, spacing)
     _check_reach(wires, gaps)
     bounds = np.array([plan.min(axis=0), plan.max(axis=0)])
-    region = film_region(wires.outline, pairs, bounds)
-    segs, wire_of, seg_of = cut_lines(pairs, bounds)
+    region, mirrors = film_region(wires.outline, pairs, bounds)
+    segs, wire_of, seg_of = cut_lines(pairs, mirrors)
     ie, js, t, u = edge_crossings(plan[Ed[:, 0]], plan[Ed[:, 1]], segs)
     node_inside = shapely.intersects_xy(region, plan[:, 0], plan[:, 1])
-    parts, n_cut = _edge_parts(X, Ed, node_inside, ie, t)
+    parts, n_cut = _edge_parts(X, Ed, region, node_inside, ie, t)
     panels, counts = _panels(X, F, region)
     if not panels:
         raise SCMCError("no face of the S-CMC lies on the film's side of the wires")
@@ -237,20 +237,27 @@ def _check_reach(wires: WireSet, gaps: list[tuple[np.ndarray, np.ndarray, np.nda
                             f"samples have no face under them, the first at ({x:.6g}, {y:.6g}, {z:.6g})")
 
 
-def _edge_parts(X: np.ndarray, edges: np.ndarray, inside: np.ndarray, ie: np.ndarray,
+def _edge_parts(X: np.ndarray, edges: np.ndarray, region, inside: np.ndarray, ie: np.ndarray,
                 t: np.ndarray) -> tuple[np.ndarray, int]:
-    """(E, 2, 3) the kept part of every edge: from its inside end to the first crossing, or
-    (an edge from outside) between its first two crossings; NaN for an edge wholly outside."""
+    """(E, 2, 3) the kept part of every edge: an uncut edge whole when both its nodes are
+    inside, a cut one from its start to the first crossing or else between its first two
+    crossings, whichever lies on the film's side (its midpoint in the region); NaN: none."""
     E = len(edges)
     A, B = X[edges[:, 0]], X[edges[:, 1]]
     n = np.bincount(ie, minlength=E)
-    first = np.searchsorted(ie, np.arange(E))
-    t1 = np.where(n > 0, t[np.minimum(first, len(t) - 1)] if len(t) else 1.0, 1.0)
-    t2 = np.where(n > 1, t[np.minimum(first + 1, len(t) - 1)] if len(t) else 1.0, 1.0)
-    ina, inb = inside[edges[:, 0]], inside[edges[:, 1]]
-    lo = np.where(ina, 0.0, t1)
-    hi = np.where(ina, t1, t2)
-    keep = np.where(n > 0, (hi > lo) & (ina | inb | (n > 1)), ina & inb)
+    first = np.minimum(np.searchsorted(ie, np.arange(E)), max(len(t) - 1, 0))
+    t1 = np.where(n > 0, t[first] if len(t) else 1.0, 1.0)
+    t2 = np.where(n > 1, t[np.minimum(first + 1, max(len(t) - 1, 0))] if len(t) else 1.0, 1.0)
+
+    def on_film(s: np.ndarray) -> np.ndarray:
+        P = A + s[:, None] * (B - A)
+        return shapely.intersects_xy(region, P[:, 0], P[:, 1])
+
+    head = on_film(0.5 * t1) & (t1 > 0)
+    lo = np.where(head, 0.0, t1)
+    hi = np.where(head, t1, t2)
+    keep = np.where(n > 0, (hi > lo) & (head | on_film(0.5 * (t1 + t2))),
+                    inside[edges[:, 0]] & inside[edges[:, 1]])
     start = np.where((lo == 0.0)[:, None], A, A + lo[:, None] * (B - A))   # nodes as they are
     stop = np.where((hi == 1.0)[:, None], B, A + hi[:, None] * (B - A))
     parts = np.stack([start, stop], axis=1)

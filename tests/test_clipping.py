@@ -191,7 +191,7 @@ def test_edge_parts_and_nodes(mesh):
 
 def test_open_wire_with_a_sliding_side(mesh):
     """A U of wire closed by a sliding side along y = 0.3: the faces over the side are whole,
-    the cut goes on along the wire's straight extensions x = ±0.7."""
+    past it the cut follows the U's mirror image, x = ±0.7 as far as the mesh goes (y < 1.3)."""
     X, F, _ = mesh
     W = on_gridshell(mesh, U_WIRE, False)
     ws = WireSet(wires=(Wire(W, False, "U"),), outline=W)
@@ -309,3 +309,38 @@ def test_check_fails_a_reflex_panel(tmp_path):
     assert out.returncode == 1
     row = rows_of(out.stdout)["clipped panels convex (-sin worst turn)"]
     assert float(row[0]) > 0.1 and row[-1] == "FAIL"
+
+
+def test_two_open_wires_meeting_at_a_corner(mesh):
+    """The U as two wires meeting at (0.7, -0.7): the same cut as one wire, one beam each."""
+    W = on_gridshell(mesh, U_WIRE, False)
+    k = int(np.flatnonzero(np.all(np.abs(W[:, :2] - [0.7, -0.7]) < 1e-15, axis=1))[0])
+    one = clip_at_wires(*mesh, WireSet(wires=(Wire(W, False, "U"),), outline=W))
+    two = clip_at_wires(*mesh, WireSet(wires=(Wire(W[:k + 1], False, "a"), Wire(W[k:], False, "b")),
+                                       outline=W))
+    assert np.array_equal(one.edge_parts, two.edge_parts, equal_nan=True)
+    assert np.array_equal(one.node_inside, two.node_inside)
+    assert plan_area(two) == pytest.approx(plan_area(one), rel=1e-12)
+    a, b = two.edge_beams
+    assert np.array_equal(np.vstack([a.points, b.points[1:]]), one.edge_beams[0].points)
+
+
+def test_quarter_with_a_drum(mesh):
+    """A courtyard quarter drawn on the window: façade and drum wires between two mirror lines
+    (y = -0.2 and x = -0.2); past each mirror the film is the quarter's mirror image."""
+    a = np.linspace(0.5 * np.pi, 0.0, 13)
+    drum = np.column_stack([-0.2 + 0.3 * np.cos(a), -0.2 + 0.3 * np.sin(a)])   # clockwise
+    facade = np.array([[0.7, -0.2], [0.7, 0.7], [-0.2, 0.7]])
+    F_, D_ = on_gridshell(mesh, facade, False), on_gridshell(mesh, drum, False)
+    outline = np.vstack([F_, D_])
+    ws = WireSet(wires=(Wire(F_, False, "facade"), Wire(D_, False, "drum")), outline=outline)
+    clip = clip_at_wires(*mesh, ws)
+    quarter = np.vstack([facade, drum])
+    below = Polygon(quarter * [1, -1] + [0, -0.4]).intersection(box(-10, -10, 10, -0.2))
+    left = Polygon(quarter * [-1, 1] + [-0.4, 0]).intersection(box(-10, -10, -0.2, 10))
+    film = shapely.union_all([Polygon(quarter), below, left])
+    assert plan_area(clip) == pytest.approx(union_of_faces(mesh).intersection(film).area, rel=1e-9)
+    assert max(d["max"] for d in clip.wire_distance) <= 1e-12
+    X, F, _ = mesh
+    for p in clip.panels:                                   # every panel on the film's side
+        assert film.buffer(1e-9).covers(Polygon(p.polygon[:, :2]))
