@@ -214,7 +214,8 @@ def wire_rows(mesh: SCMCMesh, ws: WireSet, tol: float, wire_tol: float | None
         rows.append(CheckRow(name, r, tolerance, int(elements[i]) if i >= 0 else -1, where))
     k = int(np.argmax(gap))
     worst = clip.wire_distance[k]
-    at = ", ".join(f"{worst[c] + centre[j]:.6g}" for j, c in enumerate(("worst_x", "worst_y", "worst_z")))
+    at = ", ".join(f"{worst[c] + centre[j]:.6g}"
+                   for j, c in enumerate(("worst_x", "worst_y", "worst_z")))
     info = {"wires": len(ws.wires),
             "cut faces": f"{clip.info['faces kept']} kept, {clip.info['faces clipped']} clipped, "
                          f"{clip.info['faces dropped']} dropped",

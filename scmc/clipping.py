@@ -65,9 +65,13 @@ def wires_from_meta(meta: dict[str, Any]) -> WireSet | None:
     d = meta.get("wires")
     if not d:
         return None
-    wires = tuple(Wire(points=np.asarray(w["points"], float), closed=bool(w["closed"]),
-                       name=str(w.get("name", ""))) for w in d["wires"])
-    return WireSet(wires=wires, outline=np.asarray(d["outline"], float), wall=Wall(d.get("wall", "vertical")))
+    try:
+        wires = tuple(Wire(points=np.asarray(w["points"], float), closed=bool(w["closed"]),
+                           name=str(w.get("name", ""))) for w in d["wires"])
+        return WireSet(wires=wires, outline=np.asarray(d["outline"], float),
+                       wall=Wall(d.get("wall", "vertical")))
+    except (KeyError, TypeError, ValueError, AttributeError) as err:   # a file's word: say what
+        raise SCMCError(f"meta.wires is not a set of wires ({type(err).__name__}: {err})") from None
 
 
 @dataclass
@@ -180,6 +184,14 @@ def clip_at_wires(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray, wi
     of its fixed wires; the wires' distance to it from samples at most ``spacing`` apart
     (default: a quarter of the mean edge's plan length).
 
+    The film's side of the wires in plan (:func:`scmc.clip_region.film_region`: the outline, and
+    its mirror image past each sliding side) keeps a face whole when it covers the face's plan,
+    clips it when it meets it (the piece's points that are not the face's nodes lifted onto the
+    face's plane, :func:`lift_to_plane`; where a wire turns inside the face the piece follows
+    entry, corner, exit), and drops it otherwise. Edges are cut where they cross a wire (or its
+    image); the edge beam runs through those crossings, taken on the edges, and the wire's own
+    corners, lifted onto the face under each.
+
     Raises :class:`~scmc.errors.SCMCError` for a wire the S-CMC does not reach (or a bad one).
     """
     X = np.asarray(vertices, float)
@@ -189,6 +201,8 @@ def clip_at_wires(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray, wi
     plan = X[:, :2]
     if spacing is None:
         spacing = 0.25 * float(np.linalg.norm(plan[Ed[:, 1]] - plan[Ed[:, 0]], axis=1).mean())
+    if not (np.isfinite(spacing) and spacing > 0):
+        raise SCMCError(f"the wires' sample spacing must be a positive length, not {spacing}")
     gaps = wire_gaps(X, F, wires, spacing)
     _check_reach(wires, gaps)
     bounds = np.array([plan.min(axis=0), plan.max(axis=0)])
@@ -213,14 +227,18 @@ def _check_wires(wires: WireSet, pairs: list[tuple[np.ndarray, bool]]) -> None:
     if not pairs:
         raise SCMCError("no wire to cut the S-CMC at")
     for k, (P, closed) in enumerate(pairs):
-        name = wires.wires[k].name or str(k)
-        if P.ndim != 2 or P.shape[1] != 3 or len(P) < (3 if closed else 2) or not np.isfinite(P).all():
-            raise SCMCError(f"wire {name!r} must be at least {3 if closed else 2} finite (x, y, z) points")
-        step = np.linalg.norm(np.diff(P[:, :2], axis=0), axis=1)
+        name, least = wires.wires[k].name or str(k), 3 if closed else 2
+        if P.ndim != 2 or P.shape[1] != 3 or len(P) < least or not np.isfinite(P).all():
+            raise SCMCError(f"wire {name!r} must be at least {least} finite (x, y, z) points")
+        Q = np.vstack([P, P[:1]]) if closed else P          # a closed wire: its closing side too
+        step = np.linalg.norm(np.diff(Q[:, :2], axis=0), axis=1)
         if (step <= 1e-12 * max(float(np.ptp(P[:, :2], axis=0).max()), 1e-300)).any():
-            raise SCMCError(f"wire {name!r} repeats a point in plan (point {int(np.argmin(step)) + 1})")
+            again = "; a closed wire is given without its first point again" if closed else ""
+            raise SCMCError(f"wire {name!r} repeats a point in plan "
+                            f"(point {int(np.argmin(step)) + 1}{again})")
         if closed and signed_area(P[:, :2]) <= 0:
-            raise SCMCError(f"closed wire {name!r} must run anticlockwise seen from +z (the film on its left)")
+            raise SCMCError(f"closed wire {name!r} must run anticlockwise seen from +z "
+                            f"(the film on its left)")
 
 
 def _check_reach(wires: WireSet, gaps: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:

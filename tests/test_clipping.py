@@ -239,6 +239,7 @@ def test_bad_wires(mesh):
     assert "at least 3" in fails(sq[:2])
     assert "finite" in fails(np.where(np.arange(12).reshape(4, 3) == 4, np.nan, sq))
     assert "repeats a point" in fails(np.vstack([sq[:2], sq[1:]]))
+    assert "without its first point again" in fails(np.vstack([sq, sq[:1]]))
     U = np.column_stack([U_WIRE, np.full(4, 0.3)])
     assert "not on the outline" in fails(U, closed=False, outline=sq)
 
@@ -344,3 +345,18 @@ def test_quarter_with_a_drum(mesh):
     X, F, _ = mesh
     for p in clip.panels:                                   # every panel on the film's side
         assert film.buffer(1e-9).covers(Polygon(p.polygon[:, :2]))
+
+
+def test_check_refuses_wires_off_the_mesh_in_one_line(tmp_path):
+    plain, _ = wired_mesh(tmp_path, QUAD, 0.0)
+    m = read_scmc_mesh(plain)
+    off = np.array([[-0.7, -0.7, 0.0], [1.3, -0.7, 0.0], [1.3, 1.3, 0.0], [-0.7, 0.7, 0.0]])
+    for name, wires in (("off", WireSet((Wire(off, True, "w"),), off).as_meta()),
+                        ("bad", {"outline": [[0, 0, 0]], "wires": [{"points": "x"}]})):
+        path = tmp_path / f"{name}.json"
+        write_scmc_mesh(dataclasses.replace(m, meta={**m.meta, "wires": wires}), path)
+        out = run_cli("check", str(path))
+        assert out.returncode == 2 and out.stdout == ""
+        assert len(out.stderr.strip().splitlines()) == 1
+    assert "does not reach wire 'w'" in run_cli("check", str(tmp_path / "off.json")).stderr
+    assert "meta.wires is not a set of wires" in out.stderr
