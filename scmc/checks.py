@@ -188,7 +188,8 @@ def wire_rows(mesh: SCMCMesh, ws: WireSet, tol: float, wire_tol: float | None
     """The S-CMC cut at its wires (:mod:`scmc.clip_checks`): clipped panels planar and convex,
     the edge beam on its faces' planes (relative to the mean edge, widened like the rows on M
     by the coordinates' resolution), and the wires' vertical distance to the gridshell against
-    ``wire_tol`` (a length; default 0.2 % of the outline's larger plan side)."""
+    ``wire_tol`` (a length; by default the goal of the generator's wire fit,
+    ``meta.net.wire_fit``, else 0.2 % of the outline's larger plan side)."""
     from .clip_checks import beam_plane_distance, default_wire_tol, panel_planarity, panel_turn
     from .clipping import Wire, WireSet, clip_at_wires
     centre = mesh.vertices.mean(axis=0)   # about the centroid, as the rows on M
@@ -202,7 +203,13 @@ def wire_rows(mesh: SCMCMesh, ws: WireSet, tol: float, wire_tol: float | None
     turn, turn_face = panel_turn(clip)
     beam = beam_plane_distance(X, mesh.faces, clip)
     beam_face = np.concatenate([b.faces for b in clip.edge_beams])
-    wtol = default_wire_tol(ws.outline) if wire_tol is None else float(wire_tol)
+    fit = mesh.meta.get("net", {}).get("wire_fit") or {}
+    if wire_tol is not None:
+        wtol = float(wire_tol)
+    elif "tolerance_over_span" in fit:        # the goal the generator fitted the wires to
+        wtol = float(fit["tolerance_over_span"]) * float(fit["span"])
+    else:
+        wtol = default_wire_tol(ws.outline)
     gap = np.array([d["max"] for d in clip.wire_distance])
     rows = []
     for name, values, elements, where, tolerance in (

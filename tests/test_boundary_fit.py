@@ -29,7 +29,7 @@ def triangle():
                                  "curves": [corners]})
     f = solve_film(b, volume=0.3, edge_length=0.06)
     surf = surface_from_arrays(f.x, f.faces, units="m", source="film")
-    sol = generate(MeshSpec(surf, edge_length=0.1, fit_boundary=False))
+    sol = generate(MeshSpec(surf, edge_length=0.1, fit_boundary=False, reach_wires=False))
     return surf, sol
 
 
@@ -70,7 +70,7 @@ def test_the_fit_lowers_the_distance_and_keeps_the_packing_exact(triangle):
     assert info["steps"] >= 1 and info["max_over_span_after"] < info["max_over_span_before"]
     assert fit.odcp.success and fit.odcp.residual_history[-1] < 1e-12
     # the figure the fit reports is the route's own measure, recomputed here independently
-    fitted = generate(MeshSpec(surf, edge_length=0.1))
+    fitted = generate(MeshSpec(surf, edge_length=0.1, reach_wires=False))
     d, _ = distance_to_surface(surf, fitted.mesh.vertices - surf.info.get("origin", np.zeros(3)))
     assert d.max() / surf.span == pytest.approx(info["max_over_span_after"], rel=1e-6)
     assert fitted.mesh.meta["net"]["boundary_fit"]["max_over_span_after"] == pytest.approx(
@@ -92,7 +92,7 @@ def test_the_command_line_can_keep_the_chord_lengths(tmp_path, triangle):
     write_mesh(ply, "ply", surf.vertices, surf.faces, np.zeros_like(surf.vertices))
     out = tmp_path / "net.json"
     proc = run_cli("generate", "mesh", str(ply), "--edge-length", "0.1", "--no-boundary-fit",
-                   "-o", str(out), "--no-preview", "-q")
+                   "--inside-wires", "-o", str(out), "--no-preview", "-q")
     assert proc.returncode == 0, proc.stderr
     meta = json.loads(out.read_text())["meta"]
     assert "boundary_fit" not in meta["net"]

@@ -261,6 +261,9 @@ def test_reflex_wire(mesh):
 def wired_mesh(tmp_path, plan, offset):
     film = solve_film(read_boundary("examples/boundaries/window.json"), volume=1.0, edge_length=0.1)
     m = generate(MeshSpec(film, edge_length=0.2)).mesh
+    # the film's own wire and its fit taken out: "plain" has no wires, "wired" the drawn one
+    net = {k: v for k, v in m.meta["net"].items() if k != "wire_fit"}
+    m = dataclasses.replace(m, meta={**{k: v for k, v in m.meta.items() if k != "wires"}, "net": net})
     plain, wired = tmp_path / "plain.json", tmp_path / "wired.json"
     write_scmc_mesh(m, plain)
     ws = closed_wire((m.vertices, m.faces, m.edges), plan, offset)

@@ -146,8 +146,8 @@ def test_rectangle_umbilics_are_a_mirror_pair_stable_under_refinement(rectangle)
 def test_the_boundary_fit_brings_the_rectangles_corners_onto_the_film(rectangle):
     """Where a parabolic line meets a wire, the edge-length boundary alone leaves the corner
     cells more than 1 % of the span off the film; the fitted chord targets bring them within."""
-    plain = generate(MeshSpec(rectangle, edge_length=CELL, fit_boundary=False))
-    fitted = generate(MeshSpec(rectangle, edge_length=CELL))
+    plain = generate(MeshSpec(rectangle, edge_length=CELL, fit_boundary=False, reach_wires=False))
+    fitted = generate(MeshSpec(rectangle, edge_length=CELL, reach_wires=False))
     before = plain.mesh.meta["distance_to_input"]["max_over_span"]
     after = fitted.mesh.meta["distance_to_input"]["max_over_span"]
     assert before > 0.01 and after < 0.01 and after < 0.6 * before

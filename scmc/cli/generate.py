@@ -106,6 +106,16 @@ def _add_mesh(kinds: argparse._SubParsersAction) -> None:
     mesh.add_argument("--no-boundary-fit", action="store_true",
                       help="a whole film: keep the boundary edges as long as the film's chords "
                            "instead of fitting them so that the S-CMC lies on the film")
+    mesh.add_argument("--inside-wires", action="store_true",
+                      help="a whole film: keep only the cells inside the fixed wires (the net "
+                           "stops short of them) instead of solving one row past them, fitting "
+                           "the wires onto the S-CMC and recording them for clipping")
+    mesh.add_argument("--wire-tol", type=positive_float, default=None, metavar="FRACTION",
+                      help="the largest distance of a fixed wire to the fitted S-CMC, as a "
+                           "fraction of the span (default 0.002, or a twentieth of a cell on a "
+                           "coarse net if that is larger)")
+    mesh.add_argument("--allow-unfitted", action="store_true",
+                      help="write the S-CMC even when a wire stays farther than --wire-tol")
     output_options(mesh)
     mesh.set_defaults(func=run_mesh)
 
@@ -185,6 +195,7 @@ def run_mesh(args: argparse.Namespace) -> int:
     spec = MeshSpec(args.surface, cells=args.cells, edge_length=args.edge_length, step=args.step,
                     max_h_spread=args.max_h_spread, units=args.units, hopf_fit=args.hopf_fit,
                     core_only=args.synclastic_core, max_cells=args.max_cells,
-                    fit_boundary=not args.no_boundary_fit)
+                    fit_boundary=not args.no_boundary_fit, reach_wires=not args.inside_wires,
+                    wire_tol=args.wire_tol, allow_unfitted=args.allow_unfitted)
     _write(spec, Options(t=args.t), args)
     return 0

@@ -73,11 +73,15 @@ def fixed_runs(loop: np.ndarray, fixed: np.ndarray) -> list[tuple[np.ndarray, bo
 
 
 def plan_loop(surf: TriSurface) -> np.ndarray:
-    """The film's single boundary loop, anticlockwise seen from +z."""
+    """The film's single boundary loop, anticlockwise seen from +z, from its vertex of least
+    (x, y, z)."""
     loop = surf.boundary_loops[0]
     P = surf.vertices[loop]
     area = 0.5 * np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1])
-    return loop if area >= 0 else loop[::-1].copy()
+    loop = loop if area >= 0 else loop[::-1].copy()
+    # from its lowest-left vertex, so that nothing depends on how the input numbers them
+    first = int(np.lexsort(surf.vertices[loop].T[::-1])[0])
+    return np.roll(loop, -first)
 
 
 def sliding_edges(P: np.ndarray, N: np.ndarray) -> np.ndarray:

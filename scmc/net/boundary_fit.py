@@ -78,6 +78,7 @@ class _Measure:
     X: np.ndarray
     d: np.ndarray
     u: np.ndarray
+    nodes: np.ndarray | None = None     # (V,) bool: the nodes whose distances d begins with
     wire_faces: np.ndarray | None = None
     wire_sign: np.ndarray | None = None
 
@@ -115,12 +116,12 @@ class _Problem:
     def measure(self, x: np.ndarray) -> _Measure:
         """The placed S-CMC of x, its residuals and their gradients."""
         X = self.placed(x)
-        on = self.on_film
+        on = self.on_film if self.reach is None else self.reach.inside(X)
         d, foot = distance_to_surface(self.film, X[on])
         u = X[on] - foot
         at = d <= 1e-12 * self.span
         u[at] = self.normals[on][at]
-        m = _Measure(X, d / self.span, u / np.linalg.norm(u, axis=1)[:, None])
+        m = _Measure(X, d / self.span, u / np.linalg.norm(u, axis=1)[:, None], nodes=on)
         if self.reach is not None:
             faces, gap = self.reach.gaps(X, self.mesh.faces)
             m.d = np.r_[m.d, self.wire_weight * np.abs(gap) / self.span]
@@ -129,7 +130,7 @@ class _Problem:
 
     def jacobian(self, P: np.ndarray, m: _Measure) -> np.ndarray:
         """(rows of d, K) ∂d/∂c from the positions' derivative P (V, 3, K)."""
-        A = np.einsum("vik,vi->vk", P[self.on_film], m.u) / self.span
+        A = np.einsum("vik,vi->vk", P[m.nodes], m.u) / self.span
         if self.reach is None:
             return A
         quads = self.mesh.faces[m.wire_faces]
@@ -143,12 +144,12 @@ class _Problem:
         """Per wire its largest gap over the span."""
         if self.reach is None:
             return []
-        g = m.d[int(self.on_film.sum()):] / self.wire_weight
+        g = m.d[int(m.nodes.sum()):] / self.wire_weight
         return [float(g[self.reach.sample_wire == k].max()) for k in range(len(self.reach.wires.wires))]
 
     def split(self, m: _Measure) -> tuple[float, float]:
         """The largest node distance and the largest wire gap, over the span."""
-        n = int(self.on_film.sum())
+        n = int(m.nodes.sum())
         return float(m.d[:n].max()), float(m.d[n:].max()) / self.wire_weight if len(m.d) > n else 0.0
 
     def solve(self, x0: np.ndarray, lengths: np.ndarray) -> ODCPResult:
@@ -197,7 +198,9 @@ def fit_boundary_lengths(mesh: QuadMesh, t: float, normals: np.ndarray, target: 
         gain = (f - f_new) / f
         c, kept, x, f, steps = c_new, res, res.packing.signed_all(), f_new, steps + 1
         if bar is not None:
-            bar.advance(note=f"largest distance {100 * m.d.max():.3g} % of the span")
+            node, wire = pb.split(m)
+            bar.advance(note=f"largest distance {100 * node:.3g} % of the span"
+                        + (f", wire {100 * wire:.3g} %" if reach is not None else ""))
         if gain < FIT_GAIN:
             break
     fitted = lengths.copy()

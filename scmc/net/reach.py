@@ -25,6 +25,9 @@ from .quadnet import GridNet
 NODE_GOAL = 0.01        # the nodes' distance to the film aimed at, over the span (the wires'
                         # goal is WireReach.tol): the weights of the placement's correction
 WIRE_SAMPLES = 4        # wire samples per cell (at most a quarter cell apart)
+WIRE_GOAL = 0.002       # the wires' default goal, over the span ...
+WIRE_CELL_GOAL = 0.05   # ... or this fraction of a cell, if larger (a coarse net's faces are
+                        # chords of a curved wire: they cannot follow it closer than a sagitta)
 MARGIN = 0.5            # cells with a corner this many cells beyond a wire are kept too
 
 
@@ -38,6 +41,13 @@ class WireReach:
     samples: np.ndarray
     sample_wire: np.ndarray
     tol: float = 0.002                  # the gap aimed at, over the span
+
+    def inside(self, X: np.ndarray) -> np.ndarray:
+        """(V,) bool: the node is on the film (in the chart) and inside the outline in plan
+        (a node the fit moved past a wire's wall is cut away there)."""
+        from matplotlib.path import Path
+
+        return self.on_film & Path(self.wires.outline[:, :2]).contains_points(X[:, :2])
 
     def gaps(self, X: np.ndarray, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(face over each sample, its vertical gap to that face's plane); a sample that no
@@ -177,9 +187,12 @@ def cell_length(grid: GridNet, surf) -> float:
     return float(np.median(np.linalg.norm(P[e[:, 1]] - P[e[:, 0]], axis=1)))
 
 
-def wire_reach(band: Band, grid: GridNet, cell: float, tol: float) -> WireReach:
+def wire_reach(band: Band, grid: GridNet, cell: float, tol: float | None, span: float) -> WireReach:
     """The reach of the (kept) ``grid`` traced on ``band``: its nodes on the film and the
-    wires sampled at most ``cell`` / :data:`WIRE_SAMPLES` apart."""
+    wires sampled at most ``cell`` / :data:`WIRE_SAMPLES` apart; the wires' goal ``tol`` over
+    the span, by default :data:`WIRE_GOAL` or :data:`WIRE_CELL_GOAL` of a cell if larger."""
+    if tol is None:
+        tol = max(WIRE_GOAL, WIRE_CELL_GOAL * cell / span)
     wires = wire_set(band)
     S, k = [], []
     for j, w in enumerate(wires.wires):
@@ -191,10 +204,11 @@ def wire_reach(band: Band, grid: GridNet, cell: float, tol: float) -> WireReach:
 
 
 def wire_fit_summary(reach: WireReach, X: np.ndarray, quads: np.ndarray, span: float,
-                     fit: dict | None, tol: float, allow_unfitted: bool) -> dict:
+                     fit: dict | None, allow_unfitted: bool) -> dict:
     """``meta.net.wire_fit``: per wire its gap to the S-CMC ``X`` before the fit (from the
-    fit's record) and after; a wire left farther than ``tol`` × span is refused in one line
-    unless ``allow_unfitted``."""
+    fit's record) and after; a wire left farther than the reach's goal (``tol`` × span) is
+    refused in one line unless ``allow_unfitted``."""
+    tol = reach.tol
     rows = reach.report(X, quads, span)
     before = (fit or {}).get("wire_before_per_wire") or [None] * len(rows)
     out = {"span": span, "tolerance_over_span": tol, "steps": (fit or {}).get("steps", 0),

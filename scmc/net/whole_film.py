@@ -115,6 +115,18 @@ def mirror_angles(mesh, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return phi
 
 
+def clipped_area(mesh) -> float:
+    """Σ of the areas of the S-CMC's panels cut at its wires (:func:`scmc.clipping.clip_at_wires`)."""
+    from ..clipping import clip_at_wires, wires_from_meta
+
+    clip = clip_at_wires(mesh.vertices, mesh.faces, mesh.edges, wires_from_meta(mesh.meta))
+    total = 0.0
+    for p in clip.panels:
+        P = p.polygon - p.polygon.mean(axis=0)
+        total += 0.5 * float(np.linalg.norm(np.sum(np.cross(P, np.roll(P, -1, axis=0)), axis=0)))
+    return total
+
+
 def generate_whole_film(route, finish):
     """The route of :func:`scmc.routes.mesh.generate` for a film with K < 0 somewhere.
 
@@ -148,7 +160,7 @@ def generate_whole_film(route, finish):
             grid = restrict_grid(grid, kept_cells(whole, pts, wc.band, cell_length(whole, wc.chart.surf)))
         grid = restrict_grid(grid, largest_cell_component(grid, np.ones(grid.mesh.n_faces, bool)))
     reach = None if wc.band is None else wire_reach(wc.band, grid, cell_length(grid, wc.chart.surf),
-                                                 route.spec.wire_tol)
+                                                 route.spec.wire_tol, surf.span)
 
     def start_fn(mesh, points, normals):
         return signed_start(wc, grid, H, curvature_signs(mesh, points, normals)[2])
@@ -167,7 +179,10 @@ def generate_whole_film(route, finish):
     film_area = float(surf.face_areas.sum())
     net["cut_cells"] = max(0, int(round(estimate)) - grid.mesh.n_faces)
     if reach is None:
-        net["uncovered_fraction"] = float(max(0.0, 1.0 - quad_area(out.mesh.vertices, out.mesh.faces) / film_area))
+        covered = quad_area(out.mesh.vertices, out.mesh.faces)
+    else:                       # the gridshell cut at the wires' walls
+        covered = clipped_area(out.mesh)
+    net["uncovered_fraction"] = float(max(0.0, 1.0 - covered / film_area))
     out.route.whole = whole
     out.route.whole_chart = wc
     return out

@@ -60,7 +60,9 @@ class MeshSpec:
     (:mod:`scmc.net.boundary_fit`). ``reach_wires``: the net is traced one row past the fixed
     wires (:mod:`scmc.net.band`) and its boundary fitted so that the wires lie on the S-CMC,
     which the file records for clipping (:mod:`scmc.clipping`); a fit that leaves a wire
-    farther than ``wire_tol`` × the span from the S-CMC is refused unless ``allow_unfitted``.
+    farther than ``wire_tol`` × the span from the S-CMC is refused unless ``allow_unfitted``
+    (by default 0.2 % of the span, or a twentieth of a cell on a coarse net, whose planar
+    faces cannot follow a curved wire closer: a cell's sagitta).
     """
 
     surface: str | os.PathLike | TriSurface | FilmResult
@@ -74,7 +76,7 @@ class MeshSpec:
     max_cells: int = MAX_NET_CELLS
     fit_boundary: bool = True
     reach_wires: bool = True
-    wire_tol: float = 0.002
+    wire_tol: float | None = None
     allow_unfitted: bool = False
 
 
@@ -294,11 +296,12 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
     s, rot, tr = placement(sol.mesh.vertices, points / H, on_film, reach, normals, grid.mesh.faces)
     mesh = place_mesh(sol.mesh, s, rot, tr, units)
     dist, _ = distance_to_surface(surf, mesh.vertices)
-    dist[~on_film] = 0.0                 # nodes past a wire are cut away at its wall
+    if reach is not None:                # nodes past a wire are cut away at its wall
+        dist[~reach.inside(mesh.vertices)] = 0.0
     if reach is not None:
         net_extra = {**net_extra, "wire_fit": wire_fit_summary(
             reach, mesh.vertices, grid.mesh.faces, surf.span, fits[-1].info if fits else None,
-            route.spec.wire_tol, route.spec.allow_unfitted)}
+            route.spec.allow_unfitted or not route.spec.fit_boundary)}
     origin = np.asarray(surf.info.get("origin", np.zeros(3)), float)   # the input's local origin
     mesh = place_mesh(mesh, 1.0, np.eye(3), origin, mesh.units)
     if reach is not None:
