@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 import shapely
-from scipy.spatial import cKDTree
 
 from .clip_region import cut_lines, edge_crossings, film_region, signed_area
 from .errors import SCMCError
+from .plan import plan_distance, plan_faces, plane_gap, sample_polyline  # noqa: F401 (the clipping's API)
 
 
 class Wall(StrEnum):
@@ -113,61 +113,6 @@ class Clipping:
     info: dict[str, Any] = field(default_factory=dict)
 
 
-def plan_faces(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(N,) the face whose plan (projection along z) contains each point's plan, −1 where none
-    does. Faces are convex quads (the S-CMC's); of several faces over one point (a film steeper
-    than vertical somewhere), the one whose plane is nearest the point."""
-    X = np.asarray(vertices, float)
-    P = np.asarray(points, float)
-    Q = X[faces][:, :, :2]                                          # (F, 4, 2)
-    centre = Q.mean(axis=1)
-    reach = np.linalg.norm(Q - centre[:, None], axis=2).max(axis=1)
-    tree = cKDTree(centre)
-    k = min(len(faces), 12)
-    _, cand = tree.query(P[:, :2], k=k)
-    cand = cand.reshape(len(P), k)
-    out = np.full(len(P), -1, np.int64)
-    best = np.full(len(P), np.inf)
-    for j in range(k):
-        f = cand[:, j]
-        q = Q[f]                                                    # (N, 4, 2)
-        e = np.roll(q, -1, axis=1) - q
-        r = P[:, None, :2] - q
-        cross = e[..., 0] * r[..., 1] - e[..., 1] * r[..., 0]       # (N, 4)
-        scale = np.linalg.norm(e, axis=2).max(axis=1) * reach[f]
-        tol = 1e-12 * scale
-        inside = (cross >= -tol[:, None]).all(axis=1) | (cross <= tol[:, None]).all(axis=1)
-        gap = np.abs(plane_gap(X, faces[f], P))
-        take = inside & (gap < best)
-        out[take], best[take] = f[take], gap[take]
-    return out
-
-
-def plane_gap(vertices: np.ndarray, quads: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(N,) the vertical signed distance of each point above the plane of its quad (N, 4):
-    z − z_plane(x, y), the plane through the quad's centroid with its mean normal."""
-    X = np.asarray(vertices, float)[quads]
-    c = X.mean(axis=1)
-    n = np.cross(X[:, 2] - X[:, 0], X[:, 3] - X[:, 1])
-    d = np.asarray(points, float) - c
-    nz = np.where(np.abs(n[:, 2]) > 1e-300, n[:, 2], 1e-300)
-    return d[:, 2] + (n[:, 0] * d[:, 0] + n[:, 1] * d[:, 1]) / nz
-
-
-def sample_polyline(points: np.ndarray, closed: bool, spacing: float) -> np.ndarray:
-    """(N, 3) the polyline's vertices and points between them at most ``spacing`` apart."""
-    P = np.asarray(points, float)
-    if closed:
-        P = np.vstack([P, P[:1]])
-    out = []
-    for a, b in zip(P[:-1], P[1:]):
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
-        out.append(a + np.linspace(0.0, 1.0, n, endpoint=False)[:, None] * (b - a))
-    if not closed:
-        out.append(P[-1:])
-    return np.vstack(out)
-
-
 def wire_gaps(vertices: np.ndarray, faces: np.ndarray, wires: WireSet, spacing: float
               ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Per wire its samples (N, 3) at most ``spacing`` apart, the face each lies over (−1: none,
@@ -209,8 +154,7 @@ def clip_at_wires(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray, wi
         spacing = 0.25 * float(np.linalg.norm(plan[Ed[:, 1]] - plan[Ed[:, 0]], axis=1).mean())
     if not (np.isfinite(spacing) and spacing > 0):
         raise SCMCError(f"the wires' sample spacing must be a positive length, not {spacing}")
-    gaps = wire_gaps(X, F, wires, spacing)
-    _check_reach(wires, gaps)
+    gaps = _check_reach(wires, wire_gaps(X, F, wires, spacing), X, F)
     bounds = np.array([plan.min(axis=0), plan.max(axis=0)])
     region, mirrors = film_region(wires.outline, pairs, bounds)
     segs, wire_of, seg_of = cut_lines(pairs, mirrors)
@@ -247,10 +191,26 @@ def _check_wires(wires: WireSet, pairs: list[tuple[np.ndarray, bool]]) -> None:
                             f"(the film on its left)")
 
 
-def _check_reach(wires: WireSet, gaps: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
-    """A wire every sample of which lies over a face of the S-CMC, or a one-line error."""
-    for k, (w, (S, f, _)) in enumerate(zip(wires.wires, gaps)):
+REACH_TOL = 2e-3        # a wire sample this far (× the outline's plan extent) beside the S-CMC
+                        # in plan still counts as reached: the end of a wire on a mirror plane,
+                        # which the S-CMC's mirror side meets only as closely as its fit
+
+
+def _check_reach(wires: WireSet, gaps: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+                 X: np.ndarray, F: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Every wire sample over a face of the S-CMC, or beside it within REACH_TOL (those are
+    left out of the gaps), or a one-line error."""
+    extent = float(np.ptp(np.asarray(wires.outline, float)[:, :2], axis=0).max())
+    out = []
+    for k, (w, (S, f, gap)) in enumerate(zip(wires.wires, gaps)):
         miss = np.flatnonzero(f < 0)
+        if len(miss) < len(S):
+            near = plan_distance(X, F, S[miss]) <= REACH_TOL * extent
+            keep = np.ones(len(S), bool)
+            keep[miss[near]] = False
+            miss = miss[~near]
+            S, f, gap = S[keep | (f >= 0)], f[keep | (f >= 0)], gap[keep | (f >= 0)]
+        out.append((S, f, gap))
         name = w.name or str(k)
         if len(miss) == len(S):
             raise SCMCError(f"wire {name!r} does not cross the S-CMC: none of its {len(S)} samples "
@@ -259,6 +219,7 @@ def _check_reach(wires: WireSet, gaps: list[tuple[np.ndarray, np.ndarray, np.nda
             x, y, z = S[miss[0]]
             raise SCMCError(f"the S-CMC does not reach wire {name!r}: {len(miss)} of its {len(S)} "
                             f"samples have no face under them, the first at ({x:.6g}, {y:.6g}, {z:.6g})")
+    return out
 
 
 def _edge_parts(X: np.ndarray, edges: np.ndarray, region, inside: np.ndarray, ie: np.ndarray,
@@ -343,11 +304,12 @@ def _edge_beam(k: int, wire: tuple[np.ndarray, bool], X: np.ndarray, faces: np.n
     corners (lifted onto the face under them) in wire order, one face per segment."""
     W, closed = wire
     f = plan_faces(X, faces, W)
-    corners = lift_to_plane(X, faces[f], W[:, :2])
+    on = f >= 0                 # an open wire's end on a mirror plane may lie just beside the S-CMC
+    corners = lift_to_plane(X, faces[f[on]], W[on, :2])
     pts = np.vstack([corners, crossing])
-    key_seg = np.concatenate([np.arange(len(W)), seg])
-    key_u = np.concatenate([np.zeros(len(W)), u])
-    is_corner = np.concatenate([np.ones(len(W), bool), np.zeros(len(seg), bool)])
+    key_seg = np.concatenate([np.arange(len(W))[on], seg])
+    key_u = np.concatenate([np.zeros(int(on.sum())), u])
+    is_corner = np.concatenate([np.ones(int(on.sum()), bool), np.zeros(len(seg), bool)])
     order = np.lexsort((~is_corner, key_u, key_seg))      # at one place the corner first
     pts, is_corner = pts[order], is_corner[order]
     scale = float(np.ptp(W[:, :2], axis=0).max())
@@ -360,9 +322,14 @@ def _edge_beam(k: int, wire: tuple[np.ndarray, bool], X: np.ndarray, faces: np.n
         pts = np.vstack([pts, pts[:1]])
     mid = 0.5 * (pts[1:] + pts[:-1])
     seg_faces = plan_faces(X, faces, mid)
-    if (seg_faces < 0).any():
-        raise SCMCError(f"the edge beam of wire {k} leaves the S-CMC near "
-                        f"({mid[seg_faces < 0][0, 0]:.6g}, {mid[seg_faces < 0][0, 1]:.6g})")
+    if not closed and len(seg_faces):   # the end pieces beside the S-CMC (a mirror plane's side)
+        inside = np.flatnonzero(seg_faces >= 0)
+        if len(inside):
+            a, b = inside[0], inside[-1]
+            pts, seg_faces, mid = pts[a:b + 2], seg_faces[a:b + 1], mid[a:b + 1]
+    if (seg_faces < 0).any() or not len(seg_faces):
+        at = mid[seg_faces < 0][0] if (seg_faces < 0).any() else W[0]
+        raise SCMCError(f"the edge beam of wire {k} leaves the S-CMC near ({at[0]:.6g}, {at[1]:.6g})")
     return EdgeBeam(wire=k, points=pts, faces=seg_faces)
 
 

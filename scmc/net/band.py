@@ -19,7 +19,7 @@ the plane) get no band: they are grid lines of the net.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -37,14 +37,16 @@ SLIDING_NORMAL = 0.03      # ... and the film's normals within this (|n · a|) o
 @dataclass
 class Band:
     """The film with its band: ``surf`` (the film's faces first, then the band's), ``z`` on it,
-    the number of the film's own faces, its boundary loop in plan order and which of its edges
-    are fixed (edge k joins ``loop[k]`` and ``loop[k + 1]``)."""
+    the number of the film's own faces, its boundary loop in plan order, which of its edges
+    are fixed (edge k joins ``loop[k]`` and ``loop[k + 1]``) and the planes of the sliding
+    sides (unit normal a, offset a · x)."""
 
     surf: TriSurface
     z: np.ndarray
     film_faces: int
     loop: np.ndarray
     fixed: np.ndarray
+    mirrors: list[tuple[np.ndarray, float]] = field(default_factory=list)  # sliding sides' planes
 
     def wire_runs(self) -> list[tuple[np.ndarray, bool]]:
         """The fixed runs of the boundary as (vertex indices in order, closed)."""
@@ -84,17 +86,17 @@ def plan_loop(surf: TriSurface) -> np.ndarray:
     return np.roll(loop, -first)
 
 
-def sliding_edges(P: np.ndarray, N: np.ndarray) -> np.ndarray:
+def sliding_edges(P: np.ndarray, N: np.ndarray) -> tuple[np.ndarray, list[tuple[np.ndarray, float]]]:
     """(n,) bool per edge (k, k + 1) of the closed polyline P with film normals N: on a run
-    between corners that is planar with the normals in its plane (a mirror or sliding edge)."""
+    between corners that is planar with the normals in its plane (a mirror or sliding edge);
+    and each such run's plane (unit normal a, offset a · x)."""
     n = len(P)
     e = np.roll(P, -1, axis=0) - P
     u = e / np.linalg.norm(e, axis=1)[:, None]
     turn = np.degrees(np.arccos(np.clip(np.sum(np.roll(u, 1, axis=0) * u, axis=1), -1, 1)))
     corners = np.nonzero(turn > CORNER_DEG)[0]
     out = np.zeros(n, bool)
-    if not len(corners):
-        return out
+    planes: list[tuple[np.ndarray, float]] = []
     for a, b in zip(corners, np.r_[corners[1:], corners[0] + n]):
         idx = np.arange(a, b + 1) % n               # the run's vertices, corner to corner
         if len(idx) < 3:
@@ -109,7 +111,8 @@ def sliding_edges(P: np.ndarray, N: np.ndarray) -> np.ndarray:
         if (np.max(np.abs((Q - c) @ a_n)) <= SLIDING_PLANARITY * length
                 and np.max(np.abs(N[idx] @ a_n)) <= SLIDING_NORMAL):
             out[idx[:-1]] = True
-    return out
+            planes.append((a_n, float(a_n @ c)))
+    return out, planes
 
 
 def _vertex_gradient_z(surf: TriSurface, z: np.ndarray, verts: np.ndarray) -> np.ndarray:
@@ -209,7 +212,8 @@ def extend_past_wires(surf: TriSurface, z: np.ndarray, normals: np.ndarray, shap
     loop = plan_loop(surf)
     P = X[loop]
     Nf = _loop_normals(surf, loop)
-    fixed = ~sliding_edges(P, normals[loop])
+    sliding, mirrors = sliding_edges(P, normals[loop])
+    fixed = ~sliding
     if not fixed.all():             # start after a sliding edge: no band run wraps around the end
         r = int(np.argmax(~fixed)) + 1
         loop, P, Nf, fixed = (np.roll(a, -r, axis=0) for a in (loop, P, Nf, fixed))
@@ -237,7 +241,7 @@ def extend_past_wires(surf: TriSurface, z: np.ndarray, normals: np.ndarray, shap
     Fe = np.vstack([surf.faces, faces])
     out = TriSurface(Xe, Fe, units=surf.units, source=surf.source)
     return Band(surf=out, z=np.r_[z, np.asarray(new_z, complex)], film_faces=surf.n_faces,
-                loop=loop, fixed=fixed)
+                loop=loop, fixed=fixed, mirrors=mirrors)
 
 
 def _band_faces(spokes: list, fixed: np.ndarray, n: int, rows: int) -> np.ndarray:

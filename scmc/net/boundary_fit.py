@@ -42,7 +42,6 @@ from ..discrete import discrete_gauss_map, scmc_mesh
 from ..layout import layout_on_sphere
 from ..mesh import QuadMesh
 from ..odcp import ODCPOptions, ODCPResult, Packing, packing_from_signed
-from ..clipping import plane_gap
 from .distance import distance_to_surface
 from .reach import NODE_GOAL, WireReach, place_on  # NODE_GOAL: a wire's gap is weighted by
 # NODE_GOAL / its own goal, so the norm weighs each residual against what it is allowed
@@ -123,9 +122,9 @@ class _Problem:
         u[at] = self.normals[on][at]
         m = _Measure(X, d / self.span, u / np.linalg.norm(u, axis=1)[:, None], nodes=on)
         if self.reach is not None:
-            faces, gap = self.reach.gaps(X, self.mesh.faces)
-            m.d = np.r_[m.d, self.wire_weight * np.abs(gap) / self.span]
-            m.wire_faces, m.wire_sign = faces, np.where(gap < 0, -1.0, 1.0)
+            r, faces = self.reach.residuals(X, self.mesh.faces)
+            m.d = np.r_[m.d, self.wire_weight * np.abs(r) / self.span]
+            m.wire_faces, m.wire_sign = faces, np.where(r < 0, -1.0, 1.0)
         return m
 
     def jacobian(self, P: np.ndarray, m: _Measure) -> np.ndarray:
@@ -133,10 +132,10 @@ class _Problem:
         A = np.einsum("vik,vi->vk", P[m.nodes], m.u) / self.span
         if self.reach is None:
             return A
-        quads = self.mesh.faces[m.wire_faces]
+        quads, f = self.mesh.faces, m.wire_faces
         tau = 1e-6 * self.span / max(float(np.abs(P).max()), 1e-300)
-        g0 = plane_gap(m.X, quads, self.reach.samples)
-        Aw = np.stack([(plane_gap(m.X + tau * P[:, :, k], quads, self.reach.samples) - g0) / tau
+        r0 = self.reach.residuals(m.X, quads, f)[0]
+        Aw = np.stack([(self.reach.residuals(m.X + tau * P[:, :, k], quads, f)[0] - r0) / tau
                        for k in range(P.shape[2])], axis=1)
         return np.vstack([A, self.wire_weight * Aw * m.wire_sign[:, None] / self.span])
 
@@ -144,11 +143,12 @@ class _Problem:
         """Per wire its largest gap over the span."""
         if self.reach is None:
             return []
-        g = m.d[int(m.nodes.sum()):] / self.wire_weight
+        n = int(m.nodes.sum())
+        g = m.d[n:n + len(self.reach.samples)] / self.wire_weight
         return [float(g[self.reach.sample_wire == k].max()) for k in range(len(self.reach.wires.wires))]
 
     def split(self, m: _Measure) -> tuple[float, float]:
-        """The largest node distance and the largest wire gap, over the span."""
+        """The largest node distance and the largest wire gap or mirror offset, over the span."""
         n = int(m.nodes.sum())
         return float(m.d[:n].max()), float(m.d[n:].max()) / self.wire_weight if len(m.d) > n else 0.0
 

@@ -12,18 +12,19 @@ only there to carry the faces the wire crosses; the S-CMC is cut at the wire's w
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..clipping import Wire, WireSet, plan_faces, plane_gap, sample_polyline
+from ..clipping import Wire, WireSet, plan_distance, plan_faces, plane_gap, sample_polyline
 from .band import Band
 from .distance import similarity_fit
 from .quadnet import GridNet
 
 NODE_GOAL = 0.01        # the nodes' distance to the film aimed at, over the span (the wires'
                         # goal is WireReach.tol): the weights of the placement's correction
+MIRROR_PASSES = 2       # first-order corrections of the placement
 WIRE_SAMPLES = 4        # wire samples per cell (at most a quarter cell apart)
 WIRE_GOAL = 0.002       # the wires' default goal, over the span ...
 WIRE_CELL_GOAL = 0.05   # ... or this fraction of a cell, if larger (a coarse net's faces are
@@ -41,6 +42,24 @@ class WireReach:
     samples: np.ndarray
     sample_wire: np.ndarray
     tol: float = 0.002                  # the gap aimed at, over the span
+    mirrors: list[tuple[np.ndarray, float, np.ndarray]] = field(default_factory=list)
+    # per sliding side its plane (unit normal a, offset) and the net's nodes on it
+
+    def mirror_phi(self, mesh) -> np.ndarray:
+        """(V,) Φ = π on the nodes of the sliding sides (their Gauss image a great circle),
+        NaN elsewhere; the sides' corners (in one or three cells) keep their radii held."""
+        phi = np.full(mesh.n_vertices, np.nan)
+        indptr, _ = mesh.vertex_star
+        two = np.diff(indptr) == 2
+        for _, _, nodes in self.mirrors:
+            phi[nodes[two[nodes]]] = np.pi
+        return phi
+
+    def on_mirrors(self, mirror_nodes: np.ndarray) -> "WireReach":
+        """The same reach with each sliding side's nodes limited to ``mirror_nodes`` (V,)
+        bool: those the ODCP holds on a great circle (Φ = π), whose S-CMC side is planar."""
+        kept = [(a, off, n[mirror_nodes[n]]) for a, off, n in self.mirrors]
+        return replace(self, mirrors=[m for m in kept if len(m[2]) >= 2])
 
     def inside(self, X: np.ndarray) -> np.ndarray:
         """(V,) bool: the node is on the film (in the chart) and inside the outline in plan
@@ -48,6 +67,18 @@ class WireReach:
         from matplotlib.path import Path
 
         return self.on_film & Path(self.wires.outline[:, :2]).contains_points(X[:, :2])
+
+    def residuals(self, X: np.ndarray, quads: np.ndarray, faces: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """(signed residuals, faces of the wire samples): the wires' gaps to the S-CMC's faces
+        (over those ``faces`` when given), then the sliding sides' nodes' offsets from their
+        planes. Both want to vanish; their goal is :attr:`tol` of the span."""
+        if faces is None:
+            faces, gap = self.gaps(X, quads)
+        else:
+            gap = plane_gap(X, quads[faces], self.samples)
+        off = [X[n] @ a - o for a, o, n in self.mirrors]
+        return np.concatenate([gap] + off), faces
 
     def gaps(self, X: np.ndarray, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(face over each sample, its vertical gap to that face's plane); a sample that no
@@ -79,21 +110,6 @@ class WireReach:
         return out
 
 
-def plan_distance(X: np.ndarray, quads: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(N,) the distance in plan of each point to the nearest side of the faces near it."""
-    if not len(points):
-        return np.zeros(0)
-    Q = X[quads][:, :, :2]
-    k = min(len(quads), 8)
-    _, cand = cKDTree(Q.mean(axis=1)).query(points[:, :2], k=k)
-    a = Q[cand.reshape(len(points), k)]                          # (N, k, 4, 2)
-    b = np.roll(a, -1, axis=2)
-    p = points[:, None, None, :2]
-    t = np.clip(np.sum((p - a) * (b - a), axis=3) / np.maximum(np.sum((b - a) ** 2, axis=3), 1e-300), 0, 1)
-    d = np.linalg.norm(a + t[..., None] * (b - a) - p, axis=3)
-    return d.reshape(len(points), -1).min(axis=1)
-
-
 def place_on(X: np.ndarray, target: np.ndarray, on: np.ndarray, reach: WireReach | None = None,
              normals: np.ndarray | None = None, quads: np.ndarray | None = None) -> np.ndarray:
     """X placed by :func:`placement`."""
@@ -112,6 +128,16 @@ def placement(X: np.ndarray, target: np.ndarray, on: np.ndarray, reach: WireReac
     s, rot, tr = similarity_fit(X[on], target[on])
     if reach is None:
         return s, rot, tr
+    for _ in range(MIRROR_PASSES):
+        s, rot, tr = _corrected(X, s, rot, tr, target, on, reach, normals, quads)
+    return s, rot, tr
+
+
+def _corrected(X, s, rot, tr, target, on, reach, normals, quads):
+    """The similarity (s, rot, tr) corrected to first order (see :func:`placement`); the nodes of
+    a sliding side count with the wires: the S-CMC's mirror side is planar, so a motion can put
+    one of them on its plane, and the fit (:mod:`scmc.net.boundary_fit`) turns the others onto
+    theirs."""
     Y = X @ rot.T * s + tr
     c = Y[on].mean(axis=0)
     N = normals[on]
@@ -124,6 +150,11 @@ def placement(X: np.ndarray, target: np.ndarray, on: np.ndarray, reach: WireReac
     dS = reach.samples - c
     rows.append(-np.hstack([n, np.cross(dS, n), np.sum(n * dS, axis=1)[:, None]]) / reach.tol)
     rhs.append(-gap / reach.tol)
+    for a, off, nodes in reach.mirrors:
+        dm = Y[nodes] - c
+        A = np.broadcast_to(a, dm.shape)
+        rows.append(np.hstack([A, np.cross(dm, A), (dm @ a)[:, None]]) / reach.tol)
+        rhs.append((off - Y[nodes] @ a) / reach.tol)
     u = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)[0]
     t, omega, sigma = u[:3], u[3:6], u[6]
     R = _rotation(omega)
@@ -200,7 +231,19 @@ def wire_reach(band: Band, grid: GridNet, cell: float, tol: float | None, span: 
         S.append(pts)
         k.append(np.full(len(pts), j))
     return WireReach(wires=wires, on_film=grid.face < band.film_faces, samples=np.vstack(S),
-                     sample_wire=np.concatenate(k), tol=tol)
+                     sample_wire=np.concatenate(k), tol=tol, mirrors=_mirror_nodes(band, grid, span))
+
+
+def _mirror_nodes(band: Band, grid: GridNet, span: float) -> list[tuple[np.ndarray, float, np.ndarray]]:
+    """Per sliding side of the film its plane and the net's boundary nodes on it."""
+    P = grid.interpolate(band.surf, band.surf.vertices)
+    bd = np.unique(np.concatenate(grid.mesh.boundary_loops))
+    out = []
+    for a, off in band.mirrors:
+        nodes = bd[np.abs(P[bd] @ a - off) < 1e-6 * span]
+        if len(nodes) >= 2:
+            out.append((a, off, nodes))
+    return out
 
 
 def wire_fit_summary(reach: WireReach, X: np.ndarray, quads: np.ndarray, span: float,
@@ -216,6 +259,8 @@ def wire_fit_summary(reach: WireReach, X: np.ndarray, quads: np.ndarray, span: f
                       "after_max": r["max"], "after_rms": r["rms"],
                       "after_max_over_span": r["max_over_span"],
                       "uncovered_samples": r["uncovered_samples"]} for r, b in zip(rows, before)]}
+    off = [float(np.abs(X[n] @ a - o).max()) for a, o, n in reach.mirrors]
+    out["mirror_offset_max"] = max(off) if off else None
     worst = max(rows, key=lambda r: r["max_over_span"])
     out["fitted"] = bool(worst["max_over_span"] <= tol and not worst["uncovered_samples"])
     if not out["fitted"] and not allow_unfitted:

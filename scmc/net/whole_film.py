@@ -115,16 +115,44 @@ def mirror_angles(mesh, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return phi
 
 
-def clipped_area(mesh) -> float:
-    """Σ of the areas of the S-CMC's panels cut at its wires (:func:`scmc.clipping.clip_at_wires`)."""
+def clipped_areas(mesh) -> tuple[float, float]:
+    """(area, plan area) of the S-CMC's panels cut at its wires (:func:`scmc.clipping.clip_at_wires`)."""
     from ..clipping import clip_at_wires, wires_from_meta
 
     clip = clip_at_wires(mesh.vertices, mesh.faces, mesh.edges, wires_from_meta(mesh.meta))
-    total = 0.0
+    area = plan = 0.0
     for p in clip.panels:
         P = p.polygon - p.polygon.mean(axis=0)
-        total += 0.5 * float(np.linalg.norm(np.sum(np.cross(P, np.roll(P, -1, axis=0)), axis=0)))
-    return total
+        n = 0.5 * np.sum(np.cross(P, np.roll(P, -1, axis=0)), axis=0)
+        area, plan = area + float(np.linalg.norm(n)), plan + abs(float(n[2]))
+    return area, plan
+
+
+def kept_grid(wc: WholeFilmChart, whole: GridNet, H: float, core_only: bool, source: str) -> GridNet:
+    """The traced grid's cells the S-CMC is made of: its synclastic cells (``core_only``), the
+    cells that reach the film (past its wires) or all, as one connected set of cells."""
+    grid = whole
+    if core_only:
+        keep = synclastic_cells(wc, whole, H)
+        if not keep.any():
+            raise SCMCError(f"{source}: no cell of step {wc.step:.4g} has K > 0 at its four corners")
+        grid = restrict_grid(whole, keep)
+    elif wc.band is not None:
+        pts = whole.interpolate(wc.chart.surf, wc.chart.surf.vertices)
+        grid = restrict_grid(grid, kept_cells(whole, pts, wc.band, cell_length(whole, wc.chart.surf)))
+    return restrict_grid(grid, largest_cell_component(grid, np.ones(grid.mesh.n_faces, bool)))
+
+
+def coverage(mesh, surf, clipped: bool) -> dict:
+    """``uncovered_fraction``: 1 − the S-CMC's area over the film's; cut at the wires' walls
+    (``clipped``) in plan, since the walls are vertical, with the area ratio beside it (the
+    faces' slopes make it differ from 1 by a few tenths of a percent at 0.05 m cells)."""
+    film_area = float(surf.face_areas.sum())
+    if not clipped:
+        return {"uncovered_fraction": float(max(0.0, 1.0 - quad_area(mesh.vertices, mesh.faces) / film_area))}
+    area, plan = clipped_areas(mesh)
+    film_plan = 0.5 * float(np.abs(surf.face_normals_unnormalised[:, 2]).sum())
+    return {"uncovered_fraction": float(max(0.0, 1.0 - plan / film_plan)), "area_over_film": area / film_area}
 
 
 def generate_whole_film(route, finish):
@@ -147,18 +175,7 @@ def generate_whole_film(route, finish):
     estimate = wc.info["chart_area"] / eps ** 2
     whole = stage("round_s", f"trace the whole film's grid of step {eps:.6g}", cone_grid,
                   wc.chart.surf, wc.chart)
-    grid = whole
-    if core_only:
-        keep = synclastic_cells(wc, whole, H)
-        if not keep.any():
-            raise SCMCError(f"{surf.source}: no cell of step {eps:.4g} has K > 0 at its four corners")
-        grid = restrict_grid(whole, keep)
-        grid = restrict_grid(grid, largest_cell_component(grid, np.ones(grid.mesh.n_faces, bool)))
-    else:
-        if wc.band is not None:
-            pts = whole.interpolate(wc.chart.surf, wc.chart.surf.vertices)
-            grid = restrict_grid(grid, kept_cells(whole, pts, wc.band, cell_length(whole, wc.chart.surf)))
-        grid = restrict_grid(grid, largest_cell_component(grid, np.ones(grid.mesh.n_faces, bool)))
+    grid = kept_grid(wc, whole, H, core_only, surf.source)
     reach = None if wc.band is None else wire_reach(wc.band, grid, cell_length(grid, wc.chart.surf),
                                                  route.spec.wire_tol, surf.span)
 
@@ -174,15 +191,11 @@ def generate_whole_film(route, finish):
              "whole_net": {"cells": whole.mesh.n_faces, "vertices": whole.mesh.n_vertices,
                            "negative_K_nodes": int(np.sum(K_node < 0))}}
     out = finish(route, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, eps, extra,
-                 start_fn=start_fn, phi_fn=mirror_angles, reach=reach)
+                 start_fn=start_fn, reach=reach,
+                 phi_fn=mirror_angles if reach is None else lambda mesh, P, N: reach.mirror_phi(mesh))
     net = out.mesh.meta["net"]
-    film_area = float(surf.face_areas.sum())
     net["cut_cells"] = max(0, int(round(estimate)) - grid.mesh.n_faces)
-    if reach is None:
-        covered = quad_area(out.mesh.vertices, out.mesh.faces)
-    else:                       # the gridshell cut at the wires' walls
-        covered = clipped_area(out.mesh)
-    net["uncovered_fraction"] = float(max(0.0, 1.0 - covered / film_area))
+    net.update(coverage(out.mesh, surf, reach is not None))
     out.route.whole = whole
     out.route.whole_chart = wc
     return out

@@ -38,6 +38,7 @@ from ..net.trace import cone_grid
 from ..net.umbilics import Umbilic, find_umbilics
 from ..net.reach import WireReach, placement, wire_fit_summary
 from .options import Options
+from .steps import check_step_choice, choose_step, net_step  # noqa: F401 (choose_step: public here)
 
 UMBILIC_LEVEL = 0.02           # |κ1 − κ2|/2 below this fraction of H almost everywhere: a sphere
 
@@ -137,42 +138,6 @@ def node_edge_lengths(mesh, points: np.ndarray) -> np.ndarray:
     return np.bincount(a, L, minlength=mesh.n_vertices) + np.bincount(b, L, minlength=mesh.n_vertices)
 
 
-def check_step_choice(cells: int | None, edge_length: float | None, step: float | None) -> None:
-    if sum(x is not None for x in (cells, edge_length, step)) != 1:
-        raise SCMCError("give exactly one of cells, edge length or step")
-
-
-def choose_step(surf: TriSurface, area_w: float, cells: int | None = None,
-                edge_length: float | None = None, step: float | None = None) -> float:
-    """ε from exactly one of: the step in w (t² = 1 + ε²), a number of cells (ε² = chart
-    area / N) or an edge length L in the input's units (N = surface area / L²)."""
-    check_step_choice(cells, edge_length, step)
-    if step is not None:
-        if not (np.isfinite(step) and step > 0):
-            raise SCMCError(f"step must be a positive number, got {step}")
-        return float(step)
-    if cells is not None:
-        if cells < 1:
-            raise SCMCError(f"cells must be positive, got {cells}")
-        return float(np.sqrt(area_w / cells))
-    if not (np.isfinite(edge_length) and edge_length > 0):
-        raise SCMCError(f"edge length must be a positive number, got {edge_length}")
-    n = float(np.sum(surf.face_areas)) / edge_length ** 2
-    return float(np.sqrt(area_w / max(n, 1e-300)))
-
-
-def net_step(surf: TriSurface, area_w: float, cells: int | None, edge_length: float | None,
-             step: float | None, max_cells: int = MAX_NET_CELLS) -> float:
-    """:func:`choose_step`, refused before anything is traced when the net would have more than
-    ``max_cells`` cells (the chart's area over ε²)."""
-    eps = choose_step(surf, area_w, cells, edge_length, step)
-    n = area_w / eps ** 2
-    if not n <= max_cells:
-        raise SCMCError(f"the net would have about {n:.3g} cells (at most {max_cells}; "
-                        "--max-cells raises the limit)")
-    return eps
-
-
 def generate(spec: MeshSpec, options: Options = Options(), progress: Progress | None = None) -> Solution:
     """The S-CMC mesh M+ of a triangulated CMC, placed on it, in its units (``options.t``
     and ``options.odcp`` apply; the placement decides the scale).
@@ -196,7 +161,8 @@ def generate(spec: MeshSpec, options: Options = Options(), progress: Progress | 
     _refuse_non_cmc(surf, curv, cmc, spec.max_h_spread)
     route = Route(surf, curv, cmc, spec, options, stages, start)
     if spec.hopf_fit:
-        return _generate_hopf(route)
+        from .hopf_fit import generate_hopf_fit
+        return generate_hopf_fit(route, _finish)
     check_step_choice(spec.cells, spec.edge_length, spec.step)
     K = curv.H_face ** 2 - np.abs(curv.hopf) ** 2
     if np.min(K) < -UMBILIC_LEVEL * cmc.H_mean ** 2:
@@ -275,6 +241,8 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
                                "triangles": surf.n_faces, "step": eps,
                                "cells": grid.mesh.n_faces})
     phi = None if phi_fn is None else phi_fn(grid.mesh, points, normals)
+    if reach is not None and phi is not None:
+        reach = reach.on_mirrors(phi == np.pi)
     held = None if start_fn is None else start_fn(grid.mesh, points, normals)
     lengths = None if held is None else node_edge_lengths(grid.mesh, points)
     fits: list[BoundaryFit] = []
@@ -341,74 +309,6 @@ def _meta(route: Route, net: CurvatureNet, grid: GridNet, umb: list[Umbilic], ep
                               "max_over_span": float(dist.max() / span), "span": span},
         "timings_s": dict(route.stages.timings),
     }
-
-
-def _generate_hopf(route: Route) -> Solution:
-    """The route of :func:`generate` with the fitted symmetric holomorphic Hopf differential."""
-    from ..net.whole_film import quad_area
-    from ..net.hopf import (boundary_symmetry, fitted_boundary_angles, fitted_shape_operators,
-                       hopf_core_chart, restrict_grid, symmetric_core_cells)
-
-    surf, cmc, spec, stage = route.surf, route.cmc, route.spec, route.stages.run
-    H = cmc.H_mean
-    sym = boundary_symmetry(surf)
-    if sym is None:
-        raise SCMCError(f"{surf.source}: no n-fold rotational symmetry (n >= 3) of the boundary "
-                        "found; the Hopf fit needs one to place the umbilic")
-    check_step_choice(spec.cells, spec.edge_length, spec.step)
-    res = stage("chart_s", f"Hopf differential fitted with {sym.order}-fold symmetry",
-                hopf_core_chart, surf, sym, H)
-    chart = res.chart
-    if chart.info["flipped_faces"]:
-        raise SCMCError(f"{surf.source}: the isothermic chart of the fitted Hopf differential "
-                        f"folds over ({chart.info['flipped_faces']} triangles reversed)")
-    core = chart.surf
-    eps = net_step(core, res.info["chart_area_core"], spec.cells, spec.edge_length, spec.step,
-                   spec.max_cells)
-    chart.step = eps
-    grid = stage("round_s", f"trace the grid of step {eps:.6g}", cone_grid, core, chart)
-    # the kept cells: a disc in z, on exact node parameters, so the net has Q's symmetry
-    traced = grid.mesh.n_faces
-    grid = restrict_grid(grid, symmetric_core_cells(res, grid, eps, H))
-    m = sym.umbilic_order
-    centre = int(chart.cone_vertices[0])
-    X0 = surf.vertices
-    umb = [Umbilic(order=m, position=res.umbilic, vertex=int(np.argmin(np.linalg.norm(
-        X0 - res.umbilic, axis=1))), face=-1, index_vertices=())] if m else []
-    umb += [Umbilic(order=o, position=_z_to_point(res, zk), vertex=-1, face=-1,
-                    index_vertices=()) for o, zk in res.other_zeros]
-    film_cells = res.info["chart_area_film"] / eps ** 2
-    extra = {"route": "hopf-fit", "symmetry": sym.order,
-             "hopf_fit": {"terms": res.info["terms"], "residual_rms": res.info["fit_residual_rms"],
-                          "order_check": res.info["order_check"],
-                          "coefficients": [[float(c.real), float(c.imag)] for c in res.fit.coef],
-                          "powers": [int(k) for k in res.fit.powers()]},
-             "core": {"radius_z": res.core_radius, "area_fraction": res.info["core_area_fraction"],
-                      "K_negative_fraction": res.info["K_negative_fraction_fit"],
-                      "centre_vertex": centre, "traced_cells": traced}}
-    # boundary angles from the fitted shape operator at the nodes (its triangle's)
-    shape = fitted_shape_operators(res, H)[grid.face]
-    out = _finish(route, umb, chart, grid, core, chart.curv, eps, extra, phi_fn=lambda mesh, P, N: fitted_boundary_angles(mesh, P, N, shape))
-    net = out.mesh.meta["net"]
-    net_area = quad_area(out.mesh.vertices, out.mesh.faces)
-    net["cut_cells"] = max(0, int(round(film_cells)) - net["cells"])
-    net["uncovered_fraction"] = float(max(0.0, 1.0 - net_area / float(surf.face_areas.sum())))
-    return out
-
-
-def _z_to_point(res, zk: complex) -> np.ndarray:
-    """The surface point of a conformal parameter value (its triangle in the z-plane)."""
-    from matplotlib.tri import Triangulation
-
-    full, z = res.full, res.z
-    tri = Triangulation(z.real, z.imag, full.faces)
-    f = int(tri.get_trifinder()(zk.real, zk.imag))
-    if f < 0:
-        return np.full(3, np.nan)
-    t = z[full.faces[f]]
-    T = np.array([[(t[1] - t[0]).real, (t[2] - t[0]).real], [(t[1] - t[0]).imag, (t[2] - t[0]).imag]])
-    lam = np.linalg.solve(T, [(zk - t[0]).real, (zk - t[0]).imag])
-    return np.r_[1 - lam.sum(), lam] @ full.vertices[full.faces[f]]
 
 
 def write_preview(sol: Solution, path: str | os.PathLike) -> None:
