@@ -124,7 +124,6 @@ LONG_FUNCTIONS = {
     "scmc.checks._check":
         "the table of invariants: one row after another, each a line or two",
     "scmc.net.figure.write_mesh_net_preview": "a figure, drawn panel by panel",
-    "scmc.net.figure.write_whole_film_preview": "a figure, drawn panel by panel",
     "scmc.film.triangulation._tube_mesh":
         "the structured lattice between two rings, built and checked in one pass",
     "scmc.film.solve._continue":

@@ -1,14 +1,18 @@
 """PNG preview of the mesh route: the net on the input with its umbilics, and the S-CMC
-coloured by its distance to the input (matplotlib, Agg)."""
+coloured by its distance to the input (matplotlib, Agg). A whole film hung on fixed wires is
+drawn as it will be built: the film and its net up to the wires, the S-CMC cut at their walls."""
 
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..preview import equal_axes_3d
+
+if TYPE_CHECKING:
+    from ..clipping import Clipping, WireSet
 
 MAX_TRIANGLES = 30000       # the input is drawn from a subsample above this
 
@@ -83,68 +87,152 @@ def write_mesh_net_preview(res: Any, path: str | os.PathLike) -> None:
 def write_whole_film_preview(res: Any, path: str | os.PathLike) -> None:
     """The whole-film route: (left) the film in plan, coloured by the sign of the fitted
     K = H² − |q|², with the net and its umbilics; (right) the S-CMC coloured by its distance
-    to the film, the fold faces (mixed node signs, types A–E) outlined. Equal axes."""
+    to the film, the fold faces (mixed node signs, types A–E) outlined. Equal axes.
+
+    A mesh with fixed wires (``meta.wires``) is solved a row of cells past them: the left panel
+    then colours the film's own triangles only (not the band beyond the wires), draws the wires
+    in black and the net lighter past them; the right one draws the panels cut at the wires'
+    walls (:func:`scmc.clipping.clip_at_wires`), the edge beams in black, and gives the wires'
+    distance to the S-CMC before and after the fit and the film's covered fraction."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.collections import LineCollection, PolyCollection
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    from ..folds import FACE_TYPES, face_types
+    from ..clipping import clip_at_wires, wires_from_meta
 
-    wc, mesh = res.route.whole_chart, res.mesh
-    H = res.route.cmc.H_mean
-    units = mesh.units
-    surf = wc.chart.surf
-    K = H ** 2 - np.abs(wc.chart.curv.hopf) ** 2
+    mesh = res.mesh
+    wires = wires_from_meta(mesh.meta)
+    clip = None if wires is None else clip_at_wires(mesh.vertices, mesh.faces, mesh.edges, wires)
     fig = plt.figure(figsize=(14, 6.4))
-    ax = fig.add_subplot(1, 2, 1)
-    e1, e2 = _plan_axes(surf.vertices)
-    P = surf.vertices @ np.column_stack([e1, e2])
+    _film_in_plan(fig.add_subplot(1, 2, 1), res, wires)
+    _scmc_by_distance(fig, fig.add_subplot(1, 2, 2, projection="3d"), res, clip)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.savefig(path, dpi=110, format="png")   # the caller stages the file
+    plt.close(fig)
+
+
+def _film_in_plan(ax: Any, res: Any, wires: WireSet | None) -> None:
+    """The left panel: the film's triangles by the sign of K, the net, the umbilics, the wires."""
+    from matplotlib.collections import LineCollection, PolyCollection
+
+    wc, H, units = res.route.whole_chart, res.route.cmc.H_mean, res.mesh.units
+    surf = wc.chart.surf
+    film = surf.n_faces if wc.band is None else wc.band.film_faces   # the film's faces come first
+    K = (H ** 2 - np.abs(wc.chart.curv.hopf) ** 2)[:film]
+    E = np.column_stack(_plan_axes(surf.vertices))
+    P = surf.vertices @ E
     colours = np.where(K[:, None] > 0, [[0.98, 0.80, 0.72, 1]], [[0.72, 0.82, 0.98, 1]])
-    ax.add_collection(PolyCollection(P[surf.faces], facecolors=colours, edgecolors="none"))
-    pts = (res.net.points / H) @ np.column_stack([e1, e2])
+    ax.add_collection(PolyCollection(P[surf.faces[:film]], facecolors=colours, edgecolors="none"))
+    pts = (res.net.points / H) @ E
     qm = res.route.grid.mesh
+    outline = None if wires is None else (wires.outline - _origin(res)) @ E
     for fam, col in ((1, "tab:red"), (2, "black")):
-        ax.add_collection(LineCollection(pts[qm.edges[qm.family == fam]], colors=col, linewidths=0.5))
+        inside, beyond = _split_at(pts[qm.edges[qm.family == fam]], outline)
+        ax.add_collection(LineCollection(inside, colors=col, linewidths=0.5))
+        if len(beyond):
+            ax.add_collection(LineCollection(beyond, colors=col, linewidths=0.4, alpha=0.25))
+    for w in () if wires is None else wires.wires:
+        W = (w.points - _origin(res)) @ E
+        ax.plot(*(np.vstack([W, W[:1]]) if w.closed else W).T, color="k", lw=2.5, zorder=4)
     for um in res.route.umbilics:
-        p = um.position @ np.column_stack([e1, e2])
+        p = um.position @ E
         ax.scatter(*p, color="magenta", s=140, marker="*", zorder=5)
         ax.annotate(f"order {um.order}\n(valence {um.valence})", p, xytext=(6, 6),
                     textcoords="offset points", fontsize=8, color="purple")
     ax.set_aspect("equal")
     ax.autoscale()
-    n_neg = float(np.sum(surf.face_areas[K < 0]) / surf.face_areas.sum())
+    A = surf.face_areas[:film]
+    n_neg = float(np.sum(A[K < 0]) / A.sum())
+    extra = "" if wires is None else "\nK on the film only; fixed wires black, the net past them pale"
     ax.set_title(f"film in plan: fitted K > 0 (red) / K < 0 (blue: {100 * n_neg:.0f} % of the area)\n"
-                 f"net of {qm.n_faces} cells (red family 1, black family 2); umbilics: stars",
+                 f"net of {qm.n_faces} cells (red family 1, black family 2); umbilics: stars{extra}",
                  fontsize=9)
     ax.set_xlabel(f"[{units}]")
-    ax2 = fig.add_subplot(1, 2, 2, projection="3d")
+
+
+def _scmc_by_distance(fig: Any, ax2: Any, res: Any, clip: Clipping | None) -> None:
+    """The right panel: the S-CMC's panels (cut at the wires when ``clip``) by their distance to
+    the film, the fold faces outlined, the edge beams."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from ..folds import FACE_TYPES, face_types
+
+    mesh, units = res.mesh, res.mesh.units
     X = mesh.vertices
     dev = res.route.distance[mesh.faces].mean(axis=1)
     norm = matplotlib.colors.Normalize(0.0, float(max(res.route.distance.max(), 1e-300)))
-    types = face_types(qm, mesh.curvature_sign)
+    types = face_types(res.route.grid.mesh, mesh.curvature_sign)
     fold = types >= 2
-    ax2.add_collection3d(Poly3DCollection(X[mesh.faces], facecolors=plt.cm.viridis(norm(dev)),
-                                          edgecolors=np.where(fold[:, None], [[1, 0.1, 0.6, 1]],
+    if clip is None:
+        polys, face = X[mesh.faces], np.arange(mesh.n_faces)
+    else:
+        polys, face = [p.polygon for p in clip.panels], np.array([p.face for p in clip.panels])
+    ax2.add_collection3d(Poly3DCollection(polys, facecolors=plt.cm.viridis(norm(dev[face])),
+                                          edgecolors=np.where(fold[face, None], [[1, 0.1, 0.6, 1]],
                                                               [[0, 0, 0, 0.4]]),
-                                          linewidths=np.where(fold, 1.2, 0.15)))
+                                          linewidths=np.where(fold[face], 1.2, 0.15)))
+    for beam in () if clip is None else clip.edge_beams:
+        ax2.plot(*beam.points.T, color="k", lw=2.5)
     fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax2, shrink=0.6, pad=0.1,
                  label=f"distance to the film [{units}]")
-    equal_axes_3d(ax2, X)
+    equal_axes_3d(ax2, X if clip is None else np.vstack(polys))
     ax2.view_init(35, -60)
     d = mesh.meta["distance_to_input"]
-    counts = ", ".join(f"{FACE_TYPES[k]} {int(n)}" for k, n in enumerate(np.bincount(types, minlength=6))
-                       if k >= 2 and n)
+    counts = ", ".join(f"{FACE_TYPES[k]} {int(n)}" for k, n in
+                       enumerate(np.bincount(types[face], minlength=6)) if k >= 2 and n)
     ax2.set_title(f"S-CMC (t = {mesh.t:.7g}): max distance {d['max']:.3g} {units} = "
                   f"{100 * d['max_over_span']:.3g} % of the span\nfold faces outlined in magenta: "
-                  f"{counts or 'none'}", fontsize=9)
+                  f"{counts or 'none'}" + ("" if clip is None else _wire_line(mesh)), fontsize=9)
     for a in ("x", "y", "z"):
         getattr(ax2, f"set_{a}label")(f"{a} [{units}]")
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
-    fig.savefig(path, dpi=110, format="png")   # the caller stages the file
-    plt.close(fig)
+
+
+def _wire_line(mesh: Any) -> str:
+    """The title's lines on the wires: the film's covered fraction and each wire's largest
+    distance to the S-CMC before → after the fit (``meta.net.wire_fit``) with the fit's goal."""
+    net = mesh.meta["net"]
+    fit = net.get("wire_fit") or {}
+    scale, unit = (1000.0, "mm") if mesh.units == "m" else (1.0, mesh.units)   # wires sit mm off
+    rows = [f"{w['name']}: " + ("" if w["before_max"] is None else f"{scale * w['before_max']:.3g} → ")
+            + f"{scale * w['after_max']:.3g}" for w in fit.get("wires", [])]
+    goal = f" (goal {scale * fit['tolerance_over_span'] * fit['span']:.3g})" if fit else ""
+    covered = 100 * (1 - net["uncovered_fraction"])
+    return (f"\npanels cut at the wires, edge beams black; film covered {covered:.2f} %\n"
+            f"wires to the S-CMC [{unit}], before → after the fit{goal}: "
+            f"{', '.join(rows) or 'not recorded'}")
+
+
+def _origin(res: Any) -> np.ndarray:
+    """The input's local origin: the mesh file (and its wires) are placed back by it, the film
+    and its net are not."""
+    return np.asarray(res.route.surface.info.get("origin", np.zeros(3)), float)
+
+
+def _split_at(segments: np.ndarray, outline: np.ndarray | None) -> tuple[list, list]:
+    """Plan segments (S, 2, 2) cut by the film's outline (M, 2): the parts inside, the parts
+    beyond (all inside when there is no outline)."""
+    if outline is None:
+        return segments, []
+    import shapely
+
+    lines = shapely.linestrings(segments)
+    # a hair wider, so that net lines along a sliding side (on the outline) count as inside
+    region = shapely.Polygon(outline).buffer(1e-9 * float(np.ptp(outline, axis=0).max()))
+    return _segments(shapely.intersection(lines, region)), _segments(shapely.difference(lines, region))
+
+
+def _segments(geoms: np.ndarray) -> list[np.ndarray]:
+    """The polylines of shapely line geometries (empty and multi-part ones included)."""
+    import shapely
+
+    parts = shapely.get_parts(geoms)
+    parts = parts[shapely.get_type_id(parts) == 1]         # LineStrings: not a touching point
+    xy, part = shapely.get_coordinates(parts, return_index=True)
+    cuts = np.flatnonzero(np.diff(part)) + 1
+    return [] if not len(xy) else np.split(xy, cuts)
 
 
 def _plan_axes(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
