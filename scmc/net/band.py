@@ -209,6 +209,9 @@ def extend_past_wires(surf: TriSurface, z: np.ndarray, normals: np.ndarray, shap
     loop = plan_loop(surf)
     P = X[loop]
     Nf = _loop_normals(surf, loop)
+    # the conormals from the film's normals (the area-weighted ones are one-sided on the
+    # boundary, off by O(h): the band would leave the film at that angle), on Nf's side
+    Nf = normals[loop] * (1.0 if np.sum(normals[loop] * Nf) >= 0 else -1.0)
     fixed = ~sliding_edges(P, normals[loop])
     if not fixed.all():             # start after a sliding edge: no band run wraps around the end
         r = int(np.argmax(~fixed)) + 1
