@@ -108,8 +108,8 @@ def conformal_map(surf: TriSurface) -> np.ndarray:
     M = (w @ (Gx + 1j * Gy)).tocsc()                      # 2 ∂/∂ζ̄, per face
     bd = np.unique(surf.boundary_edges)
     Xb = X[bd]
-    i = int(np.argmax(np.linalg.norm(Xb - Xb.mean(0), axis=1)))
-    j = int(np.argmax(np.linalg.norm(Xb - Xb[i], axis=1)))
+    i = _farthest(Xb, np.linalg.norm(Xb - Xb.mean(0), axis=1))
+    j = _farthest(Xb, np.linalg.norm(Xb - Xb[i], axis=1))
     pins = np.array([bd[i], bd[j]])
     vals = np.array([-1.0 + 0j, 1.0 + 0j])
     free = np.setdiff1d(np.arange(surf.n_vertices), pins)
@@ -120,6 +120,14 @@ def conformal_map(surf: TriSurface) -> np.ndarray:
     z[pins] = vals
     z[free] = spla.splu(A).solve(rhs)
     return z
+
+
+def _farthest(P: np.ndarray, d: np.ndarray) -> int:
+    """The index of the largest ``d``; of points within 1e-9 of the span of it (a symmetric
+    boundary's corners, equal but for rounding), the least in (x, y, z), so that the pins do
+    not depend on how the input numbers its vertices."""
+    near = np.nonzero(d >= d.max() - 1e-9 * np.ptp(P, axis=0).max())[0]
+    return int(near[np.lexsort(P[near].T[::-1])[0]])
 
 
 def _face_frame_derivatives(surf: TriSurface) -> tuple[sp.csr_matrix, sp.csr_matrix]:
