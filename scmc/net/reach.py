@@ -130,7 +130,25 @@ def placement(X: np.ndarray, target: np.ndarray, on: np.ndarray, reach: WireReac
         return s, rot, tr
     for _ in range(MIRROR_PASSES):
         s, rot, tr = _corrected(X, s, rot, tr, target, on, reach, normals, quads)
+    if len(reach.mirrors) == 1:
+        rot, tr = _onto_plane(X @ rot.T * s + tr, rot, tr, *reach.mirrors[0])
     return s, rot, tr
+
+
+def _onto_plane(Y: np.ndarray, rot: np.ndarray, tr: np.ndarray, a: np.ndarray, off: float,
+                nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rot, tr) moved by the least rotation and translation that put the planar side
+    ``nodes`` of the placed S-CMC Y exactly on the plane a · x = off: one mirror side can
+    always be put on its plane, so that the S-CMC and its mirror image meet."""
+    P = Y[nodes]
+    c = P.mean(axis=0)
+    n = np.linalg.svd(P - c)[2][2]
+    n = n if n @ a >= 0 else -n
+    axis = np.cross(n, a)
+    sin, cos = float(np.linalg.norm(axis)), float(n @ a)
+    R = _rotation(axis / sin * np.arctan2(sin, cos)) if sin > 1e-15 else np.eye(3)
+    shift = (off - float(a @ c)) * a          # c stays put under R; then onto the plane
+    return R @ rot, R @ (tr - c) + c + shift
 
 
 def _corrected(X, s, rot, tr, target, on, reach, normals, quads):
