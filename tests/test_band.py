@@ -122,7 +122,7 @@ def test_sliding_edges_are_the_courtyards_free_runs(courtyard):
     path, surf = courtyard
     loop = plan_loop(surf)
     P = surf.vertices[loop]
-    slide = sliding_edges(P, curvature(surf).normals[loop])
+    slide, found = sliding_edges(P, curvature(surf).normals[loop])
     Q = np.roll(P, -1, axis=0)
     free = np.zeros(len(P), bool)
     planes = _free_planes(path)
@@ -133,6 +133,11 @@ def test_sliding_edges_are_the_courtyards_free_runs(courtyard):
     # the two free planes are x = 0 and y = 0, and both are used
     normals = sorted(tuple(np.abs(n).round(12)) for _, n in planes)
     assert normals == [(0.0, 1.0, 0.0), (1.0, 0.0, 0.0)]
+    # and the planes found from the film are those planes (normal and offset)
+    assert len(found) == 2
+    for a, off in found:
+        n_file = min(planes, key=lambda p: 1 - abs(p[1] @ a))[1]
+        assert abs(abs(a @ n_file) - 1) < 1e-9 and abs(off) < 1e-9 * surf.span
     mid = 0.5 * (P + Q)[slide]
     assert np.any(np.abs(mid[:, 0]) < 1e-9) and np.any(np.abs(mid[:, 1]) < 1e-9)
 
@@ -145,4 +150,4 @@ def test_a_square_windows_edges_are_all_fixed():
     f = solve_film(b, volume=1.0, edge_length=0.1)
     surf = surface_from_arrays(f.x, f.faces, units="m", source="square")
     loop = plan_loop(surf)
-    assert not sliding_edges(surf.vertices[loop], curvature(surf).normals[loop]).any()
+    assert not sliding_edges(surf.vertices[loop], curvature(surf).normals[loop])[0].any()
