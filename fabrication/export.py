@@ -22,7 +22,7 @@ import math
 import multiprocessing
 import os
 from collections.abc import Callable, Mapping, MutableSequence, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from multiprocessing.connection import wait
 from pathlib import Path
@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from scmc.checks import check_mesh
+from scmc.clipping import WireSet, clip_at_wires, wires_from_meta
 from scmc.errors import CheckFailed, SCMCError
 from scmc.interrupts import deferred_signals
 from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
@@ -41,7 +42,7 @@ from scmc.validation import length_for_mesh
 from .families import DEFAULT_TOL_MM, Families, gridshell_families
 from .formats import FORMATS, SIDE, Format, WriteContext, refuse_invalid, resolve_formats
 from .geometry import Sizes
-from .gridshell import Gridshell, PrismItem, SectionSizes, build_gridshell, prism_items
+from .gridshell import Gridshell, PrismItem, SectionSizes, build_gridshell, cut_gridshell, prism_items
 from .offsets import OffsetReport, check_offsets
 from .panels import DEFAULT_JOINT_M
 from .processes import Forked, fork_call
@@ -80,6 +81,8 @@ class ExportOptions:
     type_tol_mm: float = DEFAULT_TOL_MM  # congruence tolerance of the part types
     nesting: str | None = None           # nesting folder summarised in report.html
     analysis: str | None = None          # 'scmc-fab analyse' folder shown in report.html
+    edge_beam_height: float | None = None  # edge beam along a fixed wire; default the beam height h
+    edge_beam_width: float | None = None   # default the beam width b
 
     def resolved(self, units: str) -> SectionSizes:
         """All sizes in ``units``, validated (positive and finite)."""
@@ -92,6 +95,19 @@ class ExportOptions:
                 raise SCMCError(f"{name.replace('_', '-')} must be a positive number, got {value}")
             out[name] = float(value)
         return SectionSizes(**out)
+
+    def edge_beam_sizes(self, sizes: SectionSizes) -> tuple[float, float]:
+        """(height, width) of the edge beam in the mesh's units, validated; the beam section
+        (h, b) by default."""
+        out = []
+        for name, default in (("edge_beam_height", sizes.beam_height), ("edge_beam_width", sizes.beam_width)):
+            value = getattr(self, name)
+            value = default if value is None else value
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value) or value <= 0:
+                raise SCMCError(f"{name.replace('_', '-')} must be a positive number, got {value}")
+            out.append(float(value))
+        return out[0], out[1]
 
     def check(self) -> None:
         """Refuse a tolerance or STEP writer that is not one of the accepted values."""
@@ -177,18 +193,51 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
             raise CheckFailed(report.summary() + "; use --force to export anyway")
     # checked where it sits (with its coordinates' resolution), built about its site origin
     mesh, origin = local_mesh(mesh)
+    wires = wires_from_meta(mesh.meta)
+    edge_sizes = options.edge_beam_sizes(sizes) if wires is not None else None
     with stages.stage("geometry_s", "beam, node and panel geometry"):
         shell = build_gridshell(mesh, sizes, force=options.force)
+        if wires is not None:
+            shell = cut_at_wires(mesh, shell, wires, origin, sizes.joint, edge_sizes)
+            if options.nesting is None and "report" in formats:
+                nesting = nesting_folder(out_dir, None, len(shell.cut.panel_faces))
     with staged_folder(out_dir, "export", options.force, inputs) as tmp:
         families = _write_all(mesh, shell, sizes, (report, invariants), tmp, options, formats,
                               nesting, stages, origin)
-    n = mesh.n_edges + mesh.n_vertices + mesh.n_faces
-    counts = {"beams": mesh.n_edges, "nodes": mesh.n_vertices, "panels": mesh.n_faces,
-              "solids": n, "dxf": mesh.n_faces if "dxf" in formats else 0, "types": families.n_types}
+    counts = part_counts(mesh, shell, formats)
+    counts["types"] = families.n_types
     return ExportResult(out_dir=out_dir, counts=counts, timings=stages.timings, sizes=shell.sizes,
                         glass_setback=shell.glass_setback, offsets=report,
                         extra={"formats": formats, "families": families.summary(),
                                "site_origin": origin.tolist()})
+
+
+def cut_at_wires(mesh: SCMCMesh, shell: Gridshell, wires: WireSet, origin: np.ndarray, joint: float,
+                 edge_sizes: tuple[float, float]) -> Gridshell:
+    """``shell`` cut at the walls of the mesh's fixed ``wires`` (given where the mesh sat before
+    it was moved by its site ``origin``); a wall that leaves nothing is refused."""
+    moved = replace(wires, outline=wires.outline - origin,
+                    wires=tuple(replace(w, points=w.points - origin) for w in wires.wires))
+    for name, value in zip(("--edge-beam-height", "--edge-beam-width"), edge_sizes):
+        length_for_mesh(value, name, mesh.vertices, mesh.edges, mesh.units)
+    clipping = clip_at_wires(mesh.vertices, mesh.faces, mesh.edges, moved)
+    if not clipping.panels:
+        raise SCMCError("the mesh's wires leave no face of the gridshell inside their walls")
+    return cut_gridshell(mesh, shell, clipping, joint, *edge_sizes)
+
+
+def part_counts(mesh: SCMCMesh, shell: Gridshell, formats: tuple[str, ...]) -> dict[str, int]:
+    """Beams, nodes, panels (and edge-beam segments when cut at wires), solids and DXF sheets."""
+    cut = shell.cut
+    if cut is None:
+        n = mesh.n_edges + mesh.n_vertices + mesh.n_faces
+        return {"beams": mesh.n_edges, "nodes": mesh.n_vertices, "panels": mesh.n_faces,
+                "solids": n, "dxf": mesh.n_faces if "dxf" in formats else 0}
+    counts = {"beams": int(cut.beam_kept.sum()), "nodes": int(cut.node_kept.sum()),
+              "panels": len(cut.panel_faces), "edge_beams": len(cut.edge_beams.length)}
+    counts["solids"] = counts["beams"] + counts["nodes"] + counts["panels"] + counts["edge_beams"]
+    counts["dxf"] = counts["panels"] if "dxf" in formats else 0
+    return counts
 
 
 def analysis_folder(given: str | None) -> Path | None:
@@ -305,7 +354,11 @@ def _write_formats(ctx: WriteContext, writers: list[Callable[[WriteContext], Non
 def _write_preview(ctx: WriteContext) -> None:
     from .writers.preview import write_preview
 
-    write_preview(ctx.mesh, ctx.shell.panel_polys, ctx.folder / "preview.png")
+    cut = ctx.shell.cut
+    if cut is None:
+        write_preview(ctx.mesh, ctx.shell.panel_polys, ctx.folder / "preview.png")
+    else:
+        write_preview(ctx.mesh, cut.panel_polys, ctx.folder / "preview.png", cut.clipping.edge_parts)
 
 
 def _write_tables(mesh: SCMCMesh, families: Families, rows: list[ScheduleRow], report: OffsetReport,

@@ -42,7 +42,7 @@ import numpy as np
 
 from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
 
-from .style import beam_name, node_name, panel_name
+from .style import EDGE_BEAM, beam_name, edge_beam_name, node_name, panel_name
 
 if TYPE_CHECKING:
     from .gridshell import Gridshell
@@ -245,7 +245,7 @@ def part_types(kind: str, parts: list[np.ndarray], tol: float, mirror: bool = Fa
     _, first, mrank = np.unique(np.array(mclass, dtype=int)[order], return_index=True,
                                 return_inverse=True)
     class_rank = np.argsort(np.argsort(first))
-    prefix = {"beam-1": "BT1-", "beam-2": "BT2-", "node": "NT", "panel": "PT"}[kind]
+    prefix = {"beam-1": "BT1-", "beam-2": "BT2-", "node": "NT", "panel": "PT", EDGE_BEAM: "ET"}[kind]
     return PartTypes(kind=kind, prefix=prefix, index=index,
                      type_of=rank[type_of] if k else type_of,
                      representative=np.array(reps, dtype=int)[order], deviation=dev,
@@ -262,6 +262,8 @@ def part_name(kind: str, i: int) -> str:
     """The STEP name of part ``i`` (edge, vertex or face number) of ``kind``."""
     if kind.startswith("beam-"):
         return beam_name(i, int(kind[5:]))
+    if kind == EDGE_BEAM:
+        return edge_beam_name(i)
     return node_name(i) if kind == "node" else panel_name(i)
 
 
@@ -285,13 +287,16 @@ class Families:
     def summary(self) -> str:
         """``128 panel, 190 beam and 80 node types`` style count of distinct parts."""
         beams = self.kinds["beam-1"].n_types + self.kinds["beam-2"].n_types
+        edge = (f", {self.kinds[EDGE_BEAM].n_types} edge-beam" if EDGE_BEAM in self.kinds else "")
         return (f"{self.n_types} distinct parts ({self.kinds['panel'].n_types} panel, {beams} beam, "
-                f"{self.kinds['node'].n_types} node types)")
+                f"{self.kinds['node'].n_types} node{edge} types)")
 
 
 def gridshell_families(mesh: SCMCMesh, shell: Gridshell, tol_mm: float = DEFAULT_TOL_MM, mirror: bool = False) -> Families:
     """Types of every beam family, the nodes and the glass panels of ``shell`` (tolerance in mm)."""
     tol = tol_mm * METRES_PER_UNIT["mm"] / METRES_PER_UNIT[mesh.units]
+    if shell.cut is not None:
+        return cut_families(mesh, shell, tol, mirror)
     kinds: dict[str, PartTypes] = {}
     corners = prism_corners(shell.beams.base, shell.beams.offset)
     for fam in (1, 2):
@@ -303,4 +308,25 @@ def gridshell_families(mesh: SCMCMesh, shell: Gridshell, tol_mm: float = DEFAULT
     # connectors are right prisms without a marked face, each its own mirror image turned over
     kinds["panel"] = part_types("panel", list(prism_corners(shell.glass_base, shell.glass_offset)),
                                 tol, mirror, sided=True)
+    return Families(kinds)
+
+
+def cut_families(mesh: SCMCMesh, shell: Gridshell, tol: float, mirror: bool = False) -> Families:
+    """Types of the parts of a gridshell cut at its wires (tolerance ``tol`` in mesh units):
+    the kept beams per family, the nodes inside, the clipping's panels (clipped ones are
+    polygons of their own corner counts) and the edge-beam segments."""
+    cut = shell.cut
+    kinds: dict[str, PartTypes] = {}
+    corners = prism_corners(shell.beams.base, shell.beams.offset)
+    for fam in (1, 2):
+        sel = np.flatnonzero((mesh.family == fam) & cut.beam_kept)
+        kinds[f"beam-{fam}"] = part_types(f"beam-{fam}", list(corners[sel]), tol, mirror, index=sel)
+    nodes = np.flatnonzero(cut.node_kept)
+    kinds["node"] = part_types("node", [prism_corners(shell.nodes.base[v], shell.nodes.offset[v])
+                                        for v in nodes], tol, mirror, index=nodes)
+    kinds["panel"] = part_types("panel", [prism_corners(b, o) for b, o in
+                                          zip(cut.glass_base, cut.glass_offset)],
+                                tol, mirror, index=cut.panel_faces, sided=True)
+    eb = cut.edge_beams
+    kinds[EDGE_BEAM] = part_types(EDGE_BEAM, list(prism_corners(eb.base, eb.offset)), tol, mirror)
     return Families(kinds)

@@ -169,10 +169,14 @@ def _write_report(ctx: WriteContext) -> None:
                 ((folder / "node.png").read_bytes(),
                  f"node N{v} from inside: the torsion-free connector, its fins in the beam planes, "
                  "the beams and the glass above")]
+    sections = [] if ctx.analysis is None else [_analysis_section(ctx.analysis)]
+    if shell.cut is not None:
+        from .writers.wires import wire_section
+
+        sections.insert(0, wire_section(shell.cut, mesh.meta, ctx.rows, mesh.units))
     write_report(folder / "report.html", mesh, ctx.rows, ctx.reports[0], ctx.reports[1],
                  ctx.families, tol_mm=ctx.options.type_tol_mm, pictures=pictures,
-                 nesting=ctx.nesting,
-                 sections=[] if ctx.analysis is None else [_analysis_section(ctx.analysis)])
+                 nesting=ctx.nesting, sections=sections)
 
 
 def _analysis_section(folder: Path) -> str:

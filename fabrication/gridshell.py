@@ -21,10 +21,11 @@ from scmc.errors import SCMCError
 from scmc.scmc_mesh import SCMCMesh
 from scmc.validation import length_for_mesh
 
+from .cut import WireCut, wire_cut
 from .geometry import (BeamSet, NodeSet, Sizes, beam_prisms, connector_sizes, node_prisms, oriented,
                        rowdot, vertex_solid_points)
 from .panels import FacePlanes, PanelOutline, face_planes, outlines_from, setback_polygons
-from .style import beam_kind, beam_name, node_name, panel_name
+from .style import EDGE_BEAM, beam_kind, beam_name, node_name, panel_name
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,7 @@ class Gridshell:
     glass_offset: np.ndarray    # (F, 3)
     glass_setback: float        # distance of the glass underside from the face planes
     outlines: list[PanelOutline]
+    cut: WireCut | None = None  # the parts cut at the fixed wires (None: a mesh without wires)
 
 
 def build_gridshell(mesh: SCMCMesh, sizes: SectionSizes, force: bool = False) -> Gridshell:
@@ -122,6 +124,17 @@ def check_glass_joints(mesh: SCMCMesh, planes: FacePlanes, top: float, half_join
                         f"(fold {math.degrees(phi[i]):.1f}°); use a wider --joint")
 
 
+def cut_gridshell(mesh: SCMCMesh, shell: Gridshell, clipping, joint: float, edge_height: float,
+                  edge_width: float) -> Gridshell:
+    """``shell`` cut at the walls of its wires (``clipping``, :func:`scmc.clipping.clip_at_wires`
+    of ``mesh``): beams cut at the walls, panels clipped, the edge beam added
+    (:mod:`fabrication.cut`); ``outlines`` become the clipped panels' cut outlines."""
+    beams, cut = wire_cut(mesh, shell.beams, shell.sizes.clearance, shell.planes,
+                          (shell.glass_offset, shell.glass_setback), (shell.panel_polys, shell.outlines),
+                          clipping, (joint, edge_height, edge_width))
+    return replace(shell, beams=beams, outlines=cut.outlines, cut=cut)
+
+
 def gridshell_parts(mesh: SCMCMesh, shell: Gridshell) -> Iterator[tuple[str, str, np.ndarray, np.ndarray]]:
     """(name, kind, base, offset) of every part, beams first, then nodes, then panels."""
     b = shell.beams
@@ -142,19 +155,46 @@ def prism_items(mesh: SCMCMesh, shell: Gridshell) -> list[PrismItem]:
     """Every part's prism (:func:`gridshell_parts` order) with its base oriented
     counter-clockwise about its offset, oriented in batches of one size (per part, the
     orientation would cost more than the writers that use it)."""
+    if shell.cut is not None:
+        return cut_prism_items(mesh, shell)
     b = shell.beams
     beams = oriented(b.base, b.offset)
     panels = oriented(shell.glass_base, shell.glass_offset)
-    nodes: list[np.ndarray] = list(shell.nodes.base)
-    sizes = np.array([len(x) for x in nodes])
-    for n in np.unique(sizes):
-        sel = np.flatnonzero(sizes == n)
-        for v, base in zip(sel, oriented(np.stack([nodes[v] for v in sel]), shell.nodes.offset[sel])):
-            nodes[v] = base
+    nodes = oriented_nodes(shell)
     out: list[PrismItem] = []
     for e in range(mesh.n_edges):
         fam = int(mesh.family[e])
         out.append((beam_name(e, fam), beam_kind(fam), beams[e], b.offset[e]))
     out += [(node_name(v), "node", nodes[v], shell.nodes.offset[v]) for v in range(mesh.n_vertices)]
     out += [(panel_name(f), "panel", panels[f], shell.glass_offset[f]) for f in range(mesh.n_faces)]
+    return out
+
+
+def oriented_nodes(shell: Gridshell) -> list[np.ndarray]:
+    """Every node's star base, counter-clockwise about its axis (batched by corner count)."""
+    nodes: list[np.ndarray] = list(shell.nodes.base)
+    sizes = np.array([len(x) for x in nodes])
+    for n in np.unique(sizes):
+        sel = np.flatnonzero(sizes == n)
+        for v, base in zip(sel, oriented(np.stack([nodes[v] for v in sel]), shell.nodes.offset[sel])):
+            nodes[v] = base
+    return nodes
+
+
+def cut_prism_items(mesh: SCMCMesh, shell: Gridshell) -> list[PrismItem]:
+    """The prisms of a gridshell cut at its wires: the kept beams, the connectors of the nodes
+    inside, the glass panels of the clipping, then the edge-beam segments (``EB<segment>``)."""
+    cut, b = shell.cut, shell.beams
+    beams = oriented(b.base, b.offset)
+    nodes = oriented_nodes(shell)
+    out: list[PrismItem] = []
+    for e in np.flatnonzero(cut.beam_kept):
+        fam = int(mesh.family[e])
+        out.append((beam_name(int(e), fam), beam_kind(fam), beams[e], b.offset[e]))
+    out += [(node_name(int(v)), "node", nodes[v], shell.nodes.offset[v])
+            for v in np.flatnonzero(cut.node_kept)]
+    out += [(panel_name(int(f)), "panel", oriented(base, off), off)
+            for f, base, off in zip(cut.panel_faces, cut.glass_base, cut.glass_offset)]
+    eb = cut.edge_beams
+    out += [(name, EDGE_BEAM, base, off) for name, base, off in zip(eb.names, eb.base, eb.offset)]
     return out

@@ -13,7 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 from typing import ClassVar, Union
 
+import numpy as np
+
 from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
+
+from .cut import EdgeBeamSet
 
 from .families import Families
 from .gridshell import Gridshell, SectionSizes
@@ -75,7 +79,21 @@ class PanelRow(_Row):
     mass_kg: float
 
 
-ScheduleRow = Union[BeamRow, NodeRow, PanelRow]
+@dataclass(frozen=True, kw_only=True)
+class EdgeBeamRow(_Row):
+    """One straight segment of the edge beam along a fixed wire, in the plane of ``face``."""
+
+    kind: ClassVar[str] = "edge-beam"
+    wire: int
+    face: int
+    length_m: float
+    height_m: float
+    width_m: float
+    volume_m3: float
+    mass_kg: float
+
+
+ScheduleRow = Union[BeamRow, NodeRow, PanelRow, EdgeBeamRow]
 
 
 def schedule_rows(mesh: SCMCMesh, shell: Gridshell, sizes: SectionSizes,
@@ -95,14 +113,15 @@ def _part_rows(mesh: SCMCMesh, shell: Gridshell, sizes: SectionSizes) -> list[Sc
     rows: list[ScheduleRow] = []
     beam_len = 0.5 * (b.length_top + b.length_bottom)
     beam_vol = b.volume
-    for e in range(mesh.n_edges):
+    cut = shell.cut
+    for e in (range(mesh.n_edges) if cut is None else np.flatnonzero(cut.beam_kept).tolist()):
         fam = int(mesh.family[e])
         rows.append(BeamRow(id=beam_name(e, fam), family=fam, length_m=beam_len[e] * m,
                             height_m=b.section_height[e] * m, width_m=shell.sizes.width * m,
                             volume_m3=beam_vol[e] * m ** 3,
                             mass_kg=beam_vol[e] * m ** 3 * STEEL_DENSITY))
     node_vol = shell.nodes.volume
-    for v in range(mesh.n_vertices):
+    for v in (range(mesh.n_vertices) if cut is None else np.flatnonzero(cut.node_kept).tolist()):
         rows.append(NodeRow(id=node_name(v), valence=int(shell.nodes.valence[v]),
                             axis_length_m=shell.nodes.axis_length[v] * m,
                             volume_m3=node_vol[v] * m ** 3,
@@ -116,9 +135,30 @@ def _part_rows(mesh: SCMCMesh, shell: Gridshell, sizes: SectionSizes) -> list[Sc
                              bbox_y_m=h * 1e-3, thickness_m=thickness * m,
                              volume_m3=area * thickness * m,
                              mass_kg=area * thickness * m * GLASS_DENSITY))
+    if cut is not None:
+        rows += edge_beam_rows(cut.edge_beams, m)
     return rows
+
+
+def edge_beam_rows(eb: EdgeBeamSet, m: float) -> list[EdgeBeamRow]:
+    """One row per edge-beam segment (``m``: metres per mesh unit)."""
+    vol = eb.volume
+    return [EdgeBeamRow(id=name, wire=int(eb.wire[j]), face=int(eb.face[j]), length_m=eb.length[j] * m,
+                        height_m=eb.height * m, width_m=eb.width * m, volume_m3=vol[j] * m ** 3,
+                        mass_kg=vol[j] * m ** 3 * STEEL_DENSITY)
+            for j, name in enumerate(eb.names)]
 
 
 SCHEDULE_COLUMNS = ("kind", "id", "type", "family", "valence", "length_m", "height_m", "width_m",
                     "axis_length_m", "area_m2", "perimeter_m", "incircle_radius_m", "bbox_x_m",
                     "bbox_y_m", "thickness_m", "volume_m3", "mass_kg")
+EDGE_BEAM_COLUMNS = ("wire", "face")   # after "family", only when the rows have edge beams
+
+
+def schedule_columns(rows: list[ScheduleRow]) -> tuple[str, ...]:
+    """The CSV columns of ``rows``: :data:`SCHEDULE_COLUMNS`, with the edge beam's wire and face
+    after the family when there are edge beams."""
+    if not any(isinstance(r, EdgeBeamRow) for r in rows):
+        return SCHEDULE_COLUMNS
+    at = SCHEDULE_COLUMNS.index("family") + 1
+    return SCHEDULE_COLUMNS[:at] + EDGE_BEAM_COLUMNS + SCHEDULE_COLUMNS[at:]

@@ -44,3 +44,18 @@ def node_name(vertex: int) -> str:
 
 def panel_name(face: int) -> str:
     return f"P{face}"
+
+
+# the edge beam along a fixed wire: a kind of its own, outside KINDS so that a gridshell without
+# wires is written exactly as before (every writer declares the styles of KINDS up front)
+EDGE_BEAM = "edge-beam"
+EDGE_BEAM_STYLE = KindStyle("edge beams", "edge-beams", (0.55, 0.15, 0.45), "#8c2673")
+
+
+def kind_style(kind: str) -> KindStyle:
+    """The style of a kind of part, the edge beam's included."""
+    return EDGE_BEAM_STYLE if kind == EDGE_BEAM else KINDS[kind]
+
+
+def edge_beam_name(segment: int) -> str:
+    return f"EB{segment}"

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .geometry import oriented, polygon_area_vector, prism_loops, rowdot
+from .style import EDGE_BEAM
 
 if TYPE_CHECKING:
     from scmc.scmc_mesh import SCMCMesh
@@ -74,20 +75,38 @@ def _merge(parts: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.n
 
 
 def kind_triangles(mesh: SCMCMesh, shell: Gridshell) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """(vertices, triangles) per kind (a key of :data:`style.KINDS`), in the mesh's units and frame."""
+    """(vertices, triangles) per kind (a key of :data:`style.KINDS`, and the edge beam's when
+    the gridshell is cut at its wires), in the mesh's units and frame."""
+    cut = shell.cut
     out = {}
     beams = shell.beams
     for fam in (1, 2):
-        sel = mesh.family == fam
+        sel = (mesh.family == fam) if cut is None else (mesh.family == fam) & cut.beam_kept
         if sel.any():
             out[f"beam-{fam}"] = quad_prisms(beams.base[sel], beams.offset[sel])
     nodes = shell.nodes
-    sizes = np.array([len(b) for b in nodes.base])
+    kept = np.arange(mesh.n_vertices) if cut is None else np.flatnonzero(cut.node_kept)
+    out["node"] = polygon_prisms([nodes.base[v] for v in kept], nodes.offset[kept], mesh.vertices[kept])
+    if cut is None:
+        out["panel"] = quad_prisms(shell.glass_base, shell.glass_offset)
+        return out
+    # clipped panels are convex: star-shaped about their corners' mean
+    out["panel"] = polygon_prisms(cut.glass_base, cut.glass_offset,
+                                  np.array([b.mean(axis=0) for b in cut.glass_base]).reshape(-1, 3))
+    if len(cut.edge_beams.base):
+        out[EDGE_BEAM] = quad_prisms(cut.edge_beams.base, cut.edge_beams.offset)
+    return out
+
+
+def polygon_prisms(bases: list[np.ndarray], offsets: np.ndarray, centres: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`star_prisms` of polygons of any corner counts, batched by count."""
+    sizes = np.array([len(b) for b in bases])
     groups = []
     for n in np.unique(sizes):
         sel = np.flatnonzero(sizes == n)
-        stack = np.stack([nodes.base[v] for v in sel])
-        groups.append(star_prisms(stack, nodes.offset[sel], mesh.vertices[sel]))
-    out["node"] = _merge(groups)
-    out["panel"] = quad_prisms(shell.glass_base, shell.glass_offset)
-    return out
+        stack = np.stack([bases[v] for v in sel])
+        groups.append(star_prisms(stack, offsets[sel], centres[sel]))
+    if not groups:
+        return np.zeros((0, 3)), np.zeros((0, 3), int)
+    return _merge(groups)

@@ -15,6 +15,11 @@ SIZE_OPTIONS = (
     ("--joint", "J", "joint width between neighbouring glass panels; each panel is set back by "
                      "J/2 from every edge (default 0.02 m)"),
     ("--glass-thickness", "T", "glass thickness in the STEP model and the schedule (default 0.012 m)"),
+    ("--edge-beam-height", "H", "section height of the edge beam along a fixed wire (a mesh whose "
+                                "file records wires is cut at them), along the face normal "
+                                "(default the beam height)"),
+    ("--edge-beam-width", "W", "section width of the edge beam, in the face plane, outward from "
+                               "the wire (default the beam width)"),
 )
 
 
@@ -83,14 +88,16 @@ def run(args: argparse.Namespace) -> int:
                             force=args.force, preview=not args.no_preview,
                             glb=not args.no_glb, step_writer=args.step_writer,
                             formats=args.formats, type_tol_mm=args.type_tol, nesting=args.nesting,
-                            analysis=args.analysis)
+                            analysis=args.analysis, edge_beam_height=args.edge_beam_height,
+                            edge_beam_width=args.edge_beam_width)
     progress = Progress(STAGES, enabled=not args.quiet)
     result = export_gridshell(mesh, args.out, options, progress=progress, inputs=(args.mesh,))
     if not args.quiet:
         c = result.counts
         total = sum(result.timings.values())
-        print(f"wrote {result.out_dir}: {c['beams']} beams, {c['nodes']} nodes, {c['panels']} panels "
-              f"({c['solids']} solids, {c['types']} distinct parts) in {total:.1f} s")
+        edge = f", {c['edge_beams']} edge-beam segments" if "edge_beams" in c else ""
+        print(f"wrote {result.out_dir}: {c['beams']} beams, {c['nodes']} nodes, {c['panels']} panels"
+              f"{edge} ({c['solids']} solids, {c['types']} distinct parts) in {total:.1f} s")
         origin = result.extra.get("site_origin")
         if origin and any(origin):
             print(f"coordinates are relative to the site origin ({', '.join(f'{v:.10g}' for v in origin)}) "

@@ -21,7 +21,7 @@ import numpy as np
 
 from scmc.scmc_mesh import METRES_PER_UNIT
 
-from ..style import GLASS_ALPHA, KINDS
+from ..style import GLASS_ALPHA, kind_style
 from ..tessellation import kind_triangles
 
 if TYPE_CHECKING:
@@ -44,7 +44,7 @@ def srgb_to_linear(c: np.ndarray) -> np.ndarray:
 def _material(kind: str):
     from trimesh.visual.material import PBRMaterial
 
-    rgb = srgb_to_linear(KINDS[kind].rgb).tolist()
+    rgb = srgb_to_linear(kind_style(kind).rgb).tolist()
     if kind == "panel":
         return PBRMaterial(name="glass", baseColorFactor=rgb + [GLASS_ALPHA], metallicFactor=0.0,
                            roughnessFactor=0.1, alphaMode="BLEND", doubleSided=True)
@@ -69,7 +69,7 @@ def gridshell_scene(mesh: SCMCMesh, shell: Gridshell) -> trimesh.Scene:
     for kind, (verts, tris) in kinds.items():
         part = trimesh.Trimesh(verts * scale - centre, tris, process=False, validate=False,
                                visual=TextureVisuals(material=_material(kind)))
-        name = KINDS[kind].mesh_name
+        name = kind_style(kind).mesh_name
         scene.add_geometry(part, node_name=name, geom_name=name, transform=matrix)
     return scene
 

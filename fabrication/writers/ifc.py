@@ -42,8 +42,8 @@ from scmc.scmc_mesh import METRES_PER_UNIT
 from ..geometry import prism_loops
 from ..gridshell import prism_items
 from ..part21 import EntityWriter as _Writer, header, real as _r, reals as _reals, string as _s
-from ..schedule import GLASS_DENSITY, STEEL_DENSITY, BeamRow, NodeRow, ScheduleRow
-from ..style import KINDS
+from ..schedule import GLASS_DENSITY, STEEL_DENSITY, BeamRow, EdgeBeamRow, NodeRow, ScheduleRow
+from ..style import EDGE_BEAM, KINDS, kind_style
 
 if TYPE_CHECKING:
     from scmc.scmc_mesh import SCMCMesh
@@ -58,12 +58,16 @@ ELEMENTS = {  # kind -> (entity, predefined type, object type, material, quantit
     "beam": ("IFCMEMBER", "MEMBER", None, STEEL, "Qto_MemberBaseQuantities"),
     "node": ("IFCDISCRETEACCESSORY", "USERDEFINED", "NODE_CONNECTOR", STEEL, "SCMC_ConnectorQuantities"),
     "panel": ("IFCPLATE", "CURTAIN_PANEL", None, GLASS, "Qto_PlateBaseQuantities"),
+    # IFC4's IfcMemberTypeEnum has no edge beam: USERDEFINED with its object (element) type
+    EDGE_BEAM: ("IFCMEMBER", "USERDEFINED", "EDGE_BEAM", STEEL, "Qto_MemberBaseQuantities"),
 }
 QUANTITIES = {  # kind -> (entity, quantity name, schedule column)
     "beam": (("IFCQUANTITYLENGTH", "Length", "length_m"), ("IFCQUANTITYVOLUME", "NetVolume", "volume_m3"),
              ("IFCQUANTITYWEIGHT", "NetWeight", "mass_kg")),
     "node": (("IFCQUANTITYLENGTH", "Length", "axis_length_m"), ("IFCQUANTITYVOLUME", "NetVolume", "volume_m3"),
              ("IFCQUANTITYWEIGHT", "NetWeight", "mass_kg")),
+    EDGE_BEAM: (("IFCQUANTITYLENGTH", "Length", "length_m"), ("IFCQUANTITYVOLUME", "NetVolume", "volume_m3"),
+                ("IFCQUANTITYWEIGHT", "NetWeight", "mass_kg")),
     "panel": (("IFCQUANTITYLENGTH", "Width", "thickness_m"), ("IFCQUANTITYLENGTH", "Perimeter", "perimeter_m"),
               ("IFCQUANTITYAREA", "NetArea", "area_m2"), ("IFCQUANTITYVOLUME", "NetVolume", "volume_m3"),
               ("IFCQUANTITYWEIGHT", "NetWeight", "mass_kg")),
@@ -121,13 +125,17 @@ def _context(w: _Writer, name: str) -> dict[str, int]:
         mat = ctx[mat_name] = w.add(f"IFCMATERIAL({_s(mat_name)},$,{_s(category)})")
         prop = w.add(f"IFCPROPERTYSINGLEVALUE('MassDensity',$,IFCMASSDENSITYMEASURE({_r(density)}),$)")
         w.add(f"IFCMATERIALPROPERTIES('Pset_MaterialCommon',$,(#{prop}),#{mat})")
-    for kind, style in KINDS.items():
-        rgb = style.rgb
-        colour = w.add(f"IFCCOLOURRGB($,{','.join(_r(float(c)) for c in rgb)})")
-        transparency = GLASS_TRANSPARENCY if kind == "panel" else 0.0
-        shading = w.add(f"IFCSURFACESTYLESHADING(#{colour},{_r(transparency)})")
-        ctx["style " + kind] = w.add(f"IFCSURFACESTYLE({_s(kind)},.BOTH.,(#{shading}))")
+    for kind in KINDS:
+        ctx["style " + kind] = _surface_style(w, kind)
     return ctx
+
+
+def _surface_style(w: _Writer, kind: str) -> int:
+    """The surface style of one kind of part (the glass translucent)."""
+    colour = w.add(f"IFCCOLOURRGB($,{','.join(_r(float(c)) for c in kind_style(kind).rgb)})")
+    transparency = GLASS_TRANSPARENCY if kind == "panel" else 0.0
+    shading = w.add(f"IFCSURFACESTYLESHADING(#{colour},{_r(transparency)})")
+    return w.add(f"IFCSURFACESTYLE({_s(kind)},.BOTH.,(#{shading}))")
 
 
 def _brep(w: _Writer, base: np.ndarray, offset: np.ndarray, scale: float) -> int:
@@ -148,6 +156,8 @@ def _element(w: _Writer, ctx: dict[str, int], name: str, kind: str, row: Schedul
              label: str | None, common: list[str]) -> int:
     """The element of one part, with its shape, quantities and property set."""
     entity, predefined, object_type, _, qto = ELEMENTS[row.kind]
+    if "style " + kind not in ctx:      # the edge beam's, declared when the first one comes
+        ctx["style " + kind] = _surface_style(w, kind)
     w.add(f"IFCSTYLEDITEM(#{brep},(#{ctx['style ' + kind]}),$)")
     rep = w.add(f"IFCSHAPEREPRESENTATION(#{ctx['body']},'Body','Brep',(#{brep}))")
     shape = w.add(f"IFCPRODUCTDEFINITIONSHAPE($,$,(#{rep}))")
@@ -164,6 +174,9 @@ def _element(w: _Writer, ctx: dict[str, int], name: str, kind: str, row: Schedul
     props = list(common)
     if isinstance(row, BeamRow):
         props += [f"'family',$,IFCINTEGER({int(row.family)})",
+                  f"'section height',$,IFCPOSITIVELENGTHMEASURE({_r(float(row.height_m))})"]
+    if isinstance(row, EdgeBeamRow):
+        props += [f"'wire',$,IFCINTEGER({int(row.wire)})", f"'face',$,IFCINTEGER({int(row.face)})",
                   f"'section height',$,IFCPOSITIVELENGTHMEASURE({_r(float(row.height_m))})"]
     if isinstance(row, NodeRow):
         props.append(f"'valence',$,IFCINTEGER({int(row.valence)})")

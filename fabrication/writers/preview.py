@@ -11,8 +11,11 @@ from scmc.scmc_mesh import SCMCMesh
 from ..style import GLASS_ALPHA, KINDS, beam_kind
 
 
-def write_preview(mesh: SCMCMesh, panels: np.ndarray, path: str | os.PathLike) -> None:
-    """Render the M edges (beam lines) by family and the panel polygons ``panels`` (F, n, 3)."""
+def write_preview(mesh: SCMCMesh, panels: np.ndarray | list[np.ndarray], path: str | os.PathLike,
+                  lines: np.ndarray | None = None) -> None:
+    """Render the M edges (beam lines) by family and the panel polygons ``panels`` (F, n, 3,
+    or a list of (n, 3)); ``lines`` (E, 2, 3) replace the edges when given (the kept parts
+    of a gridshell cut at its wires, NaN where none)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -28,8 +31,9 @@ def write_preview(mesh: SCMCMesh, panels: np.ndarray, path: str | os.PathLike) -
                                          alpha=GLASS_ALPHA))
     for fam in (1, 2):
         colour = KINDS[beam_kind(fam)].preview
-        sel = mesh.edges[mesh.family == fam]
-        ax.add_collection3d(Line3DCollection(V[sel], colors=colour, linewidths=1.2,
+        segments = V[mesh.edges] if lines is None else lines
+        sel = segments[(mesh.family == fam) & np.isfinite(segments).all(axis=(1, 2))]
+        ax.add_collection3d(Line3DCollection(sel, colors=colour, linewidths=1.2,
                                              label=f"family {fam} beams"))
     equal_axes_3d(ax, V)
     # look at the glass side (G points outwards), a little from above
@@ -39,7 +43,10 @@ def write_preview(mesh: SCMCMesh, panels: np.ndarray, path: str | os.PathLike) -
     ax.set_ylabel(f"y [{mesh.units}]")
     ax.set_zlabel(f"z [{mesh.units}]")
     ax.legend(loc="upper left")
-    ax.set_title(f"S-CMC gridshell: {mesh.n_edges} beams, {mesh.n_vertices} nodes, "
-                 f"{mesh.n_faces} panels")
+    if lines is None:
+        ax.set_title(f"S-CMC gridshell: {mesh.n_edges} beams, {mesh.n_vertices} nodes, "
+                     f"{mesh.n_faces} panels")
+    else:
+        ax.set_title(f"S-CMC gridshell cut at its wires: {len(panels)} panels")
     fig.savefig(path)
     plt.close(fig)

@@ -18,8 +18,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..style import KINDS
-from ..tessellation import kind_triangles, quad_prisms, star_prisms
+from ..style import kind_style
+from ..tessellation import kind_triangles, polygon_prisms, quad_prisms, star_prisms
 
 if TYPE_CHECKING:
     from scmc.scmc_mesh import SCMCMesh
@@ -76,7 +76,7 @@ def _actor(points: np.ndarray, triangles: np.ndarray, kind: str):
     actor = vtkActor()
     actor.SetMapper(mapper)
     prop = actor.GetProperty()
-    prop.SetColor(*KINDS[kind].rgb)
+    prop.SetColor(*kind_style(kind).rgb)
     prop.SetInterpolationToFlat()
     if kind == "panel":
         prop.SetOpacity(GLASS_OPACITY)
@@ -178,17 +178,19 @@ def fitting_distance(points: np.ndarray, direction: np.ndarray, up: np.ndarray,
     return float(need.max())
 
 
-def closeup_node(mesh: SCMCMesh) -> int:
+def closeup_node(mesh: SCMCMesh, kept: np.ndarray | None = None) -> int:
     """An interior node of the highest valence nearest the middle of the gridshell (any node
-    when there is none inside: a strip one cell wide)."""
+    when there is none inside: a strip one cell wide); among the ``kept`` nodes (V,) bool,
+    those with a connector, when given."""
     from ..geometry import incident
 
     vert, _, _ = incident(mesh)
     valence = np.bincount(vert, minlength=mesh.n_vertices)
     faces_at = np.bincount(mesh.faces.ravel(), minlength=mesh.n_vertices)
-    interior = np.flatnonzero(faces_at == valence)   # as many faces as edges: not on a boundary
+    inside = (faces_at == valence) if kept is None else (faces_at == valence) & kept
+    interior = np.flatnonzero(inside)   # as many faces as edges: not on a boundary
     if not interior.size:
-        interior = np.arange(mesh.n_vertices)
+        interior = np.arange(mesh.n_vertices) if kept is None else np.flatnonzero(kept)
     common = interior[valence[interior] == np.bincount(valence[interior]).argmax()]
     centre = mesh.vertices.mean(axis=0)
     return int(common[np.argmin(np.linalg.norm(mesh.vertices[common] - centre, axis=1))])
@@ -196,7 +198,9 @@ def closeup_node(mesh: SCMCMesh) -> int:
 
 def node_kinds(mesh: SCMCMesh, shell: Gridshell, v: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Triangles of node ``v``, its beams and the panels of its faces, per kind."""
-    edges = np.flatnonzero((mesh.edges == v).any(axis=1))
+    cut = shell.cut
+    at_v = (mesh.edges == v).any(axis=1)
+    edges = np.flatnonzero(at_v if cut is None else at_v & cut.beam_kept)
     faces = np.flatnonzero((mesh.faces == v).any(axis=1))
     b = shell.beams
     out = {}
@@ -206,7 +210,13 @@ def node_kinds(mesh: SCMCMesh, shell: Gridshell, v: int) -> dict[str, tuple[np.n
             out[f"beam-{fam}"] = quad_prisms(b.base[sel], b.offset[sel])
     out["node"] = star_prisms(shell.nodes.base[v][None], shell.nodes.offset[v][None],
                               mesh.vertices[v][None])
-    out["panel"] = quad_prisms(shell.glass_base[faces], shell.glass_offset[faces])
+    if cut is None:
+        out["panel"] = quad_prisms(shell.glass_base[faces], shell.glass_offset[faces])
+        return out
+    mine = np.flatnonzero(np.isin(cut.panel_faces, faces))
+    if len(mine):
+        out["panel"] = polygon_prisms([cut.glass_base[i] for i in mine], cut.glass_offset[mine],
+                                      np.array([cut.glass_base[i].mean(axis=0) for i in mine]))
     return out
 
 
@@ -214,7 +224,8 @@ def render_node(mesh: SCMCMesh, shell: Gridshell, path: str | os.PathLike, v: in
                 size: tuple[int, int] = SIZE) -> int:
     """``node.png``: close-up of node ``v`` (default :func:`closeup_node`) seen from inside the
     shell, obliquely, so the fins, the beam ends and the glass above are all visible."""
-    v = closeup_node(mesh) if v is None else v
+    if v is None:
+        v = closeup_node(mesh, None if shell.cut is None else shell.cut.node_kept)
     kinds = node_kinds(mesh, shell, v)
     window, renderer = _scene(kinds, size)
     axis = shell.nodes.offset[v] / np.linalg.norm(shell.nodes.offset[v])  # towards the inside

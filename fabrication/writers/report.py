@@ -106,8 +106,13 @@ def quantities_section(rows: list[ScheduleRow]) -> str:
     glass = ("glass panels", sum(1 for r in rows if r.kind == "panel"), "", total("panel", "area_m2"),
              total("panel", "volume_m3"), total("panel", "mass_kg"))
     steel = total("beam", "mass_kg") + total("node", "mass_kg")
+    edge = [("edge beams", sum(1 for r in rows if r.kind == "edge-beam"), total("edge-beam", "length_m"),
+             "", total("edge-beam", "volume_m3"), total("edge-beam", "mass_kg"))]
+    if not edge[0][1]:    # a gridshell without wires: no edge beam, the table as it always was
+        edge = []
+    steel += total("edge-beam", "mass_kg")
     table = _table(("parts", "count", "length [m]", "area [m²]", "volume [m³]", "mass [kg]"),
-                   beams + [nodes, glass])
+                   beams + edge + [nodes, glass])
     return (f"<h2>Quantities and masses</h2>{table}<p>Steel {steel:.6g} kg, glass "
             f"{total('panel', 'mass_kg'):.6g} kg, total {steel + total('panel', 'mass_kg'):.6g} kg "
             "(steel 7850 kg/m³, float glass 2500 kg/m³; the schedule's figures).</p>")
@@ -116,7 +121,7 @@ def quantities_section(rows: list[ScheduleRow]) -> str:
 def families_section(families: Families, rows: list[ScheduleRow], tol_mm: float, mm_per_unit: float,
                      top: int = 12) -> str:
     names = {"beam-1": "beams, family 1", "beam-2": "beams, family 2", "node": "node connectors",
-             "panel": "glass panels"}
+             "panel": "glass panels", "edge-beam": "edge beams"}
     summary = [(names[k], p.n_parts, p.n_types, p.n_mirror_classes,
                 float(p.deviation.max(initial=0.0)) * mm_per_unit, "yes" if p.sided else "no")
                for k, p in families.kinds.items()]
@@ -179,8 +184,7 @@ def report_html(mesh: SCMCMesh, rows: list[ScheduleRow], offsets: OffsetReport, 
     parts = [f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
              f'<meta http-equiv="Content-Security-Policy" content="{CSP}">'
              f"<title>{html.escape(title)}</title><style>{STYLE}</style></head><body>",
-             f"<h1>{html.escape(title)}</h1><p>{mesh.n_edges} beams, {mesh.n_vertices} nodes, "
-             f"{mesh.n_faces} glass panels; t = {mesh.t:.10g}, units {mesh.units}"
+             f"<h1>{html.escape(title)}</h1><p>{_part_counts(mesh, rows)}; t = {mesh.t:.10g}, units {mesh.units}"
              f"{'; ' + html.escape(what) if what else ''}.</p>"]
     parts += [_image(png, caption) for png, caption in pictures[:1]]
     parts.append(check_section(check))
@@ -197,6 +201,16 @@ def report_html(mesh: SCMCMesh, rows: list[ScheduleRow], offsets: OffsetReport, 
         parts += [_image(png, caption) for png, caption in pictures[1:]]
     parts.append("</body></html>\n")
     return "\n".join(parts)
+
+
+def _part_counts(mesh: SCMCMesh, rows: list[ScheduleRow]) -> str:
+    """``208 beams, 121 nodes, 88 glass panels``: the mesh's, or the schedule's when the
+    gridshell is cut at its wires (it has edge beams then)."""
+    count = Counter(r.kind for r in rows)
+    if not count["edge-beam"]:
+        return f"{mesh.n_edges} beams, {mesh.n_vertices} nodes, {mesh.n_faces} glass panels"
+    return (f"{count['beam']} beams, {count['node']} nodes, {count['panel']} glass panels, "
+            f"{count['edge-beam']} edge-beam segments (cut at the wires)")
 
 
 def write_report(path: str | os.PathLike, *args, **kwargs) -> None:

@@ -30,9 +30,10 @@ import uuid
 import zlib
 from typing import TYPE_CHECKING
 
+import numpy as np
 
 from ..gridshell import prism_items
-from ..style import KINDS
+from ..style import EDGE_BEAM, EDGE_BEAM_STYLE, KINDS
 
 if TYPE_CHECKING:
     from scmc.scmc_mesh import SCMCMesh
@@ -53,7 +54,9 @@ LAYERS = (  # (full path, colour 0-1 RGB)
     ("axes", (0.75, 0.10, 0.10)),
 )
 KIND_LAYER = {"beam-1": "beams::family 1", "beam-2": "beams::family 2", "node": "nodes",
-              "panel": "panels"}
+              "panel": "panels", EDGE_BEAM: "edge beams"}
+# the layer of the edge beams, added only to a gridshell cut at its wires
+EDGE_BEAM_LAYER = ("edge beams", EDGE_BEAM_STYLE.rgb)
 USER_TEXT_SKIP = ("kind", "id")
 # openNURBS archive layout (opennurbs_3dm.h): a 32-byte start, then chunks of a 4-byte type code
 # and an 8-byte length (or value, for short chunks); the revision history sits in the
@@ -67,12 +70,13 @@ TCODE_PROPERTIES_REVISIONHISTORY = 0x20008021
 FIXED_TIME = (0, 0, 0, 1, 0, 100, 6, 0)
 
 
-def _layers(model) -> dict[str, int]:
-    """Add :data:`LAYERS` (parents first) to ``model``; full path -> layer index."""
+def _layers(model, edge_beams: bool = False) -> dict[str, int]:
+    """Add :data:`LAYERS` (parents first), and the edge beams' when there are some, to
+    ``model``; full path -> layer index."""
     import rhino3dm
 
     index: dict[str, int] = {}
-    for path, rgb in LAYERS:
+    for path, rgb in LAYERS + ((EDGE_BEAM_LAYER,) if edge_beams else ()):
         parent, _, name = path.rpartition("::")
         layer = rhino3dm.Layer()
         layer.Id = object_id("layer " + path)
@@ -126,9 +130,10 @@ def gridshell_model(mesh: SCMCMesh, shell: Gridshell, rows: list[ScheduleRow],
 
     model = rhino3dm.File3dm()
     model.Settings.ModelUnitSystem = getattr(rhino3dm.UnitSystem, UNIT_SYSTEMS[mesh.units])
-    layer = _layers(model)
+    prisms = prisms or prism_items(mesh, shell)
+    layer = _layers(model, shell.cut is not None)
     labels = families.labels_by_name() if families is not None else {}
-    for row, (name, kind, base, offset) in zip(rows, prisms or prism_items(mesh, shell)):
+    for row, (name, kind, base, offset) in zip(rows, prisms):
         text = {k: v for k, v in row.to_dict().items() if k not in USER_TEXT_SKIP}
         text["kind"] = row.kind
         if name in labels:
@@ -136,17 +141,30 @@ def gridshell_model(mesh: SCMCMesh, shell: Gridshell, rows: list[ScheduleRow],
         height = math.sqrt(float(offset.dot(offset)))   # the bits of np.linalg.norm(offset)
         model.Objects.AddExtrusion(_extrusion(base.tolist(), height),
                                    _attributes(row.id, layer[KIND_LAYER[kind]], text))
+    _net_lines(model, mesh, shell, layer)
+    return model
+
+
+def _net_lines(model, mesh: SCMCMesh, shell: Gridshell, layer: dict[str, int]) -> None:
+    """The S-CMC edges (their kept parts, cut at the wires) and the axes of the nodes that
+    have a connector."""
     V = mesh.vertices.tolist()
     family = mesh.family.tolist()
+    ends = [(V[a], V[b]) for a, b in mesh.edges.tolist()]
+    nodes = range(mesh.n_vertices)
+    if shell.cut is not None:
+        parts = shell.cut.clipping.edge_parts
+        ends = [(p[0].tolist(), p[1].tolist()) if np.isfinite(p).all() else None for p in parts]
+        nodes = np.flatnonzero(shell.cut.node_kept).tolist()
     for e, (a, b) in enumerate(mesh.edges.tolist()):
-        model.Objects.AddCurve(_line(V[a], V[b]), _attributes(
-            f"E{e}", layer["net"], {"family": family[e], "vertices": f"{a} {b}"}))
+        if ends[e] is not None:
+            model.Objects.AddCurve(_line(*ends[e]), _attributes(
+                f"E{e}", layer["net"], {"family": family[e], "vertices": f"{a} {b}"}))
     tip = (mesh.vertices + shell.nodes.offset).tolist()
     axis_length = shell.nodes.axis_length.tolist()
-    for v in range(mesh.n_vertices):
+    for v in nodes:
         model.Objects.AddCurve(_line(V[v], tip[v]), _attributes(
             f"A{v}", layer["axes"], {"node": f"N{v}", "axis_length": axis_length[v]}))
-    return model
 
 
 def write_3dm(mesh: SCMCMesh, shell: Gridshell, rows: list[ScheduleRow], path: str | os.PathLike,

@@ -7,7 +7,7 @@ import csv
 import io
 import os
 
-from ..schedule import SCHEDULE_COLUMNS, ScheduleRow
+from ..schedule import ScheduleRow, schedule_columns
 
 
 def schedule_csv(rows: list[ScheduleRow]) -> str:
@@ -15,7 +15,7 @@ def schedule_csv(rows: list[ScheduleRow]) -> str:
     floats to 10 significant digits."""
     typed = bool(rows) and rows[0].type is not None
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=[c for c in SCHEDULE_COLUMNS if c != "type" or typed],
+    writer = csv.DictWriter(buf, fieldnames=[c for c in schedule_columns(rows) if c != "type" or typed],
                             lineterminator="\n")
     writer.writeheader()
     for row in rows:

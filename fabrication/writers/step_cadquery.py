@@ -28,7 +28,7 @@ from OCP.XCAFDoc import XCAFDoc_DocumentTool
 from scmc.errors import SCMCError
 from scmc.scmc_mesh import METRES_PER_UNIT
 
-from ..style import GROUPS, KINDS
+from ..style import GROUPS, KINDS, kind_style
 
 STEP_UNIT = {"m": "M", "mm": "MM"}
 TIME_STAMP = "2000-01-01T00:00:00"  # the direct writer's, so both files are reproducible
@@ -58,9 +58,11 @@ def gridshell_assembly(parts: Iterable[NamedSolid]):
     colours = {kind: cq.Color(*style.rgb) for kind, style in KINDS.items()}
     groups = {g: cq.Assembly(name=g) for g in GROUPS}
     for part in parts:
+        style = kind_style(part.kind)     # the edge beam's group and colour join when it comes
+        colour = colours.setdefault(part.kind, cq.Color(*style.rgb))
         # the same TopoDS_Solid: build123d and cadquery share one OCP
-        groups[KINDS[part.kind].group].add(cq.Solid(part.solid.wrapped), name=part.name,
-                                      color=colours[part.kind])
+        groups.setdefault(style.group, cq.Assembly(name=style.group)).add(
+            cq.Solid(part.solid.wrapped), name=part.name, color=colour)
     root = cq.Assembly(name="gridshell")
     for group in groups.values():
         root.add(group)  # copies the group once, after it is complete

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..geometry import prism_loops
 from ..part21 import EntityWriter as _Writer, header, real as _r, reals as _reals, string as _s
-from ..style import GROUPS, KINDS
+from ..style import GROUPS, KINDS, kind_style
 
 HEADER = header("S-CMC steel-glass gridshell", "AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }")
 SI_LENGTH = {"m": "SI_UNIT($,.METRE.)", "mm": "SI_UNIT(.MILLI.,.METRE.)"}
@@ -176,15 +176,19 @@ def _context(w: _Writer, units: str) -> dict[str, int]:
     x = w.add("DIRECTION('',(1.,0.,0.))")
     ctx["ax"] = w.add(f"AXIS2_PLACEMENT_3D('',#{o},#{z},#{x})")
     for kind, style in KINDS.items():
-        rgb = style.rgb
-        col = w.add(f"COLOUR_RGB('',{_r(rgb[0])},{_r(rgb[1])},{_r(rgb[2])})")
-        fasc = w.add(f"FILL_AREA_STYLE_COLOUR('',#{col})")
-        fas = w.add(f"FILL_AREA_STYLE('',(#{fasc}))")
-        ssfa = w.add(f"SURFACE_STYLE_FILL_AREA(#{fas})")
-        sss = w.add(f"SURFACE_SIDE_STYLE('',(#{ssfa}))")
-        ssu = w.add(f"SURFACE_STYLE_USAGE(.BOTH.,#{sss})")
-        ctx["style-" + kind] = w.add(f"PRESENTATION_STYLE_ASSIGNMENT((#{ssu}))")
+        ctx["style-" + kind] = _style(w, style.rgb)
     return ctx
+
+
+def _style(w: _Writer, rgb: tuple[float, float, float]) -> int:
+    """The presentation style of one colour."""
+    col = w.add(f"COLOUR_RGB('',{_r(rgb[0])},{_r(rgb[1])},{_r(rgb[2])})")
+    fasc = w.add(f"FILL_AREA_STYLE_COLOUR('',#{col})")
+    fas = w.add(f"FILL_AREA_STYLE('',(#{fasc}))")
+    ssfa = w.add(f"SURFACE_STYLE_FILL_AREA(#{fas})")
+    sss = w.add(f"SURFACE_SIDE_STYLE('',(#{ssfa}))")
+    ssu = w.add(f"SURFACE_STYLE_USAGE(.BOTH.,#{sss})")
+    return w.add(f"PRESENTATION_STYLE_ASSIGNMENT((#{ssu}))")
 
 
 def write_step_direct(parts: Iterable[tuple[str, str, np.ndarray, Sequence[Sequence[int]], np.ndarray]],
@@ -206,11 +210,17 @@ def write_step_direct(parts: Iterable[tuple[str, str, np.ndarray, Sequence[Seque
     count = 0
     cache: dict = {}
     for name, kind, points, loops, normals in parts:
+        style = kind_style(kind)
+        if style.group not in groups:    # the edge beams' group, added when the first comes
+            groups[style.group] = _product(w, style.group, ctx, [], brep=False)
+            ctx["style-" + kind] = _style(w, style.rgb)
+            serial += 1
+            _link(w, ctx, serial, style.group, root, groups[style.group])
         brep = _brep(w, name, points, loops, normals, cache)
         styled.append(w.add(f"STYLED_ITEM('color',(#{ctx['style-' + kind]}),#{brep})"))
         part = _product(w, name, ctx, [brep], brep=True)
         serial += 1
-        _link(w, ctx, serial, name, groups[KINDS[kind].group], part)
+        _link(w, ctx, serial, name, groups[style.group], part)
         count += 1
     for chunk in range(0, len(styled), 1000):
         items = ",".join(f"#{s}" for s in styled[chunk:chunk + 1000])

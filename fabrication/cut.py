@@ -1,0 +1,234 @@
+"""The gridshell cut at its fixed wires: cut beams, clipped glass panels and the edge beam.
+
+An S-CMC solved one row of cells past its film's fixed wires is cut by each wire's vertical
+wall (:func:`scmc.clipping.clip_at_wires`). This module turns that clipping into parts:
+
+- a beam whose edge crosses a wall keeps its edge's kept part (``Clipping.edge_parts``); its
+  end at the wall is cut square (perpendicular to the edge, in the beam plane), so the beam's
+  M-side edge line ends exactly at the wall; the end at a node keeps its clearance from the node
+  axis. A beam whose kept part is too short to clear its connector is dropped;
+- a node outside the walls (``Clipping.node_inside``) has no connector;
+- a face cut by a wall is a convex polygon in its plane; its glass is that polygon set back by
+  half the joint from every side, the cut side included (for an uncut tangential quad this is
+  the homothety about the incircle of :mod:`fabrication.panels`); a polygon the setback
+  consumes is dropped; its cut sheet marks the largest inscribed circle (the Chebyshev centre);
+- the edge beam is one straight prism per segment of ``Clipping.edge_beams``: in its face's
+  plane, its inner top edge on the wire's segment, its width outward (away from the film, so
+  it butts against the cut beam ends and the glass without overlapping them), its height along
+  the face normal on the steel side (−N, as every beam lies between M and M − hG).
+
+Faces wholly outside are not in the clipping and so have no panel. Everything is in the mesh's
+units; a mesh without wires never reaches this module.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from scmc.clipping import Clipping
+from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
+
+from .geometry import BeamSet, oriented, rowdot, signed_area, unit
+from .panels import FacePlanes, PanelOutline
+from .style import edge_beam_name, panel_name
+
+# a kept part's end within this fraction of its edge's length from a node ends at that node
+AT_NODE = 1e-9
+# corners of a clipped polygon closer than this fraction of its longest side are one corner
+SAME_CORNER = 1e-9
+
+
+@dataclass(frozen=True)
+class EdgeBeamSet:
+    """One prism per edge-beam segment: ``base`` (S, 4, 3) in its face plane (the wire segment
+    and its outward offset by the width), ``offset`` (S, 3) = −height·N of the face."""
+
+    wire: np.ndarray       # (S,) wire index
+    face: np.ndarray       # (S,) face whose plane holds the segment
+    base: np.ndarray       # (S, 4, 3)
+    offset: np.ndarray     # (S, 3)
+    length: np.ndarray     # (S,) segment length
+    height: float
+    width: float
+
+    @property
+    def names(self) -> list[str]:
+        return [edge_beam_name(j) for j in range(len(self.length))]
+
+    @property
+    def volume(self) -> np.ndarray:
+        return self.length * self.height * self.width
+
+
+@dataclass(frozen=True)
+class WireCut:
+    """The parts of a gridshell cut at its wires (indices into the mesh's edges, nodes, faces)."""
+
+    clipping: Clipping
+    beam_kept: np.ndarray        # (E,) bool: the edge has a beam
+    node_kept: np.ndarray        # (V,) bool: the node has a connector
+    panel_faces: np.ndarray      # (P,) face of every glass panel
+    panel_clipped: np.ndarray    # (P,) bool: a wall cut it
+    glass_base: list[np.ndarray]  # (k, 3) per panel, underside of the glass
+    glass_offset: np.ndarray     # (P, 3)
+    panel_polys: list[np.ndarray]  # (k, 3) per panel, set-back polygon in the face plane
+    outlines: list[PanelOutline]
+    edge_beams: EdgeBeamSet
+    dropped: dict[str, int] = field(default_factory=dict)
+
+
+def cut_beams(mesh: SCMCMesh, beams: BeamSet, clearance: float, parts: np.ndarray
+              ) -> tuple[BeamSet, np.ndarray]:
+    """The beams ending at the walls: each prism's corners slid along its edge to the kept
+    part's ends that are not nodes (a square cut); (beams, kept (E,) bool)."""
+    V = mesh.vertices
+    a, b = mesh.edges[:, 0], mesh.edges[:, 1]
+    d = V[b] - V[a]
+    L = np.linalg.norm(d, axis=1)
+    u = d / L[:, None]
+    finite = np.isfinite(parts).all(axis=(1, 2))
+    P = np.where(finite[:, None, None], parts, V[a][:, None])
+    s = np.sort(rowdot(P - V[a][:, None], u[:, None]), axis=1)             # (E, 2) kept span
+    s_old = rowdot(beams.base - V[a][:, None], u[:, None])                  # (E, 4) corners
+    # corners 0, 3 end at v (top, bottom), 1, 2 at w (geometry.beam_prisms)
+    cut_v = s[:, 0] > AT_NODE * L
+    cut_w = s[:, 1] < (1 - AT_NODE) * L
+    s_new = s_old.copy()
+    s_new[cut_v[:, None] & np.array([True, False, False, True])] = np.repeat(s[cut_v, 0], 2)
+    s_new[cut_w[:, None] & np.array([False, True, True, False])] = np.repeat(s[cut_w, 1], 2)
+    base = beams.base + (s_new - s_old)[..., None] * u[:, None]
+    top, bottom = s_new[:, 1] - s_new[:, 0], s_new[:, 2] - s_new[:, 3]
+    kept = finite & (np.minimum(top, bottom) > 0.05 * clearance)
+    return replace(beams, base=base, length_top=top, length_bottom=bottom), kept
+
+
+def edge_beam_prisms(planes: FacePlanes, clipping: Clipping, height: float, width: float
+                     ) -> EdgeBeamSet:
+    """One prism per edge-beam segment (see the module docstring); zero-length segments (a
+    wire corner on a mesh edge) give none."""
+    p0, p1, wire, face = [], [], [], []
+    for beam in clipping.edge_beams:
+        pts = np.asarray(beam.points, float)
+        p0.append(pts[:-1])
+        p1.append(pts[1:])
+        wire.append(np.full(len(pts) - 1, int(beam.wire)))
+        face.append(np.asarray(beam.faces, int))
+    a = np.concatenate(p0) if p0 else np.zeros((0, 3))
+    b = np.concatenate(p1) if p1 else np.zeros((0, 3))
+    wire_ = np.concatenate(wire).astype(int) if wire else np.zeros(0, int)
+    face_ = np.concatenate(face) if face else np.zeros(0, int)
+    d = b - a
+    length = np.linalg.norm(d, axis=1)
+    keep = length > 0
+    a, b, d, length, wire_, face_ = a[keep], b[keep], d[keep], length[keep], wire_[keep], face_[keep]
+    N = planes.normal[face_]
+    out = unit(np.cross(d, N))
+    # the film lies left of its wire in plan: outward is to the right, (d_y, −d_x)
+    right = np.stack([d[:, 1], -d[:, 0], np.zeros(len(d))], axis=1)
+    out = np.where((rowdot(out, right) < 0)[:, None], -out, out)
+    base = np.stack([a, b, b + width * out, a + width * out], axis=1)
+    offset = -height * N
+    return EdgeBeamSet(wire=wire_, face=face_, base=oriented(base, offset) if len(base) else base,
+                       offset=offset, length=length, height=float(height), width=float(width))
+
+
+def inward_offset(poly: np.ndarray, normal: np.ndarray, setback: float) -> np.ndarray | None:
+    """The convex polygon ``poly`` (k, 3), counter-clockwise about ``normal``, with every side
+    moved ``setback`` inwards in its plane; None when the setback consumes a side. Each corner
+    moves along its bisector by setback·(m₁ + m₂)/(1 + m₁·m₂), m the sides' inward normals,
+    which holds for nearly collinear sides too."""
+    side = np.roll(poly, -1, axis=0) - poly
+    m = unit(np.cross(normal, side))                  # inward: left of each side about N
+    m_prev = np.roll(m, 1, axis=0)
+    out = poly + setback * (m + m_prev) / (1 + rowdot(m, m_prev))[:, None]
+    new_side = np.roll(out, -1, axis=0) - out
+    if np.any(rowdot(new_side, side) <= 0):
+        return None
+    return out
+
+
+def clean_polygon(poly: np.ndarray) -> np.ndarray:
+    """``poly`` without repeated corners (a wall through a node gives one twice)."""
+    side = np.linalg.norm(np.roll(poly, -1, axis=0) - poly, axis=1)
+    keep = side > SAME_CORNER * side.max()
+    return poly[keep]
+
+
+def chebyshev_circle(xy: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centre (2,) and radius of the largest circle inside the convex counter-clockwise polygon
+    ``xy`` (k, 2): max r subject to mᵢ·(c − pᵢ) ≥ r for the inward side normals mᵢ (a linear
+    programme; for a tangential quad, its incircle)."""
+    from scipy.optimize import linprog
+
+    side = np.roll(xy, -1, axis=0) - xy
+    m = np.stack([-side[:, 1], side[:, 0]], axis=1) / np.linalg.norm(side, axis=1)[:, None]
+    A = np.hstack([-m, np.ones((len(m), 1))])
+    res = linprog([0.0, 0.0, -1.0], A_ub=A, b_ub=-rowdot(m, xy), bounds=[(None, None)] * 3,
+                  method="highs")
+    return res.x[:2], float(res.x[2])
+
+
+def clipped_outline(f: int, poly: np.ndarray, normal: np.ndarray, factor: float) -> PanelOutline:
+    """The flat cut outline (mm) of set-back polygon ``poly`` of face ``f``, as
+    :func:`fabrication.panels.flat_outlines` lays a quad out: first side along +x, bounding box
+    at the origin."""
+    e1 = unit(poly[1] - poly[0])
+    e2 = np.cross(normal, e1)
+    rel = poly - poly[0]
+    xy = np.stack([rel @ e1, rel @ e2], axis=1) * factor
+    xy = xy - xy.min(axis=0)
+    centre, radius = chebyshev_circle(xy)
+    return PanelOutline(name=panel_name(f), face=f, outline_mm=xy, area_mm2=float(signed_area(xy)),
+                        centre_mm=centre, inradius_mm=radius)
+
+
+def clipped_panels(mesh: SCMCMesh, planes: FacePlanes, clipping: Clipping, joint: float,
+                   uncut: tuple[np.ndarray, list[PanelOutline]]
+                   ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[PanelOutline], int]:
+    """Faces, clipped flags, set-back polygons and outlines of the clipping's panels, and the
+    number of clipped faces the setback consumes. Uncut faces keep the quads of the whole
+    gridshell (``uncut``: its set-back polygons (F, 4, 3) and outlines)."""
+    polys, outlines = uncut
+    factor = METRES_PER_UNIT[mesh.units] / METRES_PER_UNIT["mm"]
+    faces, flags, out_polys, out_lines, lost = [], [], [], [], 0
+    for panel in clipping.panels:
+        f = int(panel.face)
+        if not panel.clipped:
+            poly, line = polys[f], outlines[f]
+        else:
+            N = planes.normal[f]
+            P = np.asarray(panel.polygon, float)
+            P = P - ((P - planes.centre[f]) @ N)[:, None] * N        # onto the plane, exactly
+            poly = inward_offset(oriented(clean_polygon(P), N), N, joint / 2)
+            if poly is None:
+                lost += 1
+                continue
+            line = clipped_outline(f, poly, N, factor)
+        faces.append(f)
+        flags.append(bool(panel.clipped))
+        out_polys.append(poly)
+        out_lines.append(line)
+    return np.array(faces, int), np.array(flags, bool), out_polys, out_lines, lost
+
+
+def wire_cut(mesh: SCMCMesh, beams: BeamSet, clearance: float, planes: FacePlanes,
+             glass: tuple[np.ndarray, float], uncut: tuple[np.ndarray, list[PanelOutline]],
+             clipping: Clipping, sizes: tuple[float, float, float]) -> tuple[BeamSet, WireCut]:
+    """The cut beams and the :class:`WireCut` of a gridshell: ``glass`` its glass offsets
+    (F, 3) (thickness along the face normals) and the glass setback above the face planes,
+    ``uncut`` its set-back quads and outlines, ``sizes`` (joint, edge-beam height, edge-beam
+    width)."""
+    joint, height, width = sizes
+    glass_offset, setback = glass[0], glass[1]
+    cut, kept = cut_beams(mesh, beams, clearance, np.asarray(clipping.edge_parts, float))
+    faces, flags, polys, outlines, lost = clipped_panels(mesh, planes, clipping, joint, uncut)
+    base = [p + setback * planes.normal[f] for f, p in zip(faces, polys)]
+    edge = edge_beam_prisms(planes, clipping, height, width)
+    dropped = {"beams": int(np.isfinite(clipping.edge_parts).all(axis=(1, 2)).sum() - kept.sum()),
+               "panels": lost}
+    return cut, WireCut(clipping=clipping, beam_kept=kept, node_kept=np.asarray(clipping.node_inside, bool),
+                        panel_faces=faces, panel_clipped=flags, glass_base=base,
+                        glass_offset=glass_offset[faces] if len(faces) else np.zeros((0, 3)),
+                        panel_polys=polys, outlines=outlines, edge_beams=edge, dropped=dropped)
