@@ -10,8 +10,8 @@ wall (:func:`scmc.clipping.clip_at_wires`). This module turns that clipping into
 - a node outside the walls (``Clipping.node_inside``) has no connector;
 - a face cut by a wall is a convex polygon in its plane; its glass is that polygon set back by
   half the joint from every side, the cut side included (for an uncut tangential quad this is
-  the homothety about the incircle of :mod:`fabrication.panels`); a polygon the setback
-  consumes is dropped; its cut sheet marks the largest inscribed circle (the Chebyshev centre);
+  the homothety about the incircle of :mod:`fabrication.panels`; a side the setback consumes
+  disappears); a polygon the setback consumes whole is dropped; its cut sheet marks the largest inscribed circle (the Chebyshev centre);
 - the edge beam is one straight prism per segment of ``Clipping.edge_beams``: in its face's
   plane, its inner top edge on the wire's segment, its width outward (away from the film, so
   it butts against the cut beam ends and the glass without overlapping them), its height along
@@ -136,17 +136,27 @@ def edge_beam_prisms(planes: FacePlanes, clipping: Clipping, height: float, widt
 
 def inward_offset(poly: np.ndarray, normal: np.ndarray, setback: float) -> np.ndarray | None:
     """The convex polygon ``poly`` (k, 3), counter-clockwise about ``normal``, with every side
-    moved ``setback`` inwards in its plane; None when the setback consumes a side. Each corner
-    moves along its bisector by setback·(m₁ + m₂)/(1 + m₁·m₂), m the sides' inward normals,
-    which holds for nearly collinear sides too."""
+    moved ``setback`` inwards in its plane: the intersection of the moved sides' half-planes,
+    cut out of ``poly`` one half-plane at a time (Sutherland-Hodgman), so that a side the
+    setback consumes simply disappears; None when nothing is left."""
     side = np.roll(poly, -1, axis=0) - poly
-    m = unit(np.cross(normal, side))                  # inward: left of each side about N
-    m_prev = np.roll(m, 1, axis=0)
-    out = poly + setback * (m + m_prev) / (1 + rowdot(m, m_prev))[:, None]
-    new_side = np.roll(out, -1, axis=0) - out
-    if np.any(rowdot(new_side, side) <= 0):
-        return None
-    return out
+    inward = unit(np.cross(normal, side))           # left of each side about N
+    out = poly
+    for k in range(len(poly)):
+        dist = (out - poly[k]) @ inward[k] - setback
+        keep = []
+        for i in range(len(out)):
+            a, b = dist[i], dist[(i + 1) % len(out)]
+            if a >= 0:
+                keep.append(out[i])
+            if (a >= 0) != (b >= 0):
+                keep.append(out[i] + a / (a - b) * (out[(i + 1) % len(out)] - out[i]))
+        out = np.array(keep).reshape(-1, 3)
+        if len(out) < 3:
+            return None
+    out = clean_polygon(out)
+    area = float(np.linalg.norm(0.5 * np.cross(out, np.roll(out, -1, axis=0)).sum(axis=0)))
+    return out if len(out) >= 3 and area > SAME_CORNER * float(np.ptp(poly, axis=0).max()) ** 2 else None
 
 
 def clean_polygon(poly: np.ndarray) -> np.ndarray:
@@ -232,3 +242,24 @@ def wire_cut(mesh: SCMCMesh, beams: BeamSet, clearance: float, planes: FacePlane
                         panel_faces=faces, panel_clipped=flags, glass_base=base,
                         glass_offset=glass_offset[faces] if len(faces) else np.zeros((0, 3)),
                         panel_polys=polys, outlines=outlines, edge_beams=edge, dropped=dropped)
+
+
+def clipped_panel_outlines(mesh: SCMCMesh, joint: float | None = None) -> list[PanelOutline] | None:
+    """The flat outlines (mm) of the glass panels of ``mesh`` cut at its fixed wires, as the
+    export cuts them (``joint`` in the mesh's units, ``None``: 0.02 m); None for a mesh whose
+    file records no wires."""
+    from scmc.clipping import clip_at_wires, wires_from_meta
+    from scmc.validation import length_for_mesh
+
+    from .panels import default_joint, face_planes, outlines_from, setback_polygons
+
+    wires = wires_from_meta(mesh.meta)
+    if wires is None:
+        return None
+    planes = face_planes(mesh)
+    joint = default_joint(mesh.units) if joint is None else joint
+    joint = length_for_mesh(joint, "joint width", mesh.vertices, mesh.edges, mesh.units)
+    polys = setback_polygons(mesh, planes, joint / 2)
+    clipping = clip_at_wires(mesh.vertices, mesh.faces, mesh.edges, wires)
+    uncut = (polys, outlines_from(mesh, planes, polys, joint))
+    return clipped_panels(mesh, planes, clipping, joint, uncut)[3]

@@ -197,6 +197,7 @@ def parts_from_mesh(path: str | os.PathLike, joint: float | None = None) -> list
     from scmc.codec import read_scmc_mesh
 
     try:
+        from fabrication.cut import clipped_panel_outlines
         from fabrication.panels import panel_outlines
     except ImportError as exc:
         raise SCMCError(f"{path}: panel outlines need fabrication.panels ({exc})") from None
@@ -204,5 +205,7 @@ def parts_from_mesh(path: str | os.PathLike, joint: float | None = None) -> list
     from fabrication.export import check_size_scale
 
     check_size_scale(mesh, {})   # zero-length edges give no panel planes: refused, as by export
+    # a mesh cut at its fixed wires has the clipped panels the export writes
+    outlines = clipped_panel_outlines(mesh, joint=joint)
     return [make_part(p.name, p.outline_mm, where=f"{path}, face {p.face}")
-            for p in panel_outlines(mesh, joint=joint)]
+            for p in (panel_outlines(mesh, joint=joint) if outlines is None else outlines)]

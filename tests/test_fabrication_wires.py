@@ -1,0 +1,314 @@
+"""Export and nesting of a real S-CMC cut at a fixed wire, checked with independent readers.
+
+The S-CMC of the window film (README's quick start) gets a closed square wire of half-side
+0.7 m drawn on its faces (each sample lifted onto the plane of the face over it), so that the
+wall cuts through its cells. It is exported twice: with the clipping of :mod:`scmc.clipping`
+and with an independent clipping of the square's half-planes (``wire_support``); every
+assertion holds for both. The parts are re-read from STEP (OpenCASCADE), IFC (ifcopenshell),
+3dm (rhino3dm), glTF (trimesh) and the DXF sheets (ezdxf), and compared with the clipping, the
+mesh and shapely.
+"""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+from wire_support import convex_clipping, square_wires
+
+from fabrication.export import ExportOptions, export_gridshell
+from scmc.clipping import Clipping, clip_at_wires, wires_from_meta
+
+HALF = 0.7
+SQUARE = HALF * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+OPTIONS = dict(beam_height=0.03, beam_width=0.015)
+REL = 1e-9
+
+
+@pytest.fixture(scope="module")
+def wired():
+    from scmc import MeshSpec, generate, read_boundary, solve_film
+
+    film = solve_film(read_boundary("examples/boundaries/window.json"), volume=1.0, edge_length=0.1)
+    mesh = generate(MeshSpec(film, edge_length=0.2)).mesh
+    wires = square_wires(mesh.vertices, mesh.faces, HALF, 0.02)
+    mesh.meta["wires"] = wires.as_meta()
+    return mesh
+
+
+def _independent(vertices, faces, edges, wires) -> Clipping:
+    return convex_clipping(vertices, faces, edges, wires, SQUARE)
+
+
+@pytest.fixture(scope="module", params=["scmc", "independent"])
+def exported(request, wired, tmp_path_factory):
+    """(export folder, clipping, schedule rows by id) for each clipping."""
+    wires = wires_from_meta(wired.meta)
+    with pytest.MonkeyPatch.context() as mp:
+        if request.param == "independent":
+            mp.setattr("fabrication.export.clip_at_wires", _independent)
+            clip = _independent(wired.vertices, wired.faces, wired.edges, wires)
+        else:
+            try:
+                clip = clip_at_wires(wired.vertices, wired.faces, wired.edges, wires)
+            except NotImplementedError:
+                pytest.skip("scmc.clipping.clip_at_wires is not implemented yet")
+        out = tmp_path_factory.mktemp(request.param) / "fab"
+        export_gridshell(wired, out, ExportOptions(**OPTIONS))
+    with open(out / "schedule.csv", encoding="utf-8") as fh:
+        rows = {r["id"]: r for r in csv.DictReader(fh)}
+    return out, clip, rows
+
+
+def segments(clip: Clipping) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every edge-beam segment of the clipping with a length: ends (S, 2, 3), face, wire."""
+    ends, faces, wires = [], [], []
+    for beam in clip.edge_beams:
+        P = np.asarray(beam.points, float)
+        ends.append(np.stack([P[:-1], P[1:]], axis=1))
+        faces.append(np.asarray(beam.faces))
+        wires.append(np.full(len(P) - 1, beam.wire))
+    ends, faces, wires = np.concatenate(ends), np.concatenate(faces), np.concatenate(wires)
+    keep = np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1) > 0
+    return ends[keep], faces[keep], wires[keep]
+
+
+def extent_along(points: np.ndarray, d: np.ndarray) -> float:
+    u = d / np.linalg.norm(d)
+    s = points @ u
+    return float(s.max() - s.min())
+
+
+def face_plane(mesh, f: int) -> tuple[np.ndarray, np.ndarray]:
+    """(centroid, unit normal) of face ``f`` by an SVD fit of its four nodes."""
+    X = mesh.vertices[mesh.faces[f]]
+    c = X.mean(axis=0)
+    return c, np.linalg.svd(X - c)[2][-1]
+
+
+def step_solids(folder, units: str) -> dict[str, np.ndarray]:
+    """Name -> vertices (n, 3) of every solid re-read by OpenCASCADE."""
+    from fabrication.writers.step_cadquery import read_step_parts
+
+    return {name: np.array([(v.X, v.Y, v.Z) for v in solid.vertices()])
+            for name, solid in read_step_parts(folder / "gridshell.step", units)}
+
+
+@pytest.fixture(scope="module")
+def step(exported, wired):
+    return step_solids(exported[0], wired.units)
+
+
+def test_edge_beam_solids_through_opencascade(exported, step, wired):
+    """One solid per segment, its length the schedule's and the segment's, lying in its face's
+    plane (top at the plane, bottom the edge-beam height below it); the total is the polyline's."""
+    _, clip, rows = exported
+    ends, faces, _ = segments(clip)
+    names = sorted((n for n in step if n.startswith("EB")), key=lambda n: int(n[2:]))
+    assert len(names) == len(ends) == sum(1 for r in rows.values() if r["kind"] == "edge-beam") > 8
+    h = OPTIONS["beam_height"]
+    for j, name in enumerate(names):
+        d = ends[j, 1] - ends[j, 0]
+        length = extent_along(step[name], d)
+        assert abs(length - np.linalg.norm(d)) <= REL * length
+        assert abs(length - float(rows[name]["length_m"])) <= 1e-9 * length + 1e-10   # 10 digits
+        c, n = face_plane(wired, int(faces[j]))
+        n = n if n @ wired.gauss[wired.faces[faces[j]]].mean(axis=0) > 0 else -n   # to the glass
+        depth = np.sort((step[name] - c) @ n)        # below the plane: the steel's side, −G
+        assert np.abs(depth[4:]).max() < 1e-9 and np.abs(depth[:4] + h).max() < 1e-9
+    total = sum(float(rows[n]["length_m"]) for n in names)
+    polyline = float(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1).sum())
+    assert abs(total - polyline) <= 1e-9 * polyline
+
+
+def test_edge_beams_through_ifcopenshell(exported):
+    """IfcMember USERDEFINED 'EDGE_BEAM', typed by IfcMemberTypes of that element type, with the
+    schedule's length as quantity and as the extent of its faceted B-rep; the file validates."""
+    ifcopenshell = pytest.importorskip("ifcopenshell")
+    import ifcopenshell.util.element as ue
+    import ifcopenshell.validate
+
+    out, clip, rows = exported
+    model = ifcopenshell.open(str(out / "gridshell.ifc"))
+    log = ifcopenshell.validate.json_logger()
+    ifcopenshell.validate.validate(model, log, express_rules=False)
+    assert log.statements == []
+    edge = {m.Name: m for m in model.by_type("IfcMember") if m.ObjectType == "EDGE_BEAM"}
+    ends, _, _ = segments(clip)
+    assert len(edge) == len(ends)
+    for j, d in enumerate(ends[:, 1] - ends[:, 0]):
+        member = edge[f"EB{j}"]
+        assert member.PredefinedType == "USERDEFINED"
+        typ = ue.get_type(member)
+        assert typ.is_a("IfcMemberType") and typ.ElementType == "EDGE_BEAM"
+        length = ue.get_psets(member)["Qto_MemberBaseQuantities"]["Length"]
+        row = float(rows[f"EB{j}"]["length_m"])
+        assert abs(length - row) <= 1e-9 * row + 1e-10
+        brep = member.Representation.Representations[0].Items[0]
+        pts = np.array([p.Coordinates for face in brep.Outer.CfsFaces
+                        for p in face.Bounds[0].Bound.Polygon])
+        assert abs(extent_along(pts, d) - np.linalg.norm(d)) <= REL * np.linalg.norm(d)
+    # the other parts keep their kinds: beams MEMBER, panels and connectors as before
+    members = [m for m in model.by_type("IfcMember") if m.ObjectType != "EDGE_BEAM"]
+    assert {m.PredefinedType for m in members} == {"MEMBER"}
+    assert len(members) == sum(1 for r in rows.values() if r["kind"] == "beam")
+    assert len(model.by_type("IfcPlate")) == sum(1 for r in rows.values() if r["kind"] == "panel")
+
+
+def plane_frame(n: np.ndarray) -> np.ndarray:
+    """(2, 3) an orthonormal basis of the plane normal to ``n``."""
+    e1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+    e1 /= np.linalg.norm(e1)
+    return np.stack([e1, np.cross(n, e1)])
+
+
+def cyclic_sides(xy: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1)
+
+
+def same_cycle(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest max difference between two cyclic sequences over rotations and reversal."""
+    if len(a) != len(b):
+        return np.inf
+    return min(np.abs(np.roll(s, k) - b).max() for s in (a, a[::-1]) for k in range(len(a)))
+
+
+def test_clipped_cut_sheets_through_ezdxf(exported, step, wired):
+    """Each clipped panel's DXF outline has the sides of its glass in 3D (the STEP solid's base)
+    and those of the clipping's polygon set back by half the joint (shapely's mitred buffer)."""
+    import ezdxf
+    from shapely.geometry import Polygon
+
+    out, clip, rows = exported
+    joint_mm = 20.0                       # the default joint, 0.02 m
+    clipped = [p for p in clip.panels if p.clipped]
+    kept = 0
+    for panel in clipped:
+        name = f"P{panel.face}"
+        c, n = face_plane(wired, panel.face)
+        frame = plane_frame(n)
+        ring = Polygon((np.asarray(panel.polygon) - c) @ frame.T * 1000).buffer(
+            -joint_mm / 2, join_style=2, mitre_limit=1e6)
+        if ring.is_empty:                 # a sliver the setback consumes: no glass
+            assert name not in rows and not (out / "panels" / f"{name}.dxf").exists()
+            continue
+        kept += 1
+        doc = ezdxf.readfile(out / "panels" / f"{name}.dxf")
+        (poly,) = doc.modelspace().query('LWPOLYLINE[layer=="CUT"]')
+        xy = np.array([(x, y) for x, y, *_ in poly.get_points("xy")])
+        sides = cyclic_sides(xy)
+        glass = step[name] * 1000
+        low = glass[np.argsort(glass @ n)][: len(glass) // 2]
+        ordered = low[np.argsort(np.arctan2(*((low - low.mean(axis=0)) @ frame.T).T[::-1]))]
+        assert same_cycle(cyclic_sides(ordered), sides) < 1e-6
+        oracle = np.array(ring.exterior.coords)[:-1]
+        assert same_cycle(cyclic_sides(oracle), sides) < 1e-6
+        area = 0.5 * abs(float(np.dot(xy[:, 0], np.roll(xy[:, 1], -1)) - np.dot(np.roll(xy[:, 0], -1), xy[:, 1])))
+        assert abs(ring.area - area) < 1e-9 * ring.area
+    assert kept > 10
+
+
+def test_no_connector_outside_the_wall(exported, step, wired):
+    """The connectors are those of the nodes inside the square, every one of them."""
+    _, clip, _ = exported
+    X = wired.vertices
+    inside = (np.abs(X[:, :2]) <= HALF).all(axis=1)
+    assert np.array_equal(np.asarray(clip.node_inside, bool), inside)
+    nodes = {int(n[1:]) for n in step if n.startswith("N")}
+    assert nodes == set(np.flatnonzero(inside).tolist()) and 0 < len(nodes) < wired.n_vertices
+
+
+def test_cut_beams_end_at_the_wall(exported, step, wired):
+    """A beam across a wall runs, along its edge, from its node's clearance to the edge's kept
+    part's end at the wall (a square cut); beams of edges wholly outside are gone; an uncut beam
+    is the one of the whole gridshell."""
+    from fabrication.gridshell import build_gridshell
+
+    _, clip, rows = exported
+    full = build_gridshell(wired, ExportOptions(**OPTIONS).resolved(wired.units)).beams
+    X, E = wired.vertices, wired.edges
+    parts = np.asarray(clip.edge_parts, float)
+    beams = {int(n[1:].split("-")[0]): n for n in step if n.startswith("B")}
+    assert set(beams) <= set(np.flatnonzero(np.isfinite(parts).all(axis=(1, 2))).tolist())
+    cut = 0
+    for e, name in beams.items():
+        a, b = X[E[e, 0]], X[E[e, 1]]
+        u = (b - a) / np.linalg.norm(b - a)
+        s = np.sort((parts[e] - a) @ u)
+        solid = (step[name] - a) @ u
+        whole = (full.base[e] - a) @ u
+        L = np.linalg.norm(b - a)
+        lo = s[0] if s[0] > 1e-9 * L else whole.min()
+        hi = s[1] if s[1] < (1 - 1e-9) * L else whole.max()
+        assert abs(solid.min() - lo) <= 1e-9 * L and abs(solid.max() - hi) <= 1e-9 * L
+        if s[0] > 1e-9 * L or s[1] < (1 - 1e-9) * L:
+            cut += 1
+            # the M-side edge line (top) of the beam is the kept part from the clearance on
+            top = float(rows[name]["length_m"])
+            assert 0 < top < s[1] - s[0]
+    assert cut >= 8
+
+
+def test_nesting_places_every_clipped_panel(exported):
+    """The nesting reads the clipped panels from the DXF sheets as it reads quads and places all."""
+    from fabrication import NestingOptions, Sheet, nest_panels, read_parts
+
+    out, clip, rows = exported
+    parts = read_parts(out)
+    assert sorted(p.name for p in parts) == sorted(k for k, r in rows.items() if r["kind"] == "panel")
+    corners = {len(p.outline) for p in parts}
+    assert 4 in corners and corners - {4}          # clipped ones are triangles, pentagons …
+    layout = nest_panels(parts, Sheet(3210, 6000), NestingOptions(time_limit=20.0, evaluations=1500))
+    placed = [p.part for s in layout.sheets for p in s.placements]
+    assert sorted(placed) == sorted(p.name for p in parts)
+
+
+def test_mesh_route_of_the_nesting_cuts_at_the_wires(exported, wired, tmp_path):
+    """``scmc-fab nest mesh.json`` takes the same clipped outlines as the export's sheets."""
+    from fabrication import read_parts
+    from scmc.codec import write_scmc_mesh
+
+    out, clip, _ = exported
+    path = tmp_path / "mesh.json"
+    write_scmc_mesh(wired, path)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("scmc.clipping.clip_at_wires", lambda *a: clip)
+        from_mesh = {p.name: p.outline for p in read_parts(path)}
+    from_dxf = {p.name: p.outline for p in read_parts(out)}
+    assert sorted(from_mesh) == sorted(from_dxf)
+    for name, xy in from_dxf.items():
+        assert same_cycle(cyclic_sides(from_mesh[name]), cyclic_sides(xy)) < 1e-6
+
+
+def test_3dm_and_glb_carry_the_edge_beams(exported):
+    """rhino3dm: the edge beams on their own layer with their names and schedule figures;
+    trimesh: one 'edge-beams' mesh whose volume is the schedule's."""
+    rhino3dm = pytest.importorskip("rhino3dm")
+    import trimesh
+
+    out, clip, rows = exported
+    model = rhino3dm.File3dm.Read(str(out / "gridshell.3dm"))
+    layers = {layer.Index: layer.FullPath for layer in model.Layers}
+    edge = {o.Attributes.Name: o for o in model.Objects if layers[o.Attributes.LayerIndex] == "edge beams"}
+    assert sorted(edge) == sorted(k for k, r in rows.items() if r["kind"] == "edge-beam")
+    for name, obj in edge.items():
+        assert obj.Attributes.GetUserString("length_m") == rows[name]["length_m"]
+    scene = trimesh.load(out / "gridshell.glb")
+    mesh = scene.geometry["edge-beams"]
+    volume = sum(float(r["volume_m3"]) for r in rows.values() if r["kind"] == "edge-beam")
+    assert mesh.is_watertight and abs(mesh.volume - volume) < 1e-5 * volume
+
+
+def test_report_shows_the_wires(exported):
+    """report.html's wire section: the clipping's distance (no wire fit in this mesh), the
+    counts and the total edge-beam length of the schedule."""
+    out, clip, rows = exported
+    text = (out / "report.html").read_text(encoding="utf-8")
+    assert "<h2>Wires and edge beam</h2>" in text and "records no wire fit" in text
+    edge = [r for r in rows.values() if r["kind"] == "edge-beam"]
+    total = sum(float(r["length_m"]) for r in edge)
+    clipped = sum(1 for k, r in rows.items() if r["kind"] == "panel"
+                  and any(p.clipped and f"P{p.face}" == k for p in clip.panels))
+    assert f"{len(edge)} edge-beam segments, total length {total:.6g} m" in text
+    assert f"{clipped} of them clipped at a wall" in text
