@@ -194,7 +194,7 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
     # checked where it sits (with its coordinates' resolution), built about its site origin
     mesh, origin = local_mesh(mesh)
     wires = wires_from_meta(mesh.meta)
-    edge_sizes = options.edge_beam_sizes(sizes) if wires is not None else None
+    edge_sizes = options.edge_beam_sizes(sizes)   # refused even where no wire needs them
     with stages.stage("geometry_s", "beam, node and panel geometry"):
         shell = build_gridshell(mesh, sizes, force=options.force)
         if wires is not None:

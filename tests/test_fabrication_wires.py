@@ -312,3 +312,92 @@ def test_report_shows_the_wires(exported):
                   and any(p.clipped and f"P{p.face}" == k for p in clip.panels))
     assert f"{len(edge)} edge-beam segments, total length {total:.6g} m" in text
     assert f"{clipped} of them clipped at a wall" in text
+
+
+# ---------------------------------------------------------------- the pieces, on their own
+
+def test_setback_of_a_clipped_polygon_is_shapelys():
+    """inward_offset of convex polygons (a consumed side disappears) against shapely's mitred
+    negative buffer; a tangential quad's Chebyshev circle is its incircle."""
+    from shapely.geometry import Polygon
+
+    from fabrication.cut import chebyshev_circle, inward_offset
+
+    rng = np.random.default_rng(3)
+    n = np.array([0.0, 0.0, 1.0])
+    for k in (3, 4, 5, 6, 7):
+        for _ in range(20):
+            ang = np.sort(rng.uniform(0, 2 * np.pi, k))
+            xy = np.column_stack([np.cos(ang), np.sin(ang)]) * rng.uniform(0.5, 1.5)
+            poly = np.column_stack([xy, np.zeros(k)])
+            s = rng.uniform(0.01, 0.4)
+            got = inward_offset(poly, n, s)
+            want = Polygon(xy).buffer(-s, join_style=2, mitre_limit=1e6)
+            if want.is_empty or want.area < 1e-12:
+                assert got is None
+                continue
+            area = 0.5 * abs(float(np.dot(got[:, 0], np.roll(got[:, 1], -1))
+                                   - np.dot(np.roll(got[:, 0], -1), got[:, 1])))
+            assert abs(area - want.area) < 1e-12 and Polygon(got[:, :2]).symmetric_difference(want).area < 1e-12
+    # a kite (tangential): incircle of a rhombus of side 1 and angle 60°: r = sin(60°)/2
+    kite = np.array([[0, 0], [1, 0], [1.5, np.sqrt(3) / 2], [0.5, np.sqrt(3) / 2]])
+    centre, r = chebyshev_circle(kite)
+    assert abs(r - np.sqrt(3) / 4) < 1e-12 and np.abs(centre - [0.75, np.sqrt(3) / 4]).max() < 1e-12
+
+
+def test_edge_beam_sizes_and_their_refusals(wired, tmp_path):
+    """--edge-beam-height and --edge-beam-width size the edge beams alone; bad ones are one
+    line."""
+    from scmc.errors import SCMCError
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("fabrication.export.clip_at_wires", _independent)
+        opts = ExportOptions(**OPTIONS, edge_beam_height=0.05, edge_beam_width=0.02, formats="step")
+        export_gridshell(wired, tmp_path / "fab", opts)
+        for bad in (dict(edge_beam_height=-0.1), dict(edge_beam_width=float("nan")),
+                    dict(edge_beam_height=1e6)):
+            with pytest.raises(SCMCError, match="edge-beam") as err:
+                export_gridshell(wired, tmp_path / "bad", ExportOptions(**OPTIONS, **bad, formats="step"))
+            assert "\n" not in str(err.value)
+    with open(tmp_path / "fab" / "schedule.csv", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    edge = [r for r in rows if r["kind"] == "edge-beam"]
+    beams = [r for r in rows if r["kind"] == "beam"]
+    assert edge and {(r["height_m"], r["width_m"]) for r in edge} == {("0.05", "0.02")}
+    assert {r["width_m"] for r in beams} == {"0.015"}
+    assert {"wire", "face"} <= set(rows[0])
+
+
+def test_report_section_with_a_wire_fit(exported, wired):
+    """With ``meta.net.wire_fit`` the section shows each wire's distance before and after the fit."""
+    from fabrication.writers.wires import wire_section
+    from fabrication.gridshell import build_gridshell, cut_gridshell
+
+    _, clip, _ = exported
+    meta = dict(wired.meta, net={"wire_fit": {"wires": [{"name": "square", "before_max": 0.0123,
+                                                         "after_max": 4.5e-5, "after_rms": 1.25e-5}],
+                                              "span": 1.4, "steps": 7}})
+    sizes = ExportOptions(**OPTIONS).resolved(wired.units)
+    shell = cut_gridshell(wired, build_gridshell(wired, sizes), clip, sizes.joint, 0.03, 0.015)
+    text = wire_section(shell.cut, meta, [], wired.units)
+    assert "<td>square</td><td>0.0123</td><td>4.5e-05</td><td>1.25e-05</td>" in text
+    assert "7 steps" in text and "records no wire fit" not in text
+
+
+def test_command_line_options(wired, tmp_path, capsys):
+    """``scmc-fab export`` takes the edge-beam sizes and names the edge beams in its summary."""
+    from scmc.cli import main
+    from scmc.codec import write_scmc_mesh
+
+    write_scmc_mesh(wired, tmp_path / "mesh.json")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("fabrication.export.clip_at_wires", _independent)
+        code = main(["export", str(tmp_path / "mesh.json"), "--out", str(tmp_path / "fab"),
+                     "--beam-height", "0.03", "--beam-width", "0.015", "--edge-beam-height", "0.04",
+                     "--edge-beam-width", "0.025", "--formats", "dxf"])
+    assert code == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    with open(tmp_path / "fab" / "schedule.csv", encoding="utf-8") as fh:
+        edge = [r for r in csv.DictReader(fh) if r["kind"] == "edge-beam"]
+    assert f"panels, {len(edge)} edge-beam segments (" in line
+    assert {(r["height_m"], r["width_m"]) for r in edge} == {("0.04", "0.025")}
