@@ -38,6 +38,8 @@ from .style import edge_beam_name, panel_name
 AT_NODE = 1e-9
 # corners of a clipped polygon closer than this fraction of its longest side are one corner
 SAME_CORNER = 1e-9
+# sides (or edge-beam segments) turning by less than this angle (rad) run straight on
+STRAIGHT = 1e-9
 
 
 @dataclass(frozen=True)
@@ -104,25 +106,45 @@ def cut_beams(mesh: SCMCMesh, beams: BeamSet, clearance: float, parts: np.ndarra
     return replace(beams, base=base, length_top=top, length_bottom=bottom), kept
 
 
+def straight_runs(points: np.ndarray, faces: np.ndarray, closed: bool
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The segments of one edge-beam polyline (``points`` (M, 3), segment ``faces`` (M − 1,))
+    merged where consecutive segments lie in one face and run straight on (a wire sampled
+    densely has a corner at every sample; a beam has one only where the wire turns):
+    (starts (S, 3), ends (S, 3), faces (S,)); zero-length segments are dropped. A closed
+    polyline (``closed``, last point the first) whose first and last runs join is joined there."""
+    a, b = points[:-1], points[1:]
+    length = np.linalg.norm(b - a, axis=1)
+    a, b, f = a[length > 0], b[length > 0], np.asarray(faces)[length > 0]
+    if not len(a):
+        return a, b, f
+    d = b - a
+    d = d / np.linalg.norm(d, axis=1)[:, None]
+    nxt = np.roll(d, -1, axis=0)
+    joins = (f == np.roll(f, -1)) & (np.linalg.norm(np.cross(d, nxt), axis=1) <= STRAIGHT) \
+        & (rowdot(d, nxt) > 0)
+    joins[-1] = joins[-1] and closed and len(a) > 1 and not joins.all()
+    start = np.flatnonzero(~np.roll(joins, 1))           # a run starts after a non-joining end
+    end = np.roll(start, -1) - 1                         # the last run may wrap to the first
+    return a[start], b[end % len(a)], f[start]
+
+
 def edge_beam_prisms(planes: FacePlanes, clipping: Clipping, height: float, width: float
                      ) -> EdgeBeamSet:
-    """One prism per edge-beam segment (see the module docstring); zero-length segments (a
-    wire corner on a mesh edge) give none."""
-    p0, p1, wire, face = [], [], [], []
+    """One prism per straight run of every edge beam (:func:`straight_runs`; see the module
+    docstring)."""
+    p0, p1, wire, face = [np.zeros((0, 3))], [np.zeros((0, 3))], [np.zeros(0, int)], [np.zeros(0, int)]
     for beam in clipping.edge_beams:
         pts = np.asarray(beam.points, float)
-        p0.append(pts[:-1])
-        p1.append(pts[1:])
-        wire.append(np.full(len(pts) - 1, int(beam.wire)))
-        face.append(np.asarray(beam.faces, int))
-    a = np.concatenate(p0) if p0 else np.zeros((0, 3))
-    b = np.concatenate(p1) if p1 else np.zeros((0, 3))
-    wire_ = np.concatenate(wire).astype(int) if wire else np.zeros(0, int)
-    face_ = np.concatenate(face) if face else np.zeros(0, int)
+        closed = len(pts) > 2 and bool(np.array_equal(pts[0], pts[-1]))
+        a, b, f = straight_runs(pts, np.asarray(beam.faces, int), closed)
+        p0.append(a)
+        p1.append(b)
+        wire.append(np.full(len(a), int(beam.wire)))
+        face.append(f)
+    a, b = np.concatenate(p0), np.concatenate(p1)
+    wire_, face_ = np.concatenate(wire).astype(int), np.concatenate(face).astype(int)
     d = b - a
-    length = np.linalg.norm(d, axis=1)
-    keep = length > 0
-    a, b, d, length, wire_, face_ = a[keep], b[keep], d[keep], length[keep], wire_[keep], face_[keep]
     N = planes.normal[face_]
     out = unit(np.cross(d, N))
     # the film lies left of its wire in plan: outward is to the right, (d_y, −d_x)
@@ -131,16 +153,26 @@ def edge_beam_prisms(planes: FacePlanes, clipping: Clipping, height: float, widt
     base = np.stack([a, b, b + width * out, a + width * out], axis=1)
     offset = -height * N
     return EdgeBeamSet(wire=wire_, face=face_, base=oriented(base, offset) if len(base) else base,
-                       offset=offset, length=length, height=float(height), width=float(width))
+                       offset=offset, length=np.linalg.norm(d, axis=1), height=float(height),
+                       width=float(width))
 
 
 def inward_offset(poly: np.ndarray, normal: np.ndarray, setback: float) -> np.ndarray | None:
-    """The convex polygon ``poly`` (k, 3), counter-clockwise about ``normal``, with every side
-    moved ``setback`` inwards in its plane: the intersection of the moved sides' half-planes,
-    cut out of ``poly`` one half-plane at a time (Sutherland-Hodgman), so that a side the
-    setback consumes simply disappears; None when nothing is left."""
+    """The polygon ``poly`` (k, 3), counter-clockwise about ``normal``, without straight or
+    repeated corners (:func:`clean_polygon`), with every side moved ``setback`` inwards in its
+    plane; None when nothing is left. A convex polygon is the intersection of the moved sides'
+    half-planes, cut out of ``poly`` one at a time (Sutherland-Hodgman), so that a side the
+    setback consumes simply disappears; a polygon with a reflex corner (a wire turning inside
+    the face) has every corner moved along its bisector to where its moved sides meet, and
+    None when a side would turn round."""
     side = np.roll(poly, -1, axis=0) - poly
     inward = unit(np.cross(normal, side))           # left of each side about N
+    turn = rowdot(np.cross(np.roll(side, 1, axis=0), side), normal)
+    if np.any(turn < 0):
+        prev = np.roll(inward, 1, axis=0)
+        out = poly + setback * (inward + prev) / (1 + rowdot(inward, prev))[:, None]
+        moved = np.roll(out, -1, axis=0) - out
+        return None if np.any(rowdot(moved, side) <= 0) else out
     out = poly
     for k in range(len(poly)):
         dist = (out - poly[k]) @ inward[k] - setback
@@ -154,21 +186,25 @@ def inward_offset(poly: np.ndarray, normal: np.ndarray, setback: float) -> np.nd
         out = np.array(keep).reshape(-1, 3)
         if len(out) < 3:
             return None
-    out = clean_polygon(out)
+    out = clean_polygon(out, normal)
     area = float(np.linalg.norm(0.5 * np.cross(out, np.roll(out, -1, axis=0)).sum(axis=0)))
     return out if len(out) >= 3 and area > SAME_CORNER * float(np.ptp(poly, axis=0).max()) ** 2 else None
 
 
-def clean_polygon(poly: np.ndarray) -> np.ndarray:
-    """``poly`` without repeated corners (a wall through a node gives one twice)."""
+def clean_polygon(poly: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """``poly`` without repeated corners (a wall through a node gives one twice) and without
+    corners where it runs straight on (every sample of a densely sampled straight wire)."""
     side = np.linalg.norm(np.roll(poly, -1, axis=0) - poly, axis=1)
-    keep = side > SAME_CORNER * side.max()
-    return poly[keep]
+    poly = poly[side > SAME_CORNER * side.max()]
+    d = unit(np.roll(poly, -1, axis=0) - poly)
+    prev = np.roll(d, 1, axis=0)
+    straight = (np.abs(rowdot(np.cross(prev, d), normal)) <= STRAIGHT) & (rowdot(prev, d) > 0)
+    return poly[~straight]
 
 
 def chebyshev_circle(xy: np.ndarray) -> tuple[np.ndarray, float]:
     """Centre (2,) and radius of the largest circle inside the convex counter-clockwise polygon
-    ``xy`` (k, 2): max r subject to mᵢ·(c − pᵢ) ≥ r for the inward side normals mᵢ (a linear
+    ``xy`` (k, 2) (inside every side's half-plane, for one with reflex corners): max r subject to mᵢ·(c − pᵢ) ≥ r for the inward side normals mᵢ (a linear
     programme; for a tangential quad, its incircle)."""
     from scipy.optimize import linprog
 
@@ -177,6 +213,8 @@ def chebyshev_circle(xy: np.ndarray) -> tuple[np.ndarray, float]:
     A = np.hstack([-m, np.ones((len(m), 1))])
     res = linprog([0.0, 0.0, -1.0], A_ub=A, b_ub=-rowdot(m, xy), bounds=[(None, None)] * 3,
                   method="highs")
+    if not res.success:        # a polygon with reflex corners whose sides' half-planes never meet
+        return xy.mean(axis=0), 0.0
     return res.x[:2], float(res.x[2])
 
 
@@ -211,7 +249,7 @@ def clipped_panels(mesh: SCMCMesh, planes: FacePlanes, clipping: Clipping, joint
             N = planes.normal[f]
             P = np.asarray(panel.polygon, float)
             P = P - ((P - planes.centre[f]) @ N)[:, None] * N        # onto the plane, exactly
-            poly = inward_offset(oriented(clean_polygon(P), N), N, joint / 2)
+            poly = inward_offset(clean_polygon(oriented(P, N), N), N, joint / 2)
             if poly is None:
                 lost += 1
                 continue

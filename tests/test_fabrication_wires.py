@@ -62,16 +62,30 @@ def exported(request, wired, tmp_path_factory):
 
 
 def segments(clip: Clipping) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every edge-beam segment of the clipping with a length: ends (S, 2, 3), face, wire."""
+    """The straight pieces of the clipping's edge beams: consecutive segments in one face that
+    run on without turning (1e-6 rad) are one piece; ends (S, 2, 3), face, wire."""
     ends, faces, wires = [], [], []
     for beam in clip.edge_beams:
         P = np.asarray(beam.points, float)
-        ends.append(np.stack([P[:-1], P[1:]], axis=1))
-        faces.append(np.asarray(beam.faces))
-        wires.append(np.full(len(P) - 1, beam.wire))
-    ends, faces, wires = np.concatenate(ends), np.concatenate(faces), np.concatenate(wires)
-    keep = np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1) > 0
-    return ends[keep], faces[keep], wires[keep]
+        for i, f in enumerate(np.asarray(beam.faces)):
+            a, b = P[i], P[i + 1]
+            if not np.linalg.norm(b - a) > 0:
+                continue
+            if ends and faces[-1] == f and wires[-1] == beam.wire:
+                d0 = ends[-1][1] - ends[-1][0]
+                d1 = b - a
+                if np.linalg.norm(np.cross(d0, d1)) <= 1e-6 * np.linalg.norm(d0) * np.linalg.norm(d1):
+                    ends[-1] = np.stack([ends[-1][0], b])
+                    continue
+            ends.append(np.stack([a, b]))
+            faces.append(int(f))
+            wires.append(beam.wire)
+    return np.array(ends), np.array(faces), np.array(wires)
+
+
+def polyline_length(clip: Clipping) -> float:
+    return float(sum(np.linalg.norm(np.diff(np.asarray(b.points, float), axis=0), axis=1).sum()
+                     for b in clip.edge_beams))
 
 
 def extent_along(points: np.ndarray, d: np.ndarray) -> float:
@@ -113,12 +127,13 @@ def test_edge_beam_solids_through_opencascade(exported, step, wired):
         length = extent_along(step[name], d)
         assert abs(length - np.linalg.norm(d)) <= REL * length
         assert abs(length - float(rows[name]["length_m"])) <= 1e-9 * length + 1e-10   # 10 digits
+        assert int(rows[name]["face"]) == faces[j]
         c, n = face_plane(wired, int(faces[j]))
         n = n if n @ wired.gauss[wired.faces[faces[j]]].mean(axis=0) > 0 else -n   # to the glass
         depth = np.sort((step[name] - c) @ n)        # below the plane: the steel's side, −G
         assert np.abs(depth[4:]).max() < 1e-9 and np.abs(depth[:4] + h).max() < 1e-9
     total = sum(float(rows[n]["length_m"]) for n in names)
-    polyline = float(np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1).sum())
+    polyline = polyline_length(clip)
     assert abs(total - polyline) <= 1e-9 * polyline
 
 
@@ -167,6 +182,14 @@ def cyclic_sides(xy: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1)
 
 
+def corners(xy: np.ndarray) -> np.ndarray:
+    """``xy`` without its straight corners (turning by under 1e-9 rad)."""
+    d = np.roll(xy, -1, axis=0) - xy
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    prev = np.roll(d, 1, axis=0)
+    return xy[np.abs(prev[:, 0] * d[:, 1] - prev[:, 1] * d[:, 0]) > 1e-9]
+
+
 def same_cycle(a: np.ndarray, b: np.ndarray) -> float:
     """Smallest max difference between two cyclic sequences over rotations and reversal."""
     if len(a) != len(b):
@@ -202,7 +225,7 @@ def test_clipped_cut_sheets_through_ezdxf(exported, step, wired):
         low = glass[np.argsort(glass @ n)][: len(glass) // 2]
         ordered = low[np.argsort(np.arctan2(*((low - low.mean(axis=0)) @ frame.T).T[::-1]))]
         assert same_cycle(cyclic_sides(ordered), sides) < 1e-6
-        oracle = np.array(ring.exterior.coords)[:-1]
+        oracle = corners(np.array(ring.exterior.coords)[:-1])
         assert same_cycle(cyclic_sides(oracle), sides) < 1e-6
         area = 0.5 * abs(float(np.dot(xy[:, 0], np.roll(xy[:, 1], -1)) - np.dot(np.roll(xy[:, 0], -1), xy[:, 1])))
         assert abs(ring.area - area) < 1e-9 * ring.area
