@@ -8,14 +8,17 @@ wall (:func:`scmc.clipping.clip_at_wires`). This module turns that clipping into
   M-side edge line ends exactly at the wall; the end at a node keeps its clearance from the node
   axis. A beam whose kept part is too short to clear its connector is dropped;
 - a node outside the walls (``Clipping.node_inside``) has no connector;
-- a face cut by a wall is a convex polygon in its plane; its glass is that polygon set back by
-  half the joint from every side, the cut side included (for an uncut tangential quad this is
-  the homothety about the incircle of :mod:`fabrication.panels`; a side the setback consumes
-  disappears); a polygon the setback consumes whole is dropped; its cut sheet marks the largest inscribed circle (the Chebyshev centre);
-- the edge beam is one straight prism per segment of ``Clipping.edge_beams``: in its face's
-  plane, its inner top edge on the wire's segment, its width outward (away from the film, so
-  it butts against the cut beam ends and the glass without overlapping them), its height along
-  the face normal on the steel side (−N, as every beam lies between M and M − hG).
+- a face cut by a wall is a polygon in its plane (convex unless a wire turns inwards inside
+  it); its glass is that polygon, without its straight corners, set back by half the joint
+  from every side, the cut side included (for an uncut tangential quad this is the homothety
+  about the incircle of :mod:`fabrication.panels`, which uncut faces keep); a side the setback
+  consumes disappears, a polygon it consumes whole has no glass; its cut sheet marks the
+  largest inscribed circle (the Chebyshev centre);
+- the edge beam is one straight prism per straight run of ``Clipping.edge_beams`` (consecutive
+  segments of one face that run straight on): in its face's plane, its inner top edge on the
+  wire, its width outward (away from the film, so it butts against the cut beam ends and the
+  glass without overlapping them), its height along the face normal on the steel side (−N, as
+  every beam lies between M and M − hG).
 
 Faces wholly outside are not in the clipping and so have no panel. Everything is in the mesh's
 units; a mesh without wires never reaches this module.
@@ -44,14 +47,14 @@ STRAIGHT = 1e-9
 
 @dataclass(frozen=True)
 class EdgeBeamSet:
-    """One prism per edge-beam segment: ``base`` (S, 4, 3) in its face plane (the wire segment
-    and its outward offset by the width), ``offset`` (S, 3) = −height·N of the face."""
+    """One prism per straight run of the edge beams: ``base`` (S, 4, 3) in its face plane (the
+    run and its outward offset by the width), ``offset`` (S, 3) = −height·N of the face."""
 
     wire: np.ndarray       # (S,) wire index
     face: np.ndarray       # (S,) face whose plane holds the segment
     base: np.ndarray       # (S, 4, 3)
     offset: np.ndarray     # (S, 3)
-    length: np.ndarray     # (S,) segment length
+    length: np.ndarray     # (S,) run length
     height: float
     width: float
 

@@ -424,3 +424,22 @@ def test_command_line_options(wired, tmp_path, capsys):
         edge = [r for r in csv.DictReader(fh) if r["kind"] == "edge-beam"]
     assert f"panels, {len(edge)} edge-beam segments (" in line
     assert {(r["height_m"], r["width_m"]) for r in edge} == {("0.04", "0.025")}
+
+
+def test_straight_runs_of_a_sampled_square():
+    """A closed square sampled along its sides, starting half-way along one, is four runs (the
+    first and last pieces joined across the start); a change of face splits a run."""
+    from fabrication.cut import straight_runs
+
+    c = np.array([[0, 0, 0], [2, 0, 0], [2, 2, 0], [0, 2, 0]], float)
+    pts = np.vstack([np.linspace(c[k], c[(k + 1) % 4], 5)[:-1] for k in range(4)])
+    pts = np.roll(pts, -2, axis=0)                        # start at (1, 0), mid-side
+    pts = np.vstack([pts, pts[:1]])
+    faces = np.zeros(len(pts) - 1, int)
+    a, b, f = straight_runs(pts, faces, closed=True)
+    got = sorted(map(tuple, np.round(np.hstack([a, b]), 12)))
+    want = sorted(map(tuple, np.hstack([c, np.roll(c, -1, axis=0)])))
+    assert got == want
+    faces[4] = 1                                          # a segment of another face mid-side
+    assert len(straight_runs(pts, faces, closed=True)[0]) == 6
+    assert len(straight_runs(pts, np.zeros(len(pts) - 1, int), closed=False)[0]) == 5
