@@ -71,11 +71,13 @@ def wire_section(cut: WireCut, meta: dict[str, Any], rows: list[ScheduleRow], un
                 for w in sorted({r.wire for r in edge})]
     clipped = int(np.count_nonzero(cut.panel_clipped))
     total = sum(r.length_m for r in edge)
-    counts = (f"<p>{len(cut.panel_faces)} glass panels, {clipped} of them clipped at a wall"
-              f"{', ' + str(cut.dropped.get('panels', 0)) + ' clipped face(s) too small for glass' if cut.dropped.get('panels') else ''}; "
-              f"{int(np.count_nonzero(cut.beam_kept))} beams ({cut.dropped.get('beams', 0)} cut too short "
-              f"to clear a connector, dropped); {int(np.count_nonzero(cut.node_kept))} node connectors "
-              f"inside the walls; {len(edge)} edge-beam segments, total length {total:.6g} m.</p>")
+    lost = cut.dropped.get("panels", 0)
+    lost_text = f", {lost} clipped face(s) too small for glass" if lost else ""
+    counts = (f"<p>{len(cut.panel_faces)} glass panels, {clipped} of them clipped at a wall{lost_text}; "
+              f"{int(np.count_nonzero(cut.beam_kept))} beams ({cut.dropped.get('beams', 0)} cut too "
+              f"short to clear a connector, dropped); {int(np.count_nonzero(cut.node_kept))} node "
+              f"connectors inside the walls; {len(edge)} edge-beam segments, total length "
+              f"{total:.6g} m.</p>")
     return ("<h2>Wires and edge beam</h2>"
             "<p>The S-CMC is cut at the vertical wall of each fixed wire: faces outside are "
             "dropped, faces across a wall become clipped polygons, beams end at the wall and "
