@@ -443,3 +443,39 @@ def test_straight_runs_of_a_sampled_square():
     faces[4] = 1                                          # a segment of another face mid-side
     assert len(straight_runs(pts, faces, closed=True)[0]) == 6
     assert len(straight_runs(pts, np.zeros(len(pts) - 1, int), closed=False)[0]) == 5
+
+
+def test_two_open_wires_and_a_sliding_side(wired, tmp_path):
+    """A U of two wires meeting at a corner, closed by a sliding side: an edge beam per wire,
+    each as long as its own polyline (so none along the sliding side); the report names both."""
+    from scmc.clipping import Wire, WireSet, sample_polyline
+    from wire_support import lifted
+
+    X, F = wired.vertices, wired.faces
+    corners = np.array([[-0.7, 0.3, 0], [-0.7, -0.7, 0], [0.7, -0.7, 0], [0.7, 0.3, 0]])
+    west = lifted(X, F, sample_polyline(corners[:3], False, 0.02)[:, :2])
+    east = lifted(X, F, sample_polyline(corners[2:], False, 0.02)[:, :2])
+    wires = WireSet(wires=(Wire(west, False, "west and south"), Wire(east, False, "east")),
+                    outline=np.vstack([west, east[1:]]))
+    mesh = replace_meta(wired, wires)
+    try:
+        clip = clip_at_wires(X, F, wired.edges, wires)
+    except NotImplementedError:
+        pytest.skip("scmc.clipping.clip_at_wires is not implemented yet")
+    export_gridshell(mesh, tmp_path / "fab", ExportOptions(**OPTIONS, formats="report"))
+    with open(tmp_path / "fab" / "schedule.csv", encoding="utf-8") as fh:
+        edge = [r for r in csv.DictReader(fh) if r["kind"] == "edge-beam"]
+    for k, beam in enumerate(clip.edge_beams):
+        want = float(np.linalg.norm(np.diff(beam.points, axis=0), axis=1).sum())
+        got = sum(float(r["length_m"]) for r in edge if r["wire"] == str(k))
+        assert abs(got - want) <= 1e-9 * want
+    assert {r["wire"] for r in edge} == {"0", "1"}
+    text = (tmp_path / "fab" / "report.html").read_text(encoding="utf-8")
+    assert "<td>west and south</td>" in text and "<td>east</td>" in text
+
+
+def replace_meta(mesh, wires):
+    """``mesh`` with ``meta.wires`` set to ``wires`` (the fixture's mesh untouched)."""
+    import dataclasses
+
+    return dataclasses.replace(mesh, meta={**mesh.meta, "wires": wires.as_meta()})
