@@ -83,6 +83,11 @@ class WireCut:
     edge_beams: EdgeBeamSet
     dropped: dict[str, int] = field(default_factory=dict)
 
+    def counts(self) -> dict[str, int]:
+        """Beams, connectors, glass panels and edge-beam solids of the cut gridshell."""
+        return {"beams": int(self.beam_kept.sum()), "nodes": int(self.node_kept.sum()),
+                "panels": len(self.panel_faces), "edge_beams": len(self.edge_beams.length)}
+
 
 def cut_beams(mesh: SCMCMesh, beams: BeamSet, clearance: float, parts: np.ndarray
               ) -> tuple[BeamSet, np.ndarray]:

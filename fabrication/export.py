@@ -206,10 +206,11 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
                               nesting, stages, origin)
     counts = part_counts(mesh, shell, formats)
     counts["types"] = families.n_types
+    extra = {"formats": formats, "families": families.summary(), "site_origin": origin.tolist()}
+    if shell.cut is not None:
+        extra["clipping"] = {**shell.cut.clipping.info, "dropped": shell.cut.dropped}
     return ExportResult(out_dir=out_dir, counts=counts, timings=stages.timings, sizes=shell.sizes,
-                        glass_setback=shell.glass_setback, offsets=report,
-                        extra={"formats": formats, "families": families.summary(),
-                               "site_origin": origin.tolist()})
+                        glass_setback=shell.glass_setback, offsets=report, extra=extra)
 
 
 def cut_at_wires(mesh: SCMCMesh, shell: Gridshell, wires: WireSet, origin: np.ndarray, joint: float,
@@ -233,11 +234,8 @@ def part_counts(mesh: SCMCMesh, shell: Gridshell, formats: tuple[str, ...]) -> d
         n = mesh.n_edges + mesh.n_vertices + mesh.n_faces
         return {"beams": mesh.n_edges, "nodes": mesh.n_vertices, "panels": mesh.n_faces,
                 "solids": n, "dxf": mesh.n_faces if "dxf" in formats else 0}
-    counts = {"beams": int(cut.beam_kept.sum()), "nodes": int(cut.node_kept.sum()),
-              "panels": len(cut.panel_faces), "edge_beams": len(cut.edge_beams.length)}
-    counts["solids"] = counts["beams"] + counts["nodes"] + counts["panels"] + counts["edge_beams"]
-    counts["dxf"] = counts["panels"] if "dxf" in formats else 0
-    return counts
+    counts = cut.counts()
+    return {**counts, "solids": sum(counts.values()), "dxf": counts["panels"] if "dxf" in formats else 0}
 
 
 def analysis_folder(given: str | None) -> Path | None:
