@@ -17,6 +17,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from scmc.clipping import Clipping
 from scmc.errors import SCMCError
 from scmc.scmc_mesh import SCMCMesh
 from scmc.validation import length_for_mesh
@@ -47,7 +48,9 @@ class SectionSizes:
 
 @dataclass(frozen=True)
 class Gridshell:
-    """All parts as prisms (mesh units), before any B-rep is made."""
+    """All parts as prisms (mesh units), before any B-rep is made; for a mesh cut at its
+    fixed wires, ``cut`` says which parts are kept and holds the clipped panels and the edge
+    beams (the arrays below keep one entry per edge, node and face; the beams' are cut)."""
 
     sizes: Sizes
     beams: BeamSet
@@ -124,7 +127,7 @@ def check_glass_joints(mesh: SCMCMesh, planes: FacePlanes, top: float, half_join
                         f"(fold {math.degrees(phi[i]):.1f}°); use a wider --joint")
 
 
-def cut_gridshell(mesh: SCMCMesh, shell: Gridshell, clipping, joint: float, edge_height: float,
+def cut_gridshell(mesh: SCMCMesh, shell: Gridshell, clipping: Clipping, joint: float, edge_height: float,
                   edge_width: float) -> Gridshell:
     """``shell`` cut at the walls of its wires (``clipping``, :func:`scmc.clipping.clip_at_wires`
     of ``mesh``): beams cut at the walls, panels clipped, the edge beam added

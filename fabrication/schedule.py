@@ -18,7 +18,6 @@ import numpy as np
 from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
 
 from .cut import EdgeBeamSet
-
 from .families import Families
 from .gridshell import Gridshell, SectionSizes
 from .style import beam_name, node_name
@@ -81,7 +80,7 @@ class PanelRow(_Row):
 
 @dataclass(frozen=True, kw_only=True)
 class EdgeBeamRow(_Row):
-    """One straight segment of the edge beam along a fixed wire, in the plane of ``face``."""
+    """One straight solid of the edge beam along fixed wire ``wire``, in the plane of ``face``."""
 
     kind: ClassVar[str] = "edge-beam"
     wire: int
