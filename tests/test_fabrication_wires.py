@@ -479,3 +479,42 @@ def replace_meta(mesh, wires):
     import dataclasses
 
     return dataclasses.replace(mesh, meta={**mesh.meta, "wires": wires.as_meta()})
+
+
+def test_a_model_in_site_coordinates_is_cut_alike(wired, tmp_path):
+    """A gridshell far from the origin (built about its site origin) is cut at its wires, moved
+    with it, into the same parts: the same schedule rows, their figures to 1e-6."""
+    import dataclasses
+
+    shift = np.array([512345.0, 4.1e6, 80.0])
+    wires = wires_from_meta(wired.meta)
+    moved = shifted_wires(wires, shift)
+    far = dataclasses.replace(wired, vertices=wired.vertices + shift,
+                              meta={**wired.meta, "wires": moved.as_meta()})
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("fabrication.export.clip_at_wires", _independent_about_origin)
+        for name, mesh in (("near", wired), ("far", far)):
+            export_gridshell(mesh, tmp_path / name, ExportOptions(**OPTIONS, formats="dxf"))
+    near, far_ = (list(csv.DictReader((tmp_path / n / "schedule.csv").open(encoding="utf-8")))
+                  for n in ("near", "far"))
+    assert [r["id"] for r in near] == [r["id"] for r in far_]
+    assert any(r["kind"] == "edge-beam" for r in near)
+    for a, b in zip(near, far_):     # float64 resolves 4e6 m to 5e-10 m
+        for key in ("length_m", "area_m2", "mass_kg"):
+            if a[key]:
+                assert abs(float(a[key]) - float(b[key])) <= 1e-6 * float(a[key]), (a["id"], key)
+
+
+def shifted_wires(wires, shift):
+    """``wires`` moved by ``shift``."""
+    import dataclasses
+
+    return dataclasses.replace(wires, outline=wires.outline + shift, wires=tuple(
+        dataclasses.replace(w, points=w.points + shift) for w in wires.wires))
+
+
+def _independent_about_origin(vertices, faces, edges, wires) -> Clipping:
+    """The independent clipping of the square about the plan's centre (the site origin moves
+    the mesh, its wires and so the square)."""
+    centre = np.round(wires.outline[:, :2].mean(axis=0), 6)
+    return convex_clipping(vertices, faces, edges, wires, SQUARE + centre)
