@@ -139,7 +139,8 @@ def test_edge_beam_solids_through_opencascade(exported, step, wired):
 
 def test_edge_beams_through_ifcopenshell(exported):
     """IfcMember USERDEFINED 'EDGE_BEAM', typed by IfcMemberTypes of that element type, with the
-    schedule's length as quantity and as the extent of its faceted B-rep; the file validates."""
+    schedule's length as quantity and as the extent of its faceted B-rep; the file validates
+    (schema and WHERE rules)."""
     ifcopenshell = pytest.importorskip("ifcopenshell")
     import ifcopenshell.util.element as ue
     import ifcopenshell.validate
@@ -147,7 +148,7 @@ def test_edge_beams_through_ifcopenshell(exported):
     out, clip, rows = exported
     model = ifcopenshell.open(str(out / "gridshell.ifc"))
     log = ifcopenshell.validate.json_logger()
-    ifcopenshell.validate.validate(model, log, express_rules=False)
+    ifcopenshell.validate.validate(model, log, express_rules=True)   # the WHERE rules too
     assert log.statements == []
     edge = {m.Name: m for m in model.by_type("IfcMember") if m.ObjectType == "EDGE_BEAM"}
     ends, _, _ = segments(clip)
