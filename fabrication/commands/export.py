@@ -36,7 +36,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "and one flat glass panel per face (set back by half the joint from every "
                     "edge), and write gridshell.step, gridshell.glb, panels/P<face>.dxf, "
                     "gridshell.3dm, gridshell.ifc, report.html, schedule.csv, types.csv, "
-                    "offset-check.json and preview.png into DIR (see --formats). Sizes are in the "
+                    "offset-check.json and preview.png into DIR (see --formats). A mesh whose "
+                    "file records its fixed wires (meta.wires) is cut at their vertical walls: "
+                    "beams end at the walls, connectors only inside, clipped glass panels, and "
+                    "an edge beam along each wire (see --edge-beam-height). Sizes are in the "
                     "mesh's units; defaults are given in metres and converted for a mesh in "
                     "millimetres.")
     exp.add_argument("mesh", metavar="MESH.json", help="scmc-mesh file (from 'scmc-fab generate')")
