@@ -55,6 +55,7 @@ class EdgeBeamSet:
     base: np.ndarray       # (S, 4, 3)
     offset: np.ndarray     # (S, 3)
     length: np.ndarray     # (S,) run length
+    ends: np.ndarray       # (S, 2, 3) the run on the wire: the prism's inner top edge
     height: float
     width: float
 
@@ -161,8 +162,8 @@ def edge_beam_prisms(planes: FacePlanes, clipping: Clipping, height: float, widt
     base = np.stack([a, b, b + width * out, a + width * out], axis=1)
     offset = -height * N
     return EdgeBeamSet(wire=wire_, face=face_, base=oriented(base, offset) if len(base) else base,
-                       offset=offset, length=np.linalg.norm(d, axis=1), height=float(height),
-                       width=float(width))
+                       offset=offset, length=np.linalg.norm(d, axis=1), ends=np.stack([a, b], axis=1),
+                       height=float(height), width=float(width))
 
 
 def inward_offset(poly: np.ndarray, normal: np.ndarray, setback: float) -> np.ndarray | None:
@@ -282,12 +283,25 @@ def wire_cut(mesh: SCMCMesh, beams: BeamSet, clearance: float, planes: FacePlane
     faces, flags, polys, outlines, lost = clipped_panels(mesh, planes, clipping, joint, uncut)
     base = [p + setback * planes.normal[f] for f, p in zip(faces, polys)]
     edge = edge_beam_prisms(planes, clipping, height, width)
+    inside = np.asarray(clipping.node_inside, bool)
     dropped = {"beams": int(np.isfinite(clipping.edge_parts).all(axis=(1, 2)).sum() - kept.sum()),
-               "panels": lost}
-    return cut, WireCut(clipping=clipping, beam_kept=kept, node_kept=np.asarray(clipping.node_inside, bool),
+               "panels": lost, "near": near_edge_beam(mesh.vertices[inside], edge, clearance)}
+    return cut, WireCut(clipping=clipping, beam_kept=kept, node_kept=inside,
                         panel_faces=faces, panel_clipped=flags, glass_base=base,
                         glass_offset=glass_offset[faces] if len(faces) else np.zeros((0, 3)),
                         panel_polys=polys, outlines=outlines, edge_beams=edge, dropped=dropped)
+
+
+def near_edge_beam(points: np.ndarray, edge: EdgeBeamSet, reach: float) -> int:
+    """How many of ``points`` (the connectors' nodes) lie within ``reach`` (the clearance, to
+    which their fins extend) of an edge beam's inner edge: their fins may reach into it."""
+    if not len(points) or not len(edge.length):
+        return 0
+    a, b = edge.ends[:, 0], edge.ends[:, 1]
+    d = b - a
+    t = np.clip(np.einsum("psi,si->ps", points[:, None] - a[None], d) / rowdot(d, d), 0.0, 1.0)
+    gap = np.linalg.norm(points[:, None] - (a[None] + t[..., None] * d[None]), axis=2)
+    return int(np.count_nonzero(gap.min(axis=1) < reach))
 
 
 def clipped_panel_outlines(mesh: SCMCMesh, joint: float | None = None) -> list[PanelOutline] | None:

@@ -519,3 +519,17 @@ def _independent_about_origin(vertices, faces, edges, wires) -> Clipping:
     the mesh, its wires and so the square)."""
     centre = np.round(wires.outline[:, :2].mean(axis=0), 6)
     return convex_clipping(vertices, faces, edges, wires, SQUARE + centre)
+
+
+def test_connectors_near_an_edge_beam_are_counted():
+    """near_edge_beam counts the nodes within the reach of an edge beam's inner edge (the run
+    on the wire, whichever way its prism's base runs)."""
+    from fabrication.cut import EdgeBeamSet, near_edge_beam
+
+    ends = np.array([[[0.0, 0, 0], [1.0, 0, 0]]])
+    base = np.array([[[1.0, 0.2, 0], [0, 0.2, 0], [0, 0, 0], [1.0, 0, 0]]])    # reversed base
+    eb = EdgeBeamSet(wire=np.zeros(1, int), face=np.zeros(1, int), base=base,
+                     offset=np.array([[0, 0, -0.1]]), length=np.ones(1), ends=ends, height=0.1,
+                     width=0.2)
+    nodes = np.array([[0.5, -0.04, 0], [1.03, 0, 0], [0.5, -0.06, 0], [-0.1, 0, 0]])
+    assert near_edge_beam(nodes, eb, 0.05) == 2

@@ -73,11 +73,14 @@ def wire_section(cut: WireCut, meta: dict[str, Any], rows: list[ScheduleRow], un
     total = sum(r.length_m for r in edge)
     lost = cut.dropped.get("panels", 0)
     lost_text = f", {lost} clipped face(s) too small for glass" if lost else ""
+    near = cut.dropped.get("near", 0)
+    near_text = (f" ({near} within the clearance of an edge beam: their fins may reach into it)"
+                 if near else "")
     counts = (f"<p>{len(cut.panel_faces)} glass panels, {clipped} of them clipped at a wall{lost_text}; "
               f"{int(np.count_nonzero(cut.beam_kept))} beams ({cut.dropped.get('beams', 0)} cut too "
               f"short to clear a connector, dropped); {int(np.count_nonzero(cut.node_kept))} node "
-              f"connectors inside the walls; {len(edge)} edge-beam segments, total length "
-              f"{total:.6g} m.</p>")
+              f"connectors inside the walls{near_text}; {len(edge)} edge-beam segments, total "
+              f"length {total:.6g} m.</p>")
     return ("<h2>Wires and edge beam</h2>"
             "<p>The S-CMC is cut at the vertical wall of each fixed wire: faces outside are "
             "dropped, faces across a wall become clipped polygons, beams end at the wall and "
