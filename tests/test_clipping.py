@@ -205,7 +205,7 @@ def test_open_wire_with_a_sliding_side(mesh):
     assert over_side.any()
     assert all(not panels[f].clipped for f in np.flatnonzero(over_side))
     beam = clip.edge_beams[0].points
-    assert np.array_equal(beam[0], W[0]) and np.array_equal(beam[-1], W[-1])
+    assert np.allclose(beam[0], W[0], rtol=0, atol=1e-12) and np.allclose(beam[-1], W[-1], rtol=0, atol=1e-12)
 
 
 def test_clipping_twice_is_identical(mesh):

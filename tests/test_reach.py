@@ -115,11 +115,14 @@ def test_the_covered_area_is_the_faces_cut_at_the_wire(square):
     outline = shapely.Polygon(surf.vertices[_boundary_loop(surf)][:, :2])
     n, _ = _face_planes(X, quads)
     plan = [shapely.Polygon(X[q][:, :2]) for q in quads]
-    cut = np.array([p.intersection(outline).area for p in plan]) / np.abs(n[:, 2])
+    cut_plan = np.array([p.intersection(outline).area for p in plan])
+    cut = cut_plan / np.abs(n[:, 2])
     T = surf.vertices[surf.faces]
     film_area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1).sum()
+    # covered: in plan (the walls are vertical), against the film's plan, the outline's area
     covered = 1 - mesh.meta["net"]["uncovered_fraction"]
-    assert covered == pytest.approx(cut.sum() / film_area, rel=1e-6)
+    assert covered == pytest.approx(min(1.0, cut_plan.sum() / outline.area), abs=1e-9)
+    assert mesh.meta["net"]["area_over_film"] == pytest.approx(cut.sum() / film_area, rel=1e-6)
     # faces beyond the wire are kept: the S-CMC's plan reaches past the outline
     whole = shapely.union_all(plan)
     assert whole.area > outline.area and whole.difference(outline).area > 0.01 * outline.area
@@ -169,9 +172,6 @@ def test_the_node_distance_is_over_the_nodes_inside_the_wire(square):
     assert _point_triangle_distance(X[~inside], T).max() > d.max()
 
 
-@pytest.mark.xfail(strict=True, reason="meta.distance_to_input.rms counts the nodes past the "
-                   "wire as zeros (0.00454 m over all 727 nodes against 0.00565 m over the 469 "
-                   "inside)")
 def test_the_node_distance_rms_is_over_the_nodes_inside_the_wire(square):
     surf, res = square
     X = res.mesh.vertices - np.asarray(surf.info.get("origin", np.zeros(3)))
@@ -211,14 +211,14 @@ def test_the_band_and_net_do_not_depend_on_the_films_numbering(square):
     assert np.abs(_sorted_nodes(A) - _sorted_nodes(B)).max() <= 1e-9 * surf.span
 
 
-@pytest.mark.xfail(strict=True, reason="the boundary fit depends on the net's numbering: "
-                   "14 against 12 steps on this film, nodes 6 mm apart")
 def test_the_fitted_s_cmc_does_not_depend_on_the_films_numbering(square):
     surf, res = square
     other = generate(MeshSpec(_renumbered(surf), edge_length=CELL)).mesh
     A, B = res.mesh.vertices, other.vertices
     assert A.shape == B.shape
-    assert np.abs(_sorted_nodes(A) - _sorted_nodes(B)).max() <= 1e-9 * surf.span
+    # the same fit (same steps, same refusals): the nets agree to the Newton solves' rounding
+    assert np.abs(_sorted_nodes(A) - _sorted_nodes(B)).max() <= 1e-6 * surf.span
+    assert other.meta["net"]["boundary_fit"]["steps"] == res.mesh.meta["net"]["boundary_fit"]["steps"]
 
 
 @pytest.fixture(scope="module")

@@ -175,7 +175,7 @@ def fit_boundary_lengths(mesh: QuadMesh, t: float, normals: np.ndarray, target: 
     x = odcp.packing.signed_all()
     V = mesh.n_vertices
     _, rows, verts = edge_length_system(mesh, t, np.where(x[:V] < 0, -1, 1), lengths, phi)
-    B = _hat_basis(mesh, verts)
+    B = _hat_basis(mesh, verts, target)
     scale = float(np.median(lengths[verts]))
     c = np.zeros(B.shape[1])
     m = pb.measure(x)
@@ -221,9 +221,12 @@ def _norm(d: np.ndarray) -> float:
     return float(np.sum(d ** FIT_NORM) ** (1.0 / FIT_NORM))
 
 
-def _hat_basis(mesh: QuadMesh, verts: np.ndarray) -> np.ndarray:
-    """(V, K) hat functions along each boundary loop, on the vertices with a length row."""
-    loops = [np.asarray(lp) for lp in mesh.boundary_loops]
+def _hat_basis(mesh: QuadMesh, verts: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(V, K) hat functions along each boundary loop, on the vertices with a length row; each
+    loop from its node of least (x, y, z) at ``points``, so that the basis does not depend on
+    how the net's nodes are numbered."""
+    loops = [np.roll(lp, -int(np.lexsort(points[lp].T[::-1])[0]))
+             for lp in (np.asarray(lp) for lp in mesh.boundary_loops)]
     total = sum(len(lp) for lp in loops)
     columns = []
     for lp in loops:

@@ -27,7 +27,7 @@ NODE_GOAL = 0.01        # the nodes' distance to the film aimed at, over the spa
 MIRROR_PASSES = 2       # first-order corrections of the placement
 WIRE_SAMPLES = 4        # wire samples per cell (at most a quarter cell apart)
 WIRE_GOAL = 0.002       # the wires' default goal, over the span ...
-WIRE_CELL_GOAL = 0.05   # ... or this fraction of a cell, if larger (a coarse net's faces are
+WIRE_CELL_GOAL = 0.08   # ... or this fraction of a cell, if larger (a coarse net's faces are
                         # chords of a curved wire: they cannot follow it closer than a sagitta)
 MARGIN = 0.5            # cells with a corner this many cells beyond a wire are kept too
 

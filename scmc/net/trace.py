@@ -144,10 +144,11 @@ def trace_net(chart: ConeChart) -> TracedNet:
     occ_f, occ_p, rep, node_of, node_tree = _grid_nodes(wk, chart)
     h = np.sqrt(np.mean(surf.face_areas))
     quads = _grid_cells(wk, occ_f, occ_p, node_tree, h, chart.step)
-    used = np.unique(quads)
+    used = _canonical_order(np.unique(quads), wk, occ_f, occ_p, rep, surf)
     remap = np.full(len(rep), -1, np.int64)
     remap[used] = np.arange(len(used))
     quads = remap[quads]
+    quads = quads[np.lexsort(np.sort(quads, axis=1).T[::-1])]
     e1 = np.unique(np.sort(np.r_[quads[:, [0, 1]], quads[:, [2, 3]]], axis=1), axis=0)
     e2 = np.unique(np.sort(np.r_[quads[:, [1, 2]], quads[:, [3, 0]]], axis=1), axis=0)
     mesh = QuadMesh(len(used), quads, np.r_[e1, e2],
@@ -157,6 +158,17 @@ def trace_net(chart: ConeChart) -> TracedNet:
     bary /= bary.sum(1)[:, None]
     return TracedNet(mesh=mesh, face=face, bary=bary, valence=mesh.valence,
                      info={"cells": len(quads), "nodes": len(used)})
+
+
+def _canonical_order(used: np.ndarray, wk: "_Walker", occ_f: np.ndarray, occ_p: list,
+                     rep: np.ndarray, surf: TriSurface) -> np.ndarray:
+    """The nodes ``used`` in the order of their positions (x, then y, then z, rounded to 1e-9
+    of the surface's size): the net does not depend on how the input numbers its vertices."""
+    f = occ_f[rep[used]]
+    lam = np.array([np.clip(wk.bary(g, occ_p[i]), 0, 1) for g, i in zip(f, rep[used])]).reshape(-1, 3)
+    X = np.einsum("nk,nkc->nc", lam / lam.sum(axis=1)[:, None], surf.vertices[surf.faces[f]])
+    key = np.round((X - surf.vertices.min(axis=0)) / max(surf.span, 1e-300) * 1e9)
+    return used[np.lexsort(key.T[::-1])]
 
 
 def _grid_nodes(wk: "_Walker", chart: ConeChart):

@@ -62,7 +62,7 @@ class MeshSpec:
     wires (:mod:`scmc.net.band`) and its boundary fitted so that the wires lie on the S-CMC,
     which the file records for clipping (:mod:`scmc.clipping`); a fit that leaves a wire
     farther than ``wire_tol`` × the span from the S-CMC is refused unless ``allow_unfitted``
-    (by default 0.2 % of the span, or a twentieth of a cell on a coarse net, whose planar
+    (by default 0.2 % of the span, or 8 % of a cell on a coarse net, whose planar
     faces cannot follow a curved wire closer: a cell's sagitta).
     """
 
@@ -264,8 +264,8 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
     s, rot, tr = placement(sol.mesh.vertices, points / H, on_film, reach, normals, grid.mesh.faces)
     mesh = place_mesh(sol.mesh, s, rot, tr, units)
     dist, _ = distance_to_surface(surf, mesh.vertices)
-    if reach is not None:                # nodes past a wire are cut away at its wall
-        dist[~reach.inside(mesh.vertices)] = 0.0
+    inside = np.ones(len(dist), bool) if reach is None else reach.inside(mesh.vertices)
+    dist[~inside] = 0.0                  # nodes past a wire are cut away at its wall
     if reach is not None:
         net_extra = {**net_extra, "wire_fit": wire_fit_summary(
             reach, mesh.vertices, grid.mesh.faces, surf.span, fits[-1].info if fits else None,
@@ -277,7 +277,7 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
     route.stages.add("total_s", "total", time.perf_counter() - route.start)
     sim = {"scale": s, "scale_over_input": s * H, "rotation_angle_deg":
            float(np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1, 1))))}
-    mesh.meta.update(_meta(route, net, grid, umb, eps, planar, origin, sim, dist, net_extra))
+    mesh.meta.update(_meta(route, net, grid, umb, eps, planar, origin, sim, dist[inside], net_extra))
     diagnostics = MeshDiagnostics(surface=surf, curvature=curv, cmc=cmc, umbilics=umb, chart=chart,
                                   grid=grid, unplaced=sol, distance=dist, similarity=sim)
     return replace(sol, mesh=mesh, spec=route.spec, route=diagnostics)
