@@ -76,3 +76,30 @@ def film_balance(X: np.ndarray, F: np.ndarray) -> tuple[float, float, float]:
     rho = float(np.linalg.norm(a_n - lam * v_n) / np.linalg.norm(grad_a))
     volume = float(np.sum(corners[0] * np.cross(corners[1], corners[2])) / 6)
     return lam, rho, volume
+
+
+def faces_over_outline(vertices: np.ndarray, faces: np.ndarray, outline: np.ndarray,
+                       min_fraction: float = 1e-9) -> np.ndarray:
+    """(F,) bool: the face's plan overlaps the plan of the film's outline (shapely, not the
+    clipping's own region): the faces a gridshell cut at vertical walls keeps."""
+    import shapely
+
+    region = shapely.Polygon(np.asarray(outline, float)[:, :2])
+    plans = shapely.polygons(np.asarray(vertices, float)[np.asarray(faces)][:, :, :2])
+    return shapely.area(shapely.intersection(plans, region)) > min_fraction * region.area
+
+
+def faces_inside_outline(vertices: np.ndarray, faces: np.ndarray, outline: np.ndarray) -> np.ndarray:
+    """(F,) bool: the face's plan lies wholly inside the plan of the film's outline."""
+    import shapely
+
+    region = shapely.Polygon(np.asarray(outline, float)[:, :2])
+    plans = shapely.polygons(np.asarray(vertices, float)[np.asarray(faces)][:, :, :2])
+    return shapely.contains(region, plans)
+
+
+def panel_faces(folder) -> set[int]:
+    """The face numbers of the glass cut sheets P{f}.dxf an export wrote."""
+    from pathlib import Path
+
+    return {int(p.stem[1:]) for p in (Path(folder) / "panels").glob("P*.dxf")}

@@ -8,6 +8,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
+from oracles import faces_inside_outline, faces_over_outline, panel_faces
 from scmc.checks import check_mesh
 from scmc.codec import read_scmc_mesh
 
@@ -27,8 +30,14 @@ def test_python_quick_start_runs_the_whole_chain(tmp_path):
     report = check_mesh(mesh)
     assert report.ok, report.summary()
     assert (tmp_path / "window.png").stat().st_size > 0
-    assert len(list((tmp_path / "fab" / "panels").glob("*.dxf"))) == mesh.n_faces
-    assert f"{mesh.n_faces} panels on " in proc.stdout
+    # the gridshell is cut at its wire: glass for every face inside it, none beyond it; slivers
+    # along the wire narrower than the joint have none (the edge beam covers them)
+    outline = mesh.meta["wires"]["outline"]
+    over = set(np.flatnonzero(faces_over_outline(mesh.vertices, mesh.faces, outline)).tolist())
+    inside = set(np.flatnonzero(faces_inside_outline(mesh.vertices, mesh.faces, outline)).tolist())
+    glass = panel_faces(tmp_path / "fab")
+    assert inside <= glass <= over and len(over) < mesh.n_faces
+    assert f"{len(glass)} panels on " in proc.stdout
     assert (tmp_path / "nesting" / "nesting.csv").is_file()
 
 

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from oracles import faces_inside_outline, faces_over_outline, panel_faces
 from conftest import run_cli
 
 import json
@@ -98,11 +100,17 @@ def test_square_window_film_by_default_is_one_folded_scmc_that_exports_and_nests
     proc = run_cli("export", str(out), "--out", str(exp), "--beam-height", "0.02",
                    "--beam-width", "0.008", "--formats", "step,dxf", "--no-preview", "-q")
     assert proc.returncode == 0, proc.stderr
-    assert len(list((exp / "panels").glob("P*.dxf"))) == len(doc["faces"])
+    # cut at the wire: glass for every face inside it, none beyond it, edge beams along it
+    V, F, outline = np.array(doc["vertices"]), np.array(doc["faces"]), doc["meta"]["wires"]["outline"]
+    over = set(np.flatnonzero(faces_over_outline(V, F, outline)).tolist())
+    inside = set(np.flatnonzero(faces_inside_outline(V, F, outline)).tolist())
+    glass = panel_faces(exp)
+    assert inside <= glass <= over and len(over) < len(F)
+    assert "EB" in (exp / "schedule.csv").read_text()
     nest = tmp_path / "nest"
     proc = run_cli("nest", str(exp), "--out", str(nest), "--no-preview", "-q")
     assert proc.returncode == 0, proc.stderr
-    assert len((nest / "nesting.csv").read_text().strip().splitlines()) == len(doc["faces"]) + 1
+    assert len((nest / "nesting.csv").read_text().strip().splitlines()) == len(glass) + 1
 
 
 def hopf_mesh(tmp_path: Path, film: Path, edge: float) -> tuple[Path, dict]:
