@@ -289,7 +289,12 @@ def _check(mesh: SCMCMesh, qm: QuadMesh, tol: float) -> CheckReport:
     # means nothing, while this stays a length measured against the mesh's scale.
     add("dual M - sG edgewise parallel", np.linalg.norm(np.cross(dMd, uM), axis=1) / L, "edge",
         floor_L + (floor_dir * float(lens_d.max(initial=0.0)) / L if L > 0 else 0.0))
-    add("dual spheres touch (s^2(t^2-1)/4rho)", np.abs(lens_d - np.abs(rho_d[a] + rho_d[b])) / L,
+    # next to a node whose sphere nearly vanishes (a fold face by the parabolic line) the dual
+    # radii are large and their sum is resolved only to its own float64 rounding: that much of
+    # the difference is not a residual of the mesh
+    touch = np.abs(lens_d - np.abs(rho_d[a] + rho_d[b]))
+    resolved = 8.0 * np.finfo(float).eps * (np.abs(rho_d[a]) + np.abs(rho_d[b]) + lens_d)
+    add("dual spheres touch (s^2(t^2-1)/4rho)", np.maximum(touch - resolved, 0.0) / L,
         "edge", floor_L)
     N = face_normals(X, mesh.faces)
     PM, PG = X[mesh.faces], G[mesh.faces]
