@@ -16,6 +16,7 @@ from .model import Part, Rotations, Sheet
 _DUP_TOL = 1e-9
 # Largest outline coordinate (mm): 1,000 km, far beyond any sheet, with areas far from overflow.
 MAX_COORDINATE_MM = 1e9
+OUTLINE_DECIMALS = 6        # outlines in mm are rounded to 1e-6 mm before nesting
 
 
 def make_part(name: str, points: Sequence[Sequence[float]] | np.ndarray, where: str = "") -> Part:
@@ -34,7 +35,10 @@ def make_part(name: str, points: Sequence[Sequence[float]] | np.ndarray, where: 
         raise SCMCError(f"panel {name}{at}: outline has non-finite coordinates")
     if np.abs(pts).max(initial=0) > MAX_COORDINATE_MM:   # squares and areas must stay finite
         raise SCMCError(f"panel {name}{at}: outline coordinates beyond {MAX_COORDINATE_MM:g} mm")
-    pts = _drop_repeats(pts)
+    # To the nanometre: the outlines come from solves whose last bits depend on the machine's
+    # BLAS kernels, and the layout search follows every bit; rounded, one outline is one input
+    # on every machine, so the layout is too.
+    pts = _drop_repeats(np.round(pts, OUTLINE_DECIMALS))
     if len(pts) < 3:
         raise SCMCError(f"panel {name}{at}: outline has fewer than 3 distinct vertices")
     # All vertices on one line (smallest singular value ~ 0) is a degenerate, not a crossing.
