@@ -191,6 +191,7 @@ def _check_wires(wires: WireSet, pairs: list[tuple[np.ndarray, bool]]) -> None:
                             f"(the film on its left)")
 
 
+SLIVER = 1e-6           # a piece of a face smaller than this × the face is no panel
 REACH_TOL = 2e-3        # a wire sample this far (× the outline's plan extent) beside the S-CMC
                         # in plan still counts as reached: the end of a wire on a mirror plane,
                         # which the S-CMC's mirror side meets only as closely as its fit
@@ -252,7 +253,10 @@ def _edge_parts(X: np.ndarray, edges: np.ndarray, region, inside: np.ndarray, ie
 
 def _panels(X: np.ndarray, faces: np.ndarray, region) -> tuple[list[ClippedPanel], dict[str, int]]:
     """The faces on the film's side: whole (covered by the region) or clipped by it in plan,
-    every clipped piece lifted onto its face's plane."""
+    every clipped piece lifted onto its face's plane. A piece is its convex hull: where a wire
+    turns away from the film inside a face (a drum seen from the roof) the panel and the edge
+    beam follow the chord between its entry and exit (:func:`_chords`), a sagitta off the wire,
+    and the glass stays convex; where it turns towards the film the piece is convex already."""
     quads = shapely.polygons(X[faces][:, :, :2])
     whole = shapely.covered_by(quads, region)
     cut = np.flatnonzero(~whole & shapely.intersects(quads, region))
@@ -261,9 +265,10 @@ def _panels(X: np.ndarray, faces: np.ndarray, region) -> tuple[list[ClippedPanel
     area = np.abs(shapely.area(quads))
     for f, geom in zip(cut, pieces):
         parts = [g for g in shapely.get_parts(geom)
-                 if isinstance(g, shapely.Polygon) and g.area > 1e-12 * area[f]]
-        if parts:
-            panels[int(f)] = [ClippedPanel(int(f), _lift_ring(X, faces[f], g), True) for g in parts]
+                 if isinstance(g, shapely.Polygon) and g.area > SLIVER * area[f]]
+        if parts:           # where the wire turns away from the film inside the face, its chord
+            panels[int(f)] = [ClippedPanel(int(f), _lift_ring(X, faces[f], shapely.convex_hull(g)), True)
+                              for g in parts]
     out = [p for f in sorted(panels) for p in panels[f]]
     n_clipped = sum(p.clipped for p in out)
     return out, {"faces kept": int(whole.sum()), "faces clipped": n_clipped,
@@ -327,10 +332,26 @@ def _edge_beam(k: int, wire: tuple[np.ndarray, bool], X: np.ndarray, faces: np.n
         if len(inside):
             a, b = inside[0], inside[-1]
             pts, seg_faces, mid = pts[a:b + 2], seg_faces[a:b + 1], mid[a:b + 1]
+    pts, seg_faces = _chords(pts, seg_faces)
     if (seg_faces < 0).any() or not len(seg_faces):
         at = mid[seg_faces < 0][0] if (seg_faces < 0).any() else W[0]
         raise SCMCError(f"the edge beam of wire {k} leaves the S-CMC near ({at[0]:.6g}, {at[1]:.6g})")
     return EdgeBeam(wire=k, points=pts, faces=seg_faces)
+
+
+def _chords(pts: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The edge beam without its corners inside a face where the wire turns away from the film
+    (to the right in plan: the film lies on the wire's left), so that it runs along the chord
+    the clipped panel follows; the segments either side are in one face's plane."""
+    while len(faces) > 1:
+        a, b, c = pts[:-2, :2], pts[1:-1, :2], pts[2:, :2]
+        turn = (b[:, 0] - a[:, 0]) * (c[:, 1] - b[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - b[:, 0])
+        drop = np.flatnonzero((faces[:-1] == faces[1:]) & (turn < 0))
+        if not len(drop):
+            break
+        k = int(drop[0]) + 1                        # one at a time: the next turn changes
+        pts, faces = np.delete(pts, k, axis=0), np.delete(faces, k)
+    return pts, faces
 
 
 def _distance(samples: np.ndarray, face: np.ndarray, gap: np.ndarray) -> dict[str, float]:

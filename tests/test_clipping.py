@@ -248,14 +248,26 @@ L_WIRE = np.array([[-0.7, -0.7], [0.7, -0.7], [0.7, 0.05], [0.05, 0.05], [0.05, 
 
 
 def test_reflex_wire(mesh):
-    """An L-shaped wire: its reflex corner lies inside a face, whose clipped panel follows entry
-    → corner → exit and so is not convex; the kept area is still the L's."""
+    """An L-shaped wire: its reflex corner lies inside a face, whose clipped panel follows the
+    chord between the wire's entry and exit there (convex glass, a straight edge beam): the
+    kept area is the L's and the triangle between that chord and the corner."""
     clip = clip_at_wires(*mesh, closed_wire(mesh, L_WIRE))
     x, y = L_WIRE[:, 0], L_WIRE[:, 1]
-    assert plan_area(clip) == pytest.approx(0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y), rel=1e-9)
-    corner = [p for p in clip.panels if p.clipped
-              and np.any(np.linalg.norm(p.polygon[:, :2] - [0.05, 0.05], axis=1) < 1e-12)]
-    assert len(corner) == 1 and len(corner[0].polygon) >= 5
+    L_area = 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
+    X, F, _ = mesh
+    face = next(f for f in range(len(F)) if shapely.Polygon(X[F[f]][:, :2]).contains(shapely.Point(0.05, 0.05)))
+    ring = shapely.Polygon(X[F[face]][:, :2]).exterior
+    entry_exit = shapely.get_coordinates(shapely.intersection(ring, shapely.LineString(np.vstack([L_WIRE, L_WIRE[:1]]))))
+    assert len(entry_exit) == 2
+    a, b = entry_exit
+    tri = 0.5 * abs((a[0] - 0.05) * (b[1] - 0.05) - (a[1] - 0.05) * (b[0] - 0.05))
+    assert plan_area(clip) == pytest.approx(L_area + tri, rel=1e-9)
+    [corner] = [p for p in clip.panels if p.face == face]
+    d = np.roll(corner.polygon[:, :2], -1, axis=0) - corner.polygon[:, :2]
+    turns = d[:, 0] * np.roll(d[:, 1], -1) - d[:, 1] * np.roll(d[:, 0], -1)
+    assert (turns > 0).all() or (turns < 0).all()          # convex
+    beam = clip.edge_beams[0]
+    assert not np.any(np.linalg.norm(beam.points[:, :2] - [0.05, 0.05], axis=1) < 1e-9)
 
 
 def wired_mesh(tmp_path, plan, offset):
@@ -307,12 +319,13 @@ def test_check_fails_a_wire_off_the_gridshell(tmp_path):
     assert run_cli("check", str(wired), "--wire-tol", "0.06").returncode == 0
 
 
-def test_check_fails_a_reflex_panel(tmp_path):
+def test_check_passes_the_reflex_corners_chord(tmp_path):
+    """The L's reflex corner inside a face: its panel follows the chord, and is convex."""
     _, wired = wired_mesh(tmp_path, L_WIRE, 0.0)
     out = run_cli("check", str(wired))
-    assert out.returncode == 1
+    assert out.returncode == 0, out.stdout
     row = rows_of(out.stdout)["clipped panels convex (-sin worst turn)"]
-    assert float(row[0]) > 0.1 and row[-1] == "FAIL"
+    assert float(row[0]) <= 1e-9 and row[-1] == "PASS"
 
 
 def test_two_open_wires_meeting_at_a_corner(mesh):
@@ -343,11 +356,19 @@ def test_quarter_with_a_drum(mesh):
     below = Polygon(quarter * [1, -1] + [0, -0.4]).intersection(box(-10, -10, 10, -0.2))
     left = Polygon(quarter * [-1, 1] + [-0.4, 0]).intersection(box(-10, -10, -0.2, 10))
     film = shapely.union_all([Polygon(quarter), below, left])
-    assert plan_area(clip) == pytest.approx(union_of_faces(mesh).intersection(film).area, rel=1e-9)
-    assert max(d["max"] for d in clip.wire_distance) <= 1e-12
+    # the drum turns away from the film: in each face it crosses, the glass follows the chord
+    # between entry and exit, at most a sagitta past it (chord ≤ a face's diagonal)
+    exact = union_of_faces(mesh).intersection(film).area
     X, F, _ = mesh
+    diag = max(np.linalg.norm(X[q][2, :2] - X[q][0, :2]) for q in F)
+    sagitta = diag ** 2 / (8 * 0.3)
+    assert exact <= plan_area(clip) <= exact + sagitta * np.pi / 2 * 0.3 * 1.5
+    assert max(d["max"] for d in clip.wire_distance) <= 1e-12
     for p in clip.panels:                                   # every panel on the film's side
-        assert film.buffer(1e-9).covers(Polygon(p.polygon[:, :2]))
+        assert film.buffer(sagitta).covers(Polygon(p.polygon[:, :2]))
+        d = np.roll(p.polygon[:, :2], -1, axis=0) - p.polygon[:, :2]
+        turns = d[:, 0] * np.roll(d[:, 1], -1) - d[:, 1] * np.roll(d[:, 0], -1)
+        assert (turns >= -1e-12).all() or (turns <= 1e-12).all()       # convex
 
 
 def test_check_refuses_wires_off_the_mesh_in_one_line(tmp_path):

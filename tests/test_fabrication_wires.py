@@ -33,7 +33,8 @@ def wired():
     film = solve_film(read_boundary("examples/boundaries/window.json"), volume=1.0, edge_length=0.1)
     mesh = generate(MeshSpec(film, edge_length=0.2)).mesh
     wires = square_wires(mesh.vertices, mesh.faces, HALF, 0.02)
-    mesh.meta["wires"] = wires.as_meta()
+    mesh.meta["wires"] = wires.as_meta()    # the drawn wire instead of the film's, and so no fit
+    mesh.meta["net"] = {k: v for k, v in mesh.meta["net"].items() if k != "wire_fit"}
     return mesh
 
 
@@ -500,10 +501,10 @@ def test_a_model_in_site_coordinates_is_cut_alike(wired, tmp_path):
                   for n in ("near", "far"))
     assert [r["id"] for r in near] == [r["id"] for r in far_]
     assert any(r["kind"] == "edge-beam" for r in near)
-    for a, b in zip(near, far_):     # float64 resolves 4e6 m to 5e-10 m
-        for key in ("length_m", "area_m2", "mass_kg"):
+    for a, b in zip(near, far_):     # float64 resolves 4e6 m to 5e-10 m: a sliver's area
+        for key in ("length_m", "area_m2", "mass_kg"):   # to ~1e-10 m² of its size
             if a[key]:
-                assert abs(float(a[key]) - float(b[key])) <= 1e-6 * float(a[key]), (a["id"], key)
+                assert abs(float(a[key]) - float(b[key])) <= 1e-6 * float(a[key]) + 1e-9, (a["id"], key)
 
 
 def shifted_wires(wires, shift):
