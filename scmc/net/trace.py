@@ -144,7 +144,12 @@ def trace_net(chart: ConeChart) -> TracedNet:
     occ_f, occ_p, rep, node_of, node_tree = _grid_nodes(wk, chart)
     h = np.sqrt(np.mean(surf.face_areas))
     quads = _grid_cells(wk, occ_f, occ_p, node_tree, h, chart.step)
-    used = _canonical_order(np.unique(quads), wk, occ_f, occ_p, rep, surf)
+    used = np.unique(quads)
+    face = occ_f[rep[used]]
+    bary = np.array([np.clip(wk.bary(f, occ_p[i]), 0, 1) for f, i in zip(face, rep[used])]).reshape(-1, 3)
+    bary /= bary.sum(1)[:, None]
+    order = _canonical_order(face, bary, surf)
+    used, face, bary = used[order], face[order], bary[order]
     remap = np.full(len(rep), -1, np.int64)
     remap[used] = np.arange(len(used))
     quads = remap[quads]
@@ -153,22 +158,17 @@ def trace_net(chart: ConeChart) -> TracedNet:
     e2 = np.unique(np.sort(np.r_[quads[:, [1, 2]], quads[:, [3, 0]]], axis=1), axis=0)
     mesh = QuadMesh(len(used), quads, np.r_[e1, e2],
                     np.r_[np.ones(len(e1), np.int64), np.full(len(e2), 2, np.int64)])
-    face = occ_f[rep[used]]
-    bary = np.array([np.clip(wk.bary(f, occ_p[i]), 0, 1) for f, i in zip(face, rep[used])])
-    bary /= bary.sum(1)[:, None]
     return TracedNet(mesh=mesh, face=face, bary=bary, valence=mesh.valence,
                      info={"cells": len(quads), "nodes": len(used)})
 
 
-def _canonical_order(used: np.ndarray, wk: "_Walker", occ_f: np.ndarray, occ_p: list,
-                     rep: np.ndarray, surf: TriSurface) -> np.ndarray:
-    """The nodes ``used`` in the order of their positions (x, then y, then z, rounded to 1e-9
-    of the surface's size): the net does not depend on how the input numbers its vertices."""
-    f = occ_f[rep[used]]
-    lam = np.array([np.clip(wk.bary(g, occ_p[i]), 0, 1) for g, i in zip(f, rep[used])]).reshape(-1, 3)
-    X = np.einsum("nk,nkc->nc", lam / lam.sum(axis=1)[:, None], surf.vertices[surf.faces[f]])
+def _canonical_order(face: np.ndarray, bary: np.ndarray, surf: TriSurface) -> np.ndarray:
+    """The order of the nodes (in ``face`` at ``bary``) by their positions (x, then y, then z,
+    rounded to 1e-9 of the surface's size): the net does not depend on how the input numbers
+    its vertices."""
+    X = np.einsum("nk,nkc->nc", bary, surf.vertices[surf.faces[face]])
     key = np.round((X - surf.vertices.min(axis=0)) / max(surf.span, 1e-300) * 1e9)
-    return used[np.lexsort(key.T[::-1])]
+    return np.lexsort(key.T[::-1])
 
 
 def _grid_nodes(wk: "_Walker", chart: ConeChart):
