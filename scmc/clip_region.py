@@ -22,14 +22,9 @@ import shapely
 from shapely.geometry import Polygon
 
 from .errors import SCMCError
+from .film.polygon import polygon_area_2d
 
 WireLike = tuple[np.ndarray, bool]
-
-
-def signed_area(P: np.ndarray) -> float:
-    """Shoelace area of the closed plan polygon P (N, 2): positive when anticlockwise."""
-    x, y = P[:, 0], P[:, 1]
-    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -86,7 +81,7 @@ def film_region(outline: np.ndarray, wires: Sequence[WireLike], bounds: np.ndarr
     sliding side: its chord p → q and the wires that end and start on it). ``bounds`` ((2, 2):
     min and max corner of the mesh's plan) sets the matching tolerance."""
     O = np.asarray(outline, float)[:, :2]
-    if len(O) < 3 or not np.isfinite(O).all() or signed_area(O) <= 0:
+    if len(O) < 3 or not np.isfinite(O).all() or polygon_area_2d(O) <= 0:
         raise SCMCError("the wires' outline must be at least 3 finite points running "
                         "anticlockwise seen from +z")
     span = float(np.linalg.norm(bounds[1] - bounds[0]) + np.ptp(O, axis=0).max())

@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 import shapely
 
-from .clip_region import cut_lines, edge_crossings, film_region, signed_area
+from .clip_region import cut_lines, edge_crossings, film_region
+from .film.polygon import polygon_area_2d
 from .errors import SCMCError
 from .plan import plan_distance, plan_faces, plane_gap, sample_polyline  # noqa: F401 (the clipping's API)
 
@@ -186,7 +187,7 @@ def _check_wires(wires: WireSet, pairs: list[tuple[np.ndarray, bool]]) -> None:
             again = "; a closed wire is given without its first point again" if closed else ""
             raise SCMCError(f"wire {name!r} repeats a point in plan "
                             f"(point {int(np.argmin(step)) + 1}{again})")
-        if closed and signed_area(P[:, :2]) <= 0:
+        if closed and polygon_area_2d(P[:, :2]) <= 0:
             raise SCMCError(f"closed wire {name!r} must run anticlockwise seen from +z "
                             f"(the film on its left)")
 
@@ -209,8 +210,8 @@ def _check_reach(wires: WireSet, gaps: list[tuple[np.ndarray, np.ndarray, np.nda
             near = plan_distance(X, F, S[miss]) <= REACH_TOL * extent
             keep = np.ones(len(S), bool)
             keep[miss[near]] = False
-            miss = miss[~near]
-            S, f, gap = S[keep | (f >= 0)], f[keep | (f >= 0)], gap[keep | (f >= 0)]
+            S, f, gap = S[keep], f[keep], gap[keep]
+            miss = np.flatnonzero(f < 0)        # indices into the samples kept
         out.append((S, f, gap))
         name = w.name or str(k)
         if len(miss) == len(S):
@@ -280,7 +281,7 @@ def _lift_ring(X: np.ndarray, quad: np.ndarray, piece) -> np.ndarray:
     face's own nodes as they are and every other point lifted onto the face's plane."""
     Q = X[quad]
     ring = shapely.get_coordinates(piece.exterior)[:-1]
-    if np.sign(signed_area(ring)) != np.sign(signed_area(Q[:, :2])):
+    if np.sign(polygon_area_2d(ring)) != np.sign(polygon_area_2d(Q[:, :2])):
         ring = ring[::-1]
     scale = float(np.ptp(Q[:, :2], axis=0).max())
     d = np.linalg.norm(ring[:, None, :] - Q[None, :, :2], axis=2)       # (k, 4)

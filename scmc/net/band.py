@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..film.polygon import polygon_area_2d
 from .trisurface import TriSurface
 
 BAND_CELLS = 2.2        # the band's width in cells: a cell kept half a cell beyond the wire
@@ -79,8 +80,7 @@ def plan_loop(surf: TriSurface) -> np.ndarray:
     (x, y, z)."""
     loop = surf.boundary_loops[0]
     P = surf.vertices[loop]
-    area = 0.5 * np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1])
-    loop = loop if area >= 0 else loop[::-1].copy()
+    loop = loop if polygon_area_2d(P[:, :2]) >= 0 else loop[::-1].copy()
     # from its lowest-left vertex, so that nothing depends on how the input numbers them
     first = int(np.lexsort(surf.vertices[loop].T[::-1])[0])
     return np.roll(loop, -first)
@@ -168,15 +168,13 @@ def _loop_normals(surf: TriSurface, loop: np.ndarray) -> np.ndarray:
 
 def _third_vertices(surf: TriSurface, loop: np.ndarray) -> np.ndarray:
     """(n,) per boundary edge (loop[k], loop[k + 1]) the third vertex of its triangle."""
-    F = surf.faces
-    key = {}
-    for f in range(len(F)):
-        a, b, c = (int(x) for x in F[f])
-        key[(a, b)] = key[(b, a)] = c
-        key[(b, c)] = key[(c, b)] = a
-        key[(c, a)] = key[(a, c)] = b
-    nxt = np.roll(loop, -1)
-    return np.array([key[(int(a), int(b))] for a, b in zip(loop, nxt)], np.int64)
+    _, he_edge = surf.edges
+    h = np.flatnonzero(np.bincount(he_edge)[he_edge] == 1)       # the boundary half-edges
+    f, k = h // 3, h % 3
+    a, b, c = surf.faces[f, k], surf.faces[f, (k + 1) % 3], surf.faces[f, (k + 2) % 3]
+    key = {**dict(zip(zip(a.tolist(), b.tolist()), c.tolist())),
+           **dict(zip(zip(b.tolist(), a.tolist()), c.tolist()))}
+    return np.array([key[(int(u), int(v))] for u, v in zip(loop, np.roll(loop, -1))], np.int64)
 
 
 def _oriented_like(faces: np.ndarray, X: np.ndarray, N: np.ndarray, loop: np.ndarray
