@@ -18,7 +18,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..clipping import Wire, WireSet, plan_distance, plan_faces, plane_gap, sample_polyline
-from .band import Band
+from .band import CORNER_DEG, Band
 from .distance import similarity_fit
 from .quadnet import GridNet
 
@@ -80,11 +80,13 @@ class WireReach:
         off = [X[n] @ a - o for a, o, n in self.mirrors]
         return np.concatenate([gap] + off), faces
 
-    def gaps(self, X: np.ndarray, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def gaps(self, X: np.ndarray, quads: np.ndarray, over: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
         """(face over each sample, its vertical gap to that face's plane); a sample that no
         face covers takes the nearest face in plan (its plane extended), so the fit still pulls
-        the S-CMC towards it."""
-        f = plan_faces(X, quads, self.samples)
+        the S-CMC towards it. ``over``: the faces over the samples (:func:`plan_faces`), when
+        known."""
+        f = (plan_faces(X, quads, self.samples) if over is None else over).copy()
         miss = f < 0
         if miss.any():
             centre = X[quads][:, :, :2].mean(axis=1)
@@ -95,7 +97,7 @@ class WireReach:
         """Per wire the largest and rms gap of its samples to the S-CMC, and how many samples no
         face covers (the S-CMC does not reach them)."""
         f = plan_faces(X, quads, self.samples)
-        _, gap = self.gaps(X, quads)
+        _, gap = self.gaps(X, quads, f)
         # a sample off the S-CMC's plan by less than the gap allowed (the end of a wire on a
         # mirror plane, which the S-CMC's mirror side meets within the fit) counts as reached
         off = np.zeros(len(f))
@@ -214,7 +216,8 @@ def kept_cells(grid: GridNet, points: np.ndarray, band: Band, cell: float) -> np
 
 
 def _wire_corners(band: Band) -> np.ndarray:
-    """(n, 3) the points of the fixed runs where they turn by more than 15°, and their ends."""
+    """(n, 3) the points of the fixed runs where they turn (by more than the band's corner
+    angle), and their ends."""
     out = []
     X = band.surf.vertices
     for run, closed in band.wire_runs():
@@ -224,7 +227,7 @@ def _wire_corners(band: Band) -> np.ndarray:
         Q = np.vstack([P[-1:], P, P[:1]]) if closed else P
         u = np.diff(Q, axis=0)
         u /= np.linalg.norm(u, axis=1)[:, None]
-        turn = np.sum(u[:-1] * u[1:], axis=1) < np.cos(np.radians(15.0))
+        turn = np.sum(u[:-1] * u[1:], axis=1) < np.cos(np.radians(CORNER_DEG))
         out += list(Q[1:-1][turn])
     return np.asarray(out, float).reshape(-1, 3)
 
