@@ -264,11 +264,6 @@ def _band_faces(spokes: list, fixed: np.ndarray, n: int, rows: int) -> np.ndarra
     return np.asarray(tris, np.int64).reshape(-1, 3)
 
 
-def node_on_film(face: np.ndarray, band: Band) -> np.ndarray:
-    """(V,) bool: the net node lies on one of the film's own triangles."""
-    return np.asarray(face) < band.film_faces
-
-
 def map_vertices(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(len(b),) the index in ``a`` of each point of ``b`` (the same points, renumbered)."""
     return cKDTree(a).query(b)[1]
