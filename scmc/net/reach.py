@@ -12,7 +12,7 @@ only there to carry the faces the wire crosses; the S-CMC is cut at the wire's w
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -47,19 +47,11 @@ class WireReach:
 
     def mirror_phi(self, mesh) -> np.ndarray:
         """(V,) Φ = π on the nodes of the sliding sides (their Gauss image a great circle),
-        NaN elsewhere; the sides' corners (in one or three cells) keep their radii held."""
+        NaN elsewhere."""
         phi = np.full(mesh.n_vertices, np.nan)
-        indptr, _ = mesh.vertex_star
-        two = np.diff(indptr) == 2
         for _, _, nodes in self.mirrors:
-            phi[nodes[two[nodes]]] = np.pi
+            phi[nodes] = np.pi
         return phi
-
-    def on_mirrors(self, mirror_nodes: np.ndarray) -> "WireReach":
-        """The same reach with each sliding side's nodes limited to ``mirror_nodes`` (V,)
-        bool: those the ODCP holds on a great circle (Φ = π), whose S-CMC side is planar."""
-        kept = [(a, off, n[mirror_nodes[n]]) for a, off, n in self.mirrors]
-        return replace(self, mirrors=[m for m in kept if len(m[2]) >= 2])
 
     def inside(self, X: np.ndarray) -> np.ndarray:
         """(V,) bool: the node is on the film (in the chart) and inside the outline in plan
@@ -256,9 +248,13 @@ def wire_reach(band: Band, grid: GridNet, cell: float, tol: float | None, span: 
 
 
 def _mirror_nodes(band: Band, grid: GridNet, span: float) -> list[tuple[np.ndarray, float, np.ndarray]]:
-    """Per sliding side of the film its plane and the net's boundary nodes on it."""
+    """Per sliding side of the film its plane and the net's boundary nodes on it that the ODCP
+    holds on a great circle (Φ = π), so that the S-CMC's side there is planar: the side's
+    corners (in one or three cells) keep their radii held instead."""
     P = grid.interpolate(band.surf, band.surf.vertices)
     bd = np.unique(np.concatenate(grid.mesh.boundary_loops))
+    indptr, _ = grid.mesh.vertex_star
+    bd = bd[np.diff(indptr)[bd] == 2]
     out = []
     for a, off in band.mirrors:
         nodes = bd[np.abs(P[bd] @ a - off) < 1e-6 * span]

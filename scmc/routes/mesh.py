@@ -241,8 +241,6 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
                                "triangles": surf.n_faces, "step": eps,
                                "cells": grid.mesh.n_faces})
     phi = None if phi_fn is None else phi_fn(grid.mesh, points, normals)
-    if reach is not None and phi is not None:
-        reach = reach.on_mirrors(phi == np.pi)
     held = None if start_fn is None else start_fn(grid.mesh, points, normals)
     lengths = None if held is None else node_edge_lengths(grid.mesh, points)
     fits: list[BoundaryFit] = []
