@@ -199,11 +199,32 @@ def same_cycle(a: np.ndarray, b: np.ndarray) -> float:
     return min(np.abs(np.roll(s, k) - b).max() for s in (a, a[::-1]) for k in range(len(a)))
 
 
+def half_plane_setback(xy: np.ndarray, setback: float):
+    """The convex polygon ``xy`` with every side moved ``setback`` inwards: the intersection of
+    the moved sides' half-planes (each a large shapely rectangle). Not shapely's negative
+    buffer, which first simplifies its input by about 1 % of the distance: a clipped polygon
+    whose wall passes 0.1 mm from a node has a 0.1 mm side, dropped there, and its buffer
+    is then off by 0.08 mm."""
+    from shapely.geometry import Polygon
+
+    ccw = np.dot(xy[:, 0], np.roll(xy[:, 1], -1)) - np.dot(np.roll(xy[:, 0], -1), xy[:, 1]) > 0
+    xy = xy if ccw else xy[::-1]
+    big = 10 * float(np.ptp(xy, axis=0).max()) + 10 * setback
+    out = Polygon(xy)
+    for a, b in zip(xy, np.roll(xy, -1, axis=0)):
+        t = (b - a) / np.linalg.norm(b - a)
+        n = np.array([-t[1], t[0]])                       # inward, left of a CCW side
+        p = a + setback * n
+        out = out.intersection(Polygon([p - big * t, p + big * t, p + big * t + big * n,
+                                        p - big * t + big * n]))
+    return out
+
+
 def test_clipped_cut_sheets_through_ezdxf(exported, step, wired):
     """Each clipped panel's DXF outline has the sides of its glass in 3D (the STEP solid's base)
-    and those of the clipping's polygon set back by half the joint (shapely's mitred buffer)."""
+    and those of the clipping's polygon set back by half the joint (an exact half-plane
+    intersection, :func:`half_plane_setback`)."""
     import ezdxf
-    from shapely.geometry import Polygon
 
     out, clip, rows = exported
     joint_mm = 20.0                       # the default joint, 0.02 m
@@ -213,9 +234,8 @@ def test_clipped_cut_sheets_through_ezdxf(exported, step, wired):
         name = f"P{panel.face}"
         c, n = face_plane(wired, panel.face)
         frame = plane_frame(n)
-        ring = Polygon((np.asarray(panel.polygon) - c) @ frame.T * 1000).buffer(
-            -joint_mm / 2, join_style=2, mitre_limit=1e6)
-        if ring.is_empty:                 # a sliver the setback consumes: no glass
+        ring = half_plane_setback((np.asarray(panel.polygon) - c) @ frame.T * 1000, joint_mm / 2)
+        if ring.is_empty or ring.area < 1e-9:                 # a sliver the setback consumes: no glass
             assert name not in rows and not (out / "panels" / f"{name}.dxf").exists()
             continue
         kept += 1

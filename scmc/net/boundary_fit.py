@@ -18,7 +18,8 @@ from the film by more than 1 % of the span. The targets are therefore the unknow
   difference, projected on the direction from each node's closest point on the film;
 - **steps**: Levenberg–Marquardt, a step kept only if it lowers the norm (with the packing
   solved again exactly at the new targets), at most :data:`FIT_STEPS` of them, stopping when a
-  step gains less than :data:`FIT_GAIN`. The positions' derivative is kept from step to step
+  step gains less than :data:`FIT_GAIN` (:data:`FIT_GAIN_ABOVE` while a wire is above its
+  goal). The positions' derivative is kept from step to step
   (the directions from the film are taken anew) and taken again only when no step succeeds
   with it.
 
@@ -49,8 +50,10 @@ from .trisurface import TriSurface
 
 FIT_BASIS = 64          # hat functions along the boundary, in all
 FIT_NORM = 8            # the p of the p-norm of the distances that is minimised
-FIT_STEPS = 30          # Levenberg–Marquardt steps at most
-FIT_GAIN = 0.002        # a step gaining less (relative, in the norm) ends the fit
+FIT_STEPS = 80          # Levenberg–Marquardt steps at most
+FIT_GAIN = 0.002        # a step gaining less (relative, in the norm) ends the fit ...
+FIT_GAIN_ABOVE = 2e-4   # ... or this little, while a wire is still above its goal: the fits of
+                        # nets past the wires creep (the norm's largest residual changes hands)
 FIT_FD = 1e-6           # forward-difference step in c for the layout and the S-CMC
 FIT_TRIES = 8           # damping increases before a step is given up
 
@@ -147,6 +150,11 @@ class _Problem:
         g = m.d[n:n + len(self.reach.samples)] / self.wire_weight
         return [float(g[self.reach.sample_wire == k].max()) for k in range(len(self.reach.wires.wires))]
 
+    def within_goal(self, m: _Measure) -> bool:
+        """The nodes within NODE_GOAL of the span and the wires and mirrors within their goal."""
+        node, wire = self.split(m)
+        return node <= NODE_GOAL and wire <= self.reach.tol
+
     def split(self, m: _Measure) -> tuple[float, float]:
         """The largest node distance and the largest wire gap or mirror offset, over the span."""
         n = int(m.nodes.sum())
@@ -201,7 +209,7 @@ def fit_boundary_lengths(mesh: QuadMesh, t: float, normals: np.ndarray, target: 
             node, wire = pb.split(m)
             bar.advance(note=f"largest distance {100 * node:.3g} % of the span"
                         + (f", wire {100 * wire:.3g} %" if reach is not None else ""))
-        if gain < FIT_GAIN:
+        if gain < (FIT_GAIN if reach is None or pb.within_goal(m) else FIT_GAIN_ABOVE):
             break
     fitted = lengths.copy()
     fitted[verts] = (lengths + scale * (B @ c))[verts]

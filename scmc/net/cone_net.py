@@ -36,6 +36,7 @@ from .umbilics import Umbilic
 ON_VERTEX = 1e-3      # a zero this close (barycentric) to a vertex is that vertex (an axis vertex)
 CONE_FAN = 0.5        # fan angles at a cone below this × 2π/(m + 2): the discrete conformal map's
                       # angles differ from the surface's on a coarse fan, and the chart multiplies them
+ON_MIRROR = 1e-4      # of the span: a band vertex this close to a sliding side's plane is on it
 CONE_DISC = 1.0       # cells: the disc around a cone translated as a whole when it is rounded
 
 
@@ -126,18 +127,31 @@ def whole_film_chart(surf: TriSurface, curv: Curvature, H: float, step_fn,
     hopf, z, area_w = whole_hopf(surf, curv, z0, H, step_fn)
     step = hopf.info["step"]
     full, zf, cone_ids, umbilics = insert_zeros(surf, z, hopf)
-    band = None
+    band, sides = None, None
     if past_wires:
         band = _band(surf, curv, full, zf, hopf, H, step)
+        sides = _side_vertices(band, full.n_vertices, surf.span)
         full, zf = band.surf, band.z
 
     def fitted(s: TriSurface, c: Curvature) -> np.ndarray:
         return hopf.field(s, zf)
 
-    chart = cone_chart_on(full, cone_ids, [zr.order for zr in hopf.zeros], H, lambda a: step, fitted)
+    chart = cone_chart_on(full, cone_ids, [zr.order for zr in hopf.zeros], H, lambda a: step, fitted,
+                          side_vertices=sides)
     exact_cone_fans(chart, hopf, zf, H, step)
     return WholeFilmChart(chart=chart, hopf=hopf, z=z, umbilics=umbilics, step=step,
                           info={"chart_area": area_w, **hopf.info}, band=band)
+
+
+def _side_vertices(band: Band, n_film: int, span: float) -> np.ndarray:
+    """(V,) bool: the vertices of the film and the band's vertices on a sliding side's plane
+    (the band continues a mirror side past its corner), the only ones a curvature-line side
+    of the chart may run through."""
+    V = band.surf.vertices
+    out = np.arange(len(V)) < n_film
+    for a, o in band.mirrors:
+        out |= np.abs(V @ a - o) <= ON_MIRROR * span
+    return out
 
 
 def _band(surf: TriSurface, curv: Curvature, full: TriSurface, zf: np.ndarray, hopf: WholeHopf,
@@ -153,24 +167,23 @@ def _band(surf: TriSurface, curv: Curvature, full: TriSurface, zf: np.ndarray, h
 
 
 def cone_chart_on(surf: TriSurface, cone_ids: list[int], orders: list[int], H: float, step_fn,
-                  field_fn) -> ConeChart:
+                  field_fn, side_vertices: np.ndarray | None = None) -> ConeChart:
     """:func:`cone_chart` on a surface whose cones are already vertices."""
     umb = [Umbilic(order=m, position=surf.vertices[c], vertex=c, face=int(np.nonzero(
         (surf.faces == c).any(axis=1))[0][0]), index_vertices=()) for c, m in zip(cone_ids, orders)]
-    return cone_chart(surf, umb, H, step_fn, field=field_fn, inserted=cone_ids, cone_disc=CONE_DISC)
+    return cone_chart(surf, umb, H, step_fn, field=field_fn, inserted=cone_ids, cone_disc=CONE_DISC,
+                      side_vertices=side_vertices)
 
 
 def cone_factor(hopf: WholeHopf, k: int):
-    """R(ζ) with Q̃(ζ) = (ζ − z_k)^m R(ζ) for the k-th zero: the fitted polynomial deflated by
-    its merged roots (np.polydiv, so nothing is 0/0 at the zero) times the other zeros' factors."""
+    """R(ζ) with Q̃(ζ) = (ζ − z_k)^m R(ζ) for the k-th zero: the fitted Q deflated by its merged
+    roots (:meth:`~scmc.net.laurent.LaurentFit.deflated`) times the other zeros' factors."""
     zero = hopf.zeros[k]
-    fit = hopf.fit
-    poly = fit.coef[::-1] / fit.scale ** np.arange(len(fit.coef))[::-1] / fit.scale ** 2
-    quot, _ = np.polydiv(poly, np.poly(np.array(zero.roots)))
+    deflated = hopf.fit.deflated(zero.roots)
 
     def R(zz):
         zz = np.asarray(zz, complex)
-        out = np.polyval(quot, zz)
+        out = deflated(zz)
         for other in hopf.zeros:
             if other is not zero:
                 for r in other.roots:

@@ -192,7 +192,7 @@ def _disc_values(w: np.ndarray, cone: int, shift: float, disc: float | None, eps
 
 def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
                field=None, inserted: list[int] | None = None,
-               cone_disc: float | None = None) -> ConeChart:
+               cone_disc: float | None = None, side_vertices: np.ndarray | None = None) -> ConeChart:
     """The rounded chart of a surface with umbilics; ``step_fn(chart_area)`` gives ε.
     ``field(surf, curv)``, when given, is the Hopf field per face of the surface with the
     umbilics inserted (a fitted holomorphic one); otherwise the measured field is smoothed.
@@ -200,7 +200,10 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
     is rounded by translating the whole disc |w − w_cone| < cone_disc · ε around it (so the
     fan at the cone keeps the exact chart's shape, and the correction is spread over the
     annulus beyond), instead of moving the cone vertex alone, whose fan is tiny in w
-    (w ~ z^{(m+2)/2}) and folds under a shift of a fraction of a cell."""
+    (w ~ z^{(m+2)/2}) and folds under a shift of a fraction of a cell. ``side_vertices``: (V,)
+    bool, the only vertices a curvature-line side may run through (a band past the wires is
+    cut off where the film's chart ends, not along a curvature line, even where its edge
+    happens to run nearly along one)."""
     surf, cones = (surf0, list(inserted)) if inserted is not None else insert_umbilics(surf0, umbilics)
     curv = _cone_curvature(surf, field)
     orders = [u.order for u in umbilics]
@@ -209,8 +212,10 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
     pin = {int(cones[0]): 0.0} if cones else {0: 0.0}
     w = np.stack([system.solve(a, dict(pin), {})[0] for a in (0, 1)], axis=1)
     original, cut_pairs = system.original, system.cut_pairs
+    allowed = np.ones(surf.n_vertices, bool) if side_vertices is None else side_vertices
     found = boundary_sides(system.cut, w, skip=lambda x, y: tuple(sorted(
-        (int(original[x]), int(original[y])))) in cut_pairs)
+        (int(original[x]), int(original[y])))) in cut_pairs
+        or not (allowed[original[x]] and allowed[original[y]]))
     system.sides += [(sd.axis, sd.vertices) for sd in found]
     sol = [system.solve(a, dict(pin), {}) for a in (0, 1)]
     w = np.stack([sol[0][0], sol[1][0]], axis=1)

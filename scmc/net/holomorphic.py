@@ -1,4 +1,4 @@
-"""The Hopf differential of a whole film, fitted as one holomorphic polynomial, and its zeros.
+"""The Hopf differential of a whole film, fitted as one holomorphic function, and its zeros.
 
 On a CMC the Hopf differential Q(z) dz² is holomorphic in any conformal parameter z (Hopf
 1951). The measured per-face field q_f (:mod:`scmc.net.curvature`) is noisy, worst where it is
@@ -6,8 +6,9 @@ small, so it never decides the net; instead
 
 1. z is a discrete conformal map of the film (least-squares conformal map, Lévy et al. 2002),
    centred at its area-weighted centroid;
-2. Q(z) = Σ_{k<N} c_k z^k with every power (no symmetry assumed) is fitted to
-   conj(q_f) = Q(z_f)(∂z/∂ζ)² by area-weighted least squares; N is the first number of terms
+2. Q(z) = Σ_{k<N} c_k z^k with every power (no symmetry assumed), plus powers of ρ/(z − a)
+   for a pole a in each pocket of a chart that is not convex (:mod:`scmc.net.laurent`), is
+   fitted to conj(q_f) = Q(z_f)(∂z/∂ζ)² by area-weighted least squares; N is the first number of terms
    after which four more lower the residual by less than ``GAIN`` (relative): the smooth part
    of the field, not the estimator's noise. Powers come in pairs on symmetric films (odd
    powers vanish on a square), hence the look-ahead of four;
@@ -29,10 +30,12 @@ import numpy as np
 
 from .curvature import Curvature
 from .conformal import dz_dzeta
-from .hopf import HopfFit, _inside
+from .hopf import _inside
+from .laurent import (LaurentFit, Pole, basis_columns, basis_order, pocket_poles,
+                      split_coefficients)
 from .trisurface import TriSurface
 
-MAX_TERMS = 24
+MAX_TERMS = 40          # no convex film here has needed more than 19; the court's drum 30
 GAIN = 0.02
 LOOK_AHEAD = 4
 MERGE_CELLS = 0.5
@@ -52,7 +55,7 @@ class HopfZero:
 class WholeHopf:
     """Q̃(z): the fitted polynomial with its close roots merged into exact higher-order zeros."""
 
-    fit: HopfFit
+    fit: LaurentFit
     zeros: list[HopfZero]
     centre: complex                     # z was translated by −centre before the fit
     info: dict = field(default_factory=dict)
@@ -79,18 +82,22 @@ def centred_parameter(surf: TriSurface, z: np.ndarray) -> tuple[np.ndarray, comp
 
 
 def fit_whole(surf: TriSurface, curv: Curvature, z: np.ndarray, dz: np.ndarray,
-              max_terms: int = MAX_TERMS, gain: float = GAIN) -> tuple[HopfFit, list[float]]:
-    """The fit with every power of z, its number of terms chosen by the plateau rule of the
-    module docstring; also the residual of every number of terms tried.
+              max_terms: int = MAX_TERMS, gain: float = GAIN,
+              poles: list[Pole] | None = None) -> tuple[LaurentFit, list[float]]:
+    """The fit on the basis of :mod:`scmc.net.laurent` (powers of z, and of ρ/(z − a) for each
+    pole), its number of terms chosen by the plateau rule of the module docstring; also the
+    residual of every number of terms tried.
 
-    One QR factorisation of the weighted basis (powers in increasing order) gives every
-    nested fit: with B = QR, the first k coefficients solve R[:k, :k] c = (Qᴴ b)[:k] and the
-    residual is |b|² − |(Qᴴ b)[:k]|² (the same least squares as :func:`fit_hopf`)."""
+    One QR factorisation of the weighted basis (in :func:`~scmc.net.laurent.basis_order`)
+    gives every nested fit: with B = QR, the first k coefficients solve R[:k, :k] c = (Qᴴ b)[:k]
+    and the residual is |b|² − |(Qᴴ b)[:k]|² (the same least squares as :func:`fit_hopf`)."""
     from scipy.linalg import solve_triangular
 
+    poles = poles or []
     zf = z[surf.faces].mean(axis=1)
     scale = float(np.max(np.abs(zf)))
-    basis = (zf[:, None] / scale) ** np.arange(max_terms)[None, :] * (dz ** 2)[:, None] / scale ** 2
+    order = basis_order(max_terms, len(poles))
+    basis = basis_columns(zf, order, poles, scale) * (dz ** 2)[:, None] / scale ** 2
     sw = np.sqrt(surf.face_areas)
     target = np.conj(curv.hopf) * sw
     Qm, R = np.linalg.qr(basis * sw[:, None])
@@ -99,9 +106,10 @@ def fit_whole(surf: TriSurface, curv: Curvature, z: np.ndarray, dz: np.ndarray,
     res = [float(np.sqrt(max(total - np.sum(np.abs(qb[:k]) ** 2), 0.0) / total))
            for k in range(1, max_terms + 1)]
 
-    def fit(k: int) -> HopfFit:
-        coef = solve_triangular(R[:k, :k], qb[:k])
-        return HopfFit(m=0, n=1, coef=coef, scale=scale, residual_rms=res[k - 1])
+    def fit(k: int) -> LaurentFit:
+        mono, per = split_coefficients(solve_triangular(R[:k, :k], qb[:k]), order, len(poles))
+        return LaurentFit(coef=mono, poles=tuple(poles), pole_coef=per, scale=scale,
+                          residual_rms=res[k - 1])
 
     for i in range(max_terms):
         ahead = res[i + 1:i + 1 + LOOK_AHEAD]
@@ -131,10 +139,10 @@ def continued_sqrt(values: np.ndarray, start: np.ndarray | complex | None = None
     return root
 
 
-def merged_zeros(fit: HopfFit, boundary_z: np.ndarray, H: float, step: float) -> list[HopfZero]:
+def merged_zeros(fit: LaurentFit, boundary_z: np.ndarray, H: float, step: float) -> list[HopfZero]:
     """The roots of the fitted Q inside the film, close ones merged (greedily, the closest pair
     in w first) while their relative period is below MERGE_CELLS × the step ε."""
-    roots = np.roots(fit.coef[::-1]) * fit.scale if len(fit.coef) > 1 else np.zeros(0, complex)
+    roots = fit.roots()
     roots = roots[_inside(boundary_z, roots)]
     groups = [[complex(r)] for r in sorted(roots, key=lambda r: (r.real, r.imag))]
     while len(groups) > 1:
@@ -164,14 +172,15 @@ def whole_hopf(surf: TriSurface, curv: Curvature, z: np.ndarray, H: float, step_
     (the chart's area H Σ A_f |q_f| of the fitted field)."""
     z, c = centred_parameter(surf, z)
     dz = dz_dzeta(surf, z)
-    fit, tried = fit_whole(surf, curv, z, dz)
+    loop = surf.boundary_loops[0]
+    fit, tried = fit_whole(surf, curv, z, dz, poles=pocket_poles(z[loop]))
     q = np.conj(fit.Q(z[surf.faces].mean(axis=1)) * dz ** 2)
     area_w = float(H * np.sum(surf.face_areas * np.abs(q)))
     step = float(step_fn(area_w))
-    loop = surf.boundary_loops[0]
     zeros = merged_zeros(fit, z[loop], H, step)
     whole = WholeHopf(fit=fit, zeros=zeros, centre=c,
-                      info={"terms": len(fit.coef), "residual_rms": fit.residual_rms,
+                      info={"terms": fit.n_terms, "poles": [[p.a.real, p.a.imag] for p in fit.poles],
+                            "residual_rms": fit.residual_rms,
                             "residuals_tried": tried, "chart_area": area_w, "step": step})
     # the orders again from the argument principle on a circle of a fraction of the distance
     # to the next zero or root
