@@ -1,5 +1,6 @@
 """scmc-mesh files and the CLI: round trips, bad input, exit codes, one-line errors."""
 
+import argparse
 import json
 from dataclasses import replace
 
@@ -7,6 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import run_cli
+from scmc.cli import build_parser
 from scmc.codec import mesh_to_json_dict, read_scmc_mesh, write_scmc_mesh
 
 
@@ -168,3 +170,24 @@ def test_help_and_version():
     for sub in (["generate", "--help"], ["generate", "unduloid", "--help"], ["check", "--help"]):
         p = run_cli(*sub)
         assert p.returncode == 0 and "usage:" in p.stdout
+
+
+def _sub_parsers(parser: argparse.ArgumentParser,
+                 prog: str = "scmc-fab") -> list[tuple[str, argparse.ArgumentParser]]:
+    """Every sub-command's parser below ``parser``, depth first, with its command line."""
+    found = []
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                found += [(f"{prog} {name}", sub), *_sub_parsers(sub, f"{prog} {name}")]
+    return found
+
+
+def test_every_help_page_formats():
+    # argparse expands "%" in help texts only when the page is printed: a bare "8 % of" is a
+    # TypeError at --help time alone, so every page is formatted here, extensions' included
+    pages = _sub_parsers(build_parser())
+    names = {name for name, _ in pages}
+    assert {"scmc-fab generate mesh", "scmc-fab inflate", "scmc-fab export", "scmc-fab nest"} <= names
+    for name, sub in pages:
+        assert sub.format_help().startswith("usage: " + name), name
