@@ -1,5 +1,5 @@
 """Nesting benchmark: sheets, utilisation, solver evaluations and wall time of the default
-``scmc-fab nest`` on the default gridshell (the trinoid dome of ``make demo``) and larger
+``scmc-fab nest`` on the half trinoid dome (the gridshell of ``make demo-dome``) and larger
 ones, with a baseline revision side by side, and the same run again with the machine loaded.
 
 Every run is a fresh interpreter nesting one case with the default options of the tree it

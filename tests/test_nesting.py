@@ -191,7 +191,7 @@ def test_same_seed_same_layout(parts):
 
 
 def test_default_dome_nests_within_three_of_the_area_bound():
-    """The default example (the trinoid dome of ``make demo``) at the default options: 21
+    """The half trinoid dome of ``make demo-dome``, at the default options: 21
     sheets against an area bound of 18 and a shelf baseline of 24 (19 would need 90.6 % on
     every sheet, more than a single strip of all its panels reaches: 89 %, see
     benchmarks/nesting.py --strip). The budget comes from the job alone and the outlines are
