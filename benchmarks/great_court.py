@@ -14,7 +14,11 @@ and masses are summed with each part's multiplicity (2 per mirror, 1 for a part 
 and the whole court's part types are found by the export's own congruence test over the
 mirrored prisms, rebuilt with the export's library calls.
 
-    python benchmarks/great_court.py [--case court|quarter] [--out DIR | --from DIR] [--png PNG]
+    python benchmarks/great_court.py [--case court|quarter] [--out DIR | --from DIR] [--verify] [--png PNG]
+
+``--verify`` re-reads the glass area of every cut sheet (ezdxf, shapely) and the volume of every
+steel solid of the STEP (OpenCASCADE) against the schedule; ``--png`` puts the film with its
+net and the S-CMC cut at the wires (generate mesh's picture) beside the export's render.
 
 The built roof (Foster + Partners, Buro Happold, Waagner-Biro, 2000) after C. J. K. Williams,
 "The analytic and numerical definition of the geometry of the British Museum Great Court Roof"
@@ -50,13 +54,15 @@ class Case:
     film_edge: float            # the film's triangles (m)
     cell: float                 # the net's edge length (m)
     title: str
+    whole: str                  # the header of the mirrored column
 
 
 CASES = {
     "court": Case(BOUNDARIES / "great-court.json", ("--volume", "8000"), 1.0, 1.75,
-                  "Great Court, east half (mirror x = 0)"),
+                  "Great Court, east half (mirror x = 0)", "whole court: the half and its mirror image"),
     "quarter": Case(BOUNDARIES / "courtyard-quarter.json", ("--height", "8"), 1.0, 1.0,
-                    "courtyard quarter (mirrors x = 0, y = 0): NOT the Great Court"),
+                    "courtyard quarter (mirrors x = 0, y = 0): NOT the Great Court",
+                    "the quarter mirrored to a whole courtyard: NOT the Great Court"),
 }
 BUILT = {"glazing": "≈ 6,100", "panels": "3,312 triangles (flat)", "clipped": "–", "members": "4,878",
          "nodes": "1,566", "panel_types": "3,312 (every pane different)", "plan": "73 × 97 m, drum Ø 44 m, 3 m N"}
@@ -226,7 +232,7 @@ def nest_cells(f: dict, copies: int) -> tuple[str, str]:
     area = sum(float(p["area_mm2"]) for p in f["placed"])
     util = re.search(r"utilisation ([\d.]+)%", line).group(1)
     trim = 2 * TRIM_MM
-    model = (f"{len(f['placed'])} panels on {sheets} sheets {w:.0f} × {h:.0f} mm, yield "
+    model = (f"{len(f['placed']):,} panels on {sheets} sheets {w:.0f} × {h:.0f} mm, yield "
              f"{100 * area / (sheets * w * h):.1f} % of the sheets, "
              f"{100 * area / (sheets * (w - trim) * (h - trim)):.1f} % inside the trim (nest: {util} %)")
     return model, f"≤ {copies * sheets} sheets ({copies} × the model's layout, mirrored), same yield"
@@ -250,7 +256,7 @@ def table(case: Case, f: dict, copies: int, a: argparse.Namespace) -> list[str]:
     sb = mir["beam-1"]["seam"] + mir["beam-2"]["seam"]
     tc = f["types_csv"]
     lines = [f"**{case.title}**: the model's figures, and the whole court's from its {copies} mirror copies",
-             "", row(["", "built roof (Williams 2001)", "model as exported", f"whole court (× {copies}, parts on a mirror once)"]),
+             "", row(["", "built roof (Williams 2001)", "model as exported", f"{case.whole} (× {copies}, parts on a mirror once)"]),
              "|---|---|---|---|",
              row(["glazing area (m²): the panels' glass / the film's area", BUILT["glazing"],
                   f"{n(area[0])} / {n(f['film_area'])}", f"{n(area[1])} / {n(copies * f['film_area'])}"]),
@@ -263,10 +269,11 @@ def table(case: Case, f: dict, copies: int, a: argparse.Namespace) -> list[str]:
              row(["on a mirror, counted once: nodes / beams; panels across a mirror", "–",
                   f"{seam} / {sb}; {mir['panel']['across']}", f"{seam} / {sb} (once each); {mir['panel']['across']}"]),
              row(["panel types (0.1 mm, coated side out) / if the glass may turn over", BUILT["panel_types"],
-                  f"{tc['panel']} (types.csv; {mir['panel']['half_types']} from the rebuilt prisms)", f"{mir['panel']['types']} / {mir['panel']['classes']}"]),
+                  f"{tc['panel']:,} (types.csv; {mir['panel']['half_types']:,} from the rebuilt prisms)",
+                  f"{mir['panel']['types']:,} / {mir['panel']['classes']:,}"]),
              row(["beam types (family 1 + 2), node types, edge-beam types", "–",
-                  f"{tc['beam-1']} + {tc['beam-2']}, {tc['node']}, {tc['edge-beam']}",
-                  f"{mir['beam-1']['types']} + {mir['beam-2']['types']}, {mir['node']['types']}, {mir['edge-beam']['types']}"]),
+                  f"{tc['beam-1']:,} + {tc['beam-2']:,}, {tc['node']}, {tc['edge-beam']}",
+                  f"{mir['beam-1']['types']:,} + {mir['beam-2']['types']:,}, {mir['node']['types']}, {mir['edge-beam']['types']}"]),
              row(["largest panel", "–", big, "the same"]),
              row(["smallest panel / smallest planar quad", "–", f"{small} / {quad}", "the same"]),
              row([f"steel mass, solid {1000 * a.beam_height:.0f} × {1000 * a.beam_width:.0f} mm, 7,850 kg/m³ (t)", "–",
@@ -304,6 +311,30 @@ def crop(img: np.ndarray, margin: int = 20) -> np.ndarray:
     return img[max(rows[0] - margin, 0):rows[-1] + margin, max(cols[0] - margin, 0):cols[-1] + margin]
 
 
+def verify(f: dict, units: str) -> str:
+    """The schedule's sums re-read by other readers: the glass area of every cut sheet (ezdxf's
+    outline, shapely's area) and the volume of every steel solid of the STEP (OpenCASCADE)."""
+    import ezdxf
+    from shapely.geometry import Polygon
+
+    from fabrication.writers.step_cadquery import read_step_parts
+
+    glass = {}
+    for dxf in (f["fab"] / "panels").glob("P*.dxf"):
+        poly = next(e for e in ezdxf.readfile(dxf).modelspace().query("LWPOLYLINE") if e.dxf.layer == "CUT")
+        glass[dxf.stem] = Polygon([(p[0], p[1]) for p in poly.get_points()]).area * 1e-6
+    steel = {r["id"]: float(r["volume_m3"]) for r in f["rows"] if r["kind"] != "panel"}
+    scale = {"m": 1.0, "mm": 1e-9}[units]
+    step = {name: solid.volume * scale for name, solid in read_step_parts(f["fab"] / "gridshell.step", units)
+            if name in steel}
+    panels = {r["id"]: float(r["area_m2"]) for r in f["rows"] if r["kind"] == "panel"}
+    area_rel = max(abs(glass[k] - v) / v for k, v in panels.items()) if glass.keys() == panels.keys() else np.inf
+    vol_rel = max(abs(step[k] - v) / v for k, v in steel.items()) if step.keys() == steel.keys() else np.inf
+    return (f"re-read: {len(glass)} cut sheets (ezdxf + shapely) {sum(glass.values()):,.3f} m² of glass, "
+            f"largest difference from the schedule {area_rel:.1e} (relative); {len(step)} steel solids of the "
+            f"STEP (OpenCASCADE) {sum(step.values()):.4f} m³, largest difference {vol_rel:.1e}")
+
+
 def picture(work: Path, title: str, path: Path) -> None:
     """The chain's own pictures side by side: the film with its net and the S-CMC cut at the
     wires (``mesh.png`` of generate mesh), and the export's render of beams, nodes and glass."""
@@ -334,6 +365,8 @@ def main() -> int:
     ap.add_argument("--beam-height", type=float, default=0.18, help="h in m (family 2: t·h; default 0.18)")
     ap.add_argument("--beam-width", type=float, default=0.06, help="m (default 0.06: a solid 180 × 60 mm)")
     ap.add_argument("--sheet", default="6000x3210", help="nesting stock sheet LxH in mm")
+    ap.add_argument("--verify", action="store_true",
+                    help="re-read the glass area from every cut sheet and the steel volumes from the STEP")
     ap.add_argument("--png", type=Path, help="write the film, its net and the render side by side here")
     a = ap.parse_args()
     case = CASES[a.case]
@@ -351,6 +384,8 @@ def main() -> int:
     print("\n".join(table(case, f, m.copies, a)))
     print(f"\nfiles: {', '.join(f['formats'])}; check: "
           f"{'every row PASS' if 'FAIL' not in f['check'] else 'a row FAILS'}; seam tolerance {1000 * f['seam_tol']:.1f} mm")
+    if a.verify:
+        print(verify(f, json.loads((work / "mesh.json").read_text(encoding="utf-8"))["units"]))
     if a.png:
         picture(work, case.title, a.png)
     return 0
