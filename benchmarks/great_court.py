@@ -220,7 +220,7 @@ def torsion(f: dict) -> str:
     o = f["offsets"]
     bad = sum(any(v > o["tolerance"] for k, v in node.items() if k != "node") for node in o["nodes"])
     mx = o["maxima"]
-    return (f"{bad} of the S-CMC's {len(o['nodes'])} nodes past {o['tolerance']:.0e}: beam plane ∋ node axis "
+    return (f"{bad} of the S-CMC's {len(o['nodes']):,} nodes past {o['tolerance']:.0e}: beam plane ∋ node axis "
             f"{mx['axis']:.1e}, beam quad planarity {mx['planarity']:.1e} (relative)")
 
 
@@ -242,8 +242,9 @@ def row(cells: list[str]) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
-def table(case: Case, f: dict, copies: int, a: argparse.Namespace) -> list[str]:
+def table(case: Case, f: dict, m: ct.Mirrors, a: argparse.Namespace) -> list[str]:
     """The markdown table: the row, the built roof, the model as exported, the whole court."""
+    copies, m0 = m.copies, ct.Mirrors(m.point[:0], m.normal[:0])
     mir, seam = f["mirror"], f["mirror"]["node"]["seam"]
     area = total(f, ("panel",), "area_m2")
     panels = total(f, ("panel",))
@@ -255,7 +256,7 @@ def table(case: Case, f: dict, copies: int, a: argparse.Namespace) -> list[str]:
     nest_model, nest_full = nest_cells(f, copies)
     sb = mir["beam-1"]["seam"] + mir["beam-2"]["seam"]
     tc = f["types_csv"]
-    lines = [f"**{case.title}**: the model's figures, and the whole court's from its {copies} mirror copies",
+    lines = [f"**{case.title}**: the model as exported, and its {copies} mirror copies",
              "", row(["", "built roof (Williams 2001)", "model as exported", f"{case.whole} (× {copies}, parts on a mirror once)"]),
              "|---|---|---|---|",
              row(["glazing area (m²): the panels' glass / the film's area", BUILT["glazing"],
@@ -279,10 +280,10 @@ def table(case: Case, f: dict, copies: int, a: argparse.Namespace) -> list[str]:
              row([f"steel mass, solid {1000 * a.beam_height:.0f} × {1000 * a.beam_width:.0f} mm, 7,850 kg/m³ (t)", "–",
                   f"{steel[0] / 1000:,.1f}", f"{steel[1] / 1000:,.1f}"]),
              row(["beam heights", "–", heights(f), "the same"]),
-             row(["twisted members at the nodes", "–", torsion(f), "the same (a mirror image of a torsion-free node is one)"]),
+             row(["twisted members at the nodes", "–", torsion(f), "the same 0 (a torsion-free node's mirror image is torsion-free)"]),
              row(["wire to the gridshell after the fit", "–", wire_cell(f), "–"]),
              row(["sheets and yield (nest)", "–", nest_model, nest_full]),
-             row(["court in plan", BUILT["plan"], plan_cell(f), "×2 across each mirror"])]
+             row(["court in plan (the outline's extent)", BUILT["plan"], plan_cell(f, m0), plan_cell(f, m)])]
     return lines
 
 
@@ -293,10 +294,12 @@ def wire_cell(f: dict) -> str:
     return ws + (f"; mirror sides off their planes ≤ {1000 * mirror:.1f} mm" if mirror else "")
 
 
-def plan_cell(f: dict) -> str:
+def plan_cell(f: dict, m: ct.Mirrors) -> str:
+    """The plan extent of the film's outline and its mirror images."""
     outline = np.asarray(f["meta"]["wires"]["outline"], float)
-    ext = np.ptp(outline[:, :2], axis=0)
-    return f"{ext[0]:.1f} × {ext[1]:.1f} m (the model's outline)"
+    copies = np.concatenate([ct.reflect(outline, m, g) for g in range(m.copies)])
+    ext = np.ptp(copies[:, :2], axis=0)
+    return f"{ext[0]:.1f} × {ext[1]:.1f} m"
 
 
 def crop(img: np.ndarray, margin: int = 20) -> np.ndarray:
@@ -381,7 +384,7 @@ def main() -> int:
         print(f"**{case.title}**: the chain stopped at {refused}")
         return 1
     f = figures(work, a, m)
-    print("\n".join(table(case, f, m.copies, a)))
+    print("\n".join(table(case, f, m, a)))
     print(f"\nfiles: {', '.join(f['formats'])}; check: "
           f"{'every row PASS' if 'FAIL' not in f['check'] else 'a row FAILS'}; seam tolerance {1000 * f['seam_tol']:.1f} mm")
     if a.verify:
