@@ -177,3 +177,24 @@ def exported_parts(mesh, shell) -> dict[str, Parts]:
     out[EDGE_BEAM] = Parts(eb.names, list(prism_corners(eb.base, eb.offset)), list(eb.ends),
                            np.zeros(len(eb.names), dtype=bool))   # along a wire, never a mirror
     return out
+
+
+def welded_counts(points: np.ndarray, nodes: np.ndarray, edges: np.ndarray, m: Mirrors,
+                  radius: float) -> tuple[int, int]:
+    """(nodes, edges) of the whole court found without the on-plane rule: every copy of
+    ``points`` (V, 3) made, copies closer than ``radius`` welded into one node (a seam node and
+    its image), then the distinct nodes among the copies of ``nodes`` (indices) and the distinct
+    welded end pairs among the copies of ``edges`` (E, 2)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    v = len(points)
+    allpts = np.concatenate([reflect(points, m, g) for g in range(m.copies)])
+    pairs = cKDTree(allpts).query_pairs(radius, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(allpts),) * 2)
+    label = connected_components(graph, directed=False)[1]
+    shift = v * np.arange(m.copies)
+    node_labels = label[(np.asarray(nodes)[None, :] + shift[:, None]).ravel()]
+    ends = label[(np.asarray(edges)[None, :, :] + shift[:, None, None]).reshape(-1, 2)]
+    return len(np.unique(node_labels)), len(np.unique(np.sort(ends, axis=1), axis=0))

@@ -161,7 +161,11 @@ def figures(work: Path, a: argparse.Namespace, m: ct.Mirrors) -> dict:
     parts = ct.exported_parts(mesh, shell)
     mir = mirrored(parts, local, seam_tol, 0.1e-3)
     clipped = {f"P{f}" for f, c in zip(shell.cut.panel_faces, shell.cut.panel_clipped) if c}
-    return {"rows": rows, "meta": meta, "fit": fit, "seam_tol": seam_tol, "mirror": mir, "clipped": clipped,
+    # the same counts another way: every copy made, a seam node welded to its image (they are
+    # at most twice the mirror offset apart; distinct nodes are a good part of a cell apart)
+    welded = ct.welded_counts(mesh.vertices, np.flatnonzero(shell.cut.node_kept),
+                              mesh.edges[shell.cut.beam_kept], local, 2.02 * seam_tol)
+    return {"rows": rows, "meta": meta, "welded": welded, "fit": fit, "seam_tol": seam_tol, "mirror": mir, "clipped": clipped,
             "types_csv": Counter(r["kind"] for r in read_csv(fab / "types.csv")),
             "offsets": json.loads((fab / "offset-check.json").read_text(encoding="utf-8")),
             "check": (work / "check.txt").read_text(encoding="utf-8"),
@@ -269,6 +273,8 @@ def table(case: Case, f: dict, m: ct.Mirrors, a: argparse.Namespace) -> list[str
              row(["nodes (connectors)", BUILT["nodes"], n(nodes[0]), n(nodes[1])]),
              row(["on a mirror, counted once: nodes / beams; panels across a mirror", "–",
                   f"{seam} / {sb}; {mir['panel']['across']}", f"{seam} / {sb} (once each); {mir['panel']['across']}"]),
+             row(["the same, every copy made and seam nodes welded to their images: nodes / beams", "–", "–",
+                  f"{f['welded'][0]:,} / {f['welded'][1]:,}"]),
              row(["panel types (0.1 mm, coated side out) / if the glass may turn over", BUILT["panel_types"],
                   f"{tc['panel']:,} (types.csv; {mir['panel']['half_types']:,} from the rebuilt prisms)",
                   f"{mir['panel']['types']:,} / {mir['panel']['classes']:,}"]),

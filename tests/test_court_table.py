@@ -104,3 +104,13 @@ def test_the_boundaries_mirror_planes() -> None:
     quarter = court.boundary_mirrors(ROOT / "examples" / "boundaries" / "courtyard-quarter.json")
     assert half.copies == 2 and np.allclose(np.abs(half.normal), [[1, 0, 0]])
     assert quarter.copies == 4
+
+
+def test_welding_the_copies_counts_a_seam_path_once() -> None:
+    # a path of 5 nodes along x = 0 (within 1 mm of it) and one node off it, joined by 5 edges
+    pts = np.array([[0.001 * (i % 2), float(i), 0.0] for i in range(5)] + [[1.0, 2.0, 0.0]])
+    edges = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [2, 5]])
+    nodes, beams = court.welded_counts(pts, np.arange(6), edges, X0, 0.01)
+    assert (nodes, beams) == (5 + 2, 4 + 2)
+    on = court.on_planes([pts[[i]] for i in range(6)], X0, 0.001)
+    assert court.multiplicity(on).sum() == nodes
