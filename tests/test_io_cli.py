@@ -165,6 +165,7 @@ def test_help_and_version():
     proc = run_cli("--help")
     assert proc.returncode == 0 and "generate" in proc.stdout and "check" in proc.stdout
     assert run_cli("--version").stdout.startswith("scmc-fab ")
-    for sub in (["generate", "--help"], ["generate", "unduloid", "--help"], ["check", "--help"]):
+    for sub in (["generate", "--help"], ["generate", "unduloid", "--help"], ["generate", "trinoid", "--help"],
+                ["generate", "noid", "--help"], ["generate", "mesh", "--help"], ["check", "--help"]):
         p = run_cli(*sub)
         assert p.returncode == 0 and "usage:" in p.stdout

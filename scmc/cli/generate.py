@@ -112,7 +112,7 @@ def _add_mesh(kinds: argparse._SubParsersAction) -> None:
                            "the wires onto the S-CMC and recording them for clipping")
     mesh.add_argument("--wire-tol", type=positive_float, default=None, metavar="FRACTION",
                       help="the largest distance of a fixed wire to the fitted S-CMC, as a "
-                           "fraction of the span (default 0.002, or 8 % of a cell on a "
+                           "fraction of the span (default 0.002, or 8 %% of a cell on a "
                            "coarse net if that is larger)")
     mesh.add_argument("--allow-unfitted", action="store_true",
                       help="write the S-CMC even when a wire stays farther than --wire-tol")
