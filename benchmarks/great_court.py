@@ -42,6 +42,8 @@ from pathlib import Path
 import numpy as np
 import court_table as ct   # benchmarks/court_table.py, beside this script
 
+from scmc.scmc_mesh import METRES_PER_UNIT
+
 ROOT = Path(__file__).resolve().parent.parent
 BOUNDARIES = ROOT / "examples" / "boundaries"
 TRIM_MM = 20.0     # the nest's unusable border along every sheet edge (its default), in mm
@@ -64,7 +66,7 @@ CASES = {
                     "courtyard quarter (mirrors x = 0, y = 0): NOT the Great Court",
                     "the quarter mirrored to a whole courtyard: NOT the Great Court"),
 }
-BUILT = {"glazing": "≈ 6,100", "panels": "3,312 triangles (flat)", "clipped": "–", "members": "4,878",
+BUILT = {"glazing": "≈ 6,100", "panels": "3,312 triangles (flat)", "members": "4,878",
          "nodes": "1,566", "panel_types": "3,312 (every pane different)", "plan": "73 × 97 m, drum Ø 44 m, 3 m N"}
 
 
@@ -109,17 +111,18 @@ def read_csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-def rebuild(work: Path, a: argparse.Namespace, m: ct.Mirrors):
-    """The export's parts, rebuilt by its own library calls for the same sizes, in the frame
-    it builds them in (about the site origin), and the mirrors moved into that frame."""
+def rebuild(work: Path, h: float, b_m: float, m: ct.Mirrors):
+    """The export's parts, rebuilt by its own library calls for its beam height ``h`` (mesh
+    units) and width ``b_m`` (metres), in the frame it builds them in (about the site origin),
+    and the mirrors moved into that frame."""
     from fabrication.export import ExportOptions, cut_at_wires
     from fabrication.gridshell import build_gridshell
     from fabrication.site import local_mesh
     from scmc.clipping import wires_from_meta
     from scmc.codec import read_scmc_mesh
 
-    opts = ExportOptions(beam_height=a.beam_height, beam_width=a.beam_width)
     mesh, origin = local_mesh(read_scmc_mesh(work / "mesh.json"))
+    opts = ExportOptions(beam_height=h, beam_width=b_m / METRES_PER_UNIT[mesh.units])
     sizes = opts.resolved(mesh.units)
     shell = build_gridshell(mesh, sizes)
     shell = cut_at_wires(mesh, shell, wires_from_meta(mesh.meta), origin, sizes.joint, opts.edge_beam_sizes(sizes))
@@ -150,14 +153,17 @@ def longest_side_mm(dxf: Path) -> float:
     return float(np.linalg.norm(np.roll(xy, -1, 0) - xy, axis=1).max())
 
 
-def figures(work: Path, a: argparse.Namespace, m: ct.Mirrors) -> dict:
+def figures(work: Path, m: ct.Mirrors) -> dict:
     """Everything the table shows, read from the chain's files (and the mirrored counting)."""
     fab = work / "fab"
     rows = read_csv(fab / "schedule.csv")
     meta = json.loads((work / "mesh.json").read_text(encoding="utf-8"))["meta"]
     fit = meta["net"]["wire_fit"]
     seam_tol = 1.001 * (fit.get("mirror_offset_max") or 0.0) + 1e-9 * fit["span"]
-    mesh, shell, local = rebuild(work, a, m)
+    offsets = json.loads((fab / "offset-check.json").read_text(encoding="utf-8"))
+    # the sizes the export was run with (a --from folder may have been made with others)
+    width = float(next(r["width_m"] for r in rows if r["kind"] == "beam"))
+    mesh, shell, local = rebuild(work, offsets["beam_height"], width, m)
     parts = ct.exported_parts(mesh, shell)
     mir = mirrored(parts, local, seam_tol, 0.1e-3)
     clipped = {f"P{f}" for f, c in zip(shell.cut.panel_faces, shell.cut.panel_clipped) if c}
@@ -165,14 +171,15 @@ def figures(work: Path, a: argparse.Namespace, m: ct.Mirrors) -> dict:
     # at most twice the mirror offset apart; distinct nodes are a good part of a cell apart)
     welded = ct.welded_counts(mesh.vertices, np.flatnonzero(shell.cut.node_kept),
                               mesh.edges[shell.cut.beam_kept], local, 2.02 * seam_tol)
-    return {"rows": rows, "meta": meta, "welded": welded, "fit": fit, "seam_tol": seam_tol, "mirror": mir, "clipped": clipped,
-            "types_csv": Counter(r["kind"] for r in read_csv(fab / "types.csv")),
-            "offsets": json.loads((fab / "offset-check.json").read_text(encoding="utf-8")),
+    return {"rows": rows, "meta": meta, "welded": welded, "fit": fit, "seam_tol": seam_tol, "mirror": mir,
+            "clipped": clipped, "types_csv": Counter(r["kind"] for r in read_csv(fab / "types.csv")),
+            "offsets": offsets, "width": width, "h_m": offsets["beam_height"] * METRES_PER_UNIT[mesh.units],
             "check": (work / "check.txt").read_text(encoding="utf-8"),
             "nest": (work / "nest.txt").read_text(encoding="utf-8").strip().splitlines()[-1],
             "placed": read_csv(work / "nesting" / "nesting.csv"), "fab": fab,
             "film_area": json.loads((work / "film.json").read_text(encoding="utf-8"))["area"],
-            "formats": sorted(p.name for p in fab.iterdir() if p.is_file() and not p.name.startswith(".")) + [f"panels/ ({len(list((fab / 'panels').glob('P*.dxf')))} DXF)"]}
+            "formats": sorted(p.name for p in fab.iterdir() if p.is_file() and not p.name.startswith("."))
+            + [f"panels/ ({len(list((fab / 'panels').glob('P*.dxf')))} DXF)"]}
 
 
 def kind_of(row: dict[str, str]) -> str:
@@ -214,8 +221,8 @@ def heights(f: dict) -> str:
            for k in ("1", "2")}
     o = f["offsets"]
     return (f"family 1: {', '.join(f'{1000 * h:.4f}' for h in fam['1'])} mm, family 2: "
-            f"{', '.join(f'{1000 * h:.4f}' for h in fam['2'])} mm (h = {1000 * o['beam_height']:.4f}, "
-            f"t·h = {1000 * o['beam_height'] * o['t']:.4f} mm, t = {o['t']:.7f})")
+            f"{', '.join(f'{1000 * h:.4f}' for h in fam['2'])} mm (h = {1000 * f['h_m']:.4f}, "
+            f"t·h = {1000 * f['h_m'] * o['t']:.4f} mm, t = {o['t']:.7f})")
 
 
 def torsion(f: dict) -> str:
@@ -246,7 +253,7 @@ def row(cells: list[str]) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
-def table(case: Case, f: dict, m: ct.Mirrors, a: argparse.Namespace) -> list[str]:
+def table(case: Case, f: dict, m: ct.Mirrors) -> list[str]:
     """The markdown table: the row, the built roof, the model as exported, the whole court."""
     copies, m0 = m.copies, ct.Mirrors(m.point[:0], m.normal[:0])
     mir, seam = f["mirror"], f["mirror"]["node"]["seam"]
@@ -283,7 +290,7 @@ def table(case: Case, f: dict, m: ct.Mirrors, a: argparse.Namespace) -> list[str
                   f"{mir['beam-1']['types']:,} + {mir['beam-2']['types']:,}, {mir['node']['types']}, {mir['edge-beam']['types']}"]),
              row(["largest panel", "–", big, "the same"]),
              row(["smallest panel / smallest planar quad", "–", f"{small} / {quad}", "the same"]),
-             row([f"steel mass, solid {1000 * a.beam_height:.0f} × {1000 * a.beam_width:.0f} mm, 7,850 kg/m³ (t)", "–",
+             row([f"steel mass, solid {1000 * f['h_m']:.0f} × {1000 * f['width']:.0f} mm (family 2: t·h), 7,850 kg/m³ (t)", "–",
                   f"{steel[0] / 1000:,.1f}", f"{steel[1] / 1000:,.1f}"]),
              row(["beam heights", "–", heights(f), "the same"]),
              row(["twisted members at the nodes", "–", torsion(f), "the same 0 (a torsion-free node's mirror image is torsion-free)"]),
@@ -389,8 +396,8 @@ def main() -> int:
     if refused is not None:
         print(f"**{case.title}**: the chain stopped at {refused}")
         return 1
-    f = figures(work, a, m)
-    print("\n".join(table(case, f, m, a)))
+    f = figures(work, m)
+    print("\n".join(table(case, f, m)))
     print(f"\nfiles: {', '.join(f['formats'])}; check: "
           f"{'every row PASS' if 'FAIL' not in f['check'] else 'a row FAILS'}; seam tolerance {1000 * f['seam_tol']:.1f} mm")
     if a.verify:
