@@ -60,7 +60,10 @@ class Case:
 
 
 CASES = {
-    "court": Case(BOUNDARIES / "great-court.json", ("--volume", "8000"), 1.0, 1.75,
+    # 1.25 m: an isothermic net's cells grow towards its umbilics (the largest panel is about
+    # three mean cells across), and at 1.5 m and more a dozen panes are over the 3.21 m
+    # width of a float glass sheet
+    "court": Case(BOUNDARIES / "great-court.json", ("--volume", "8000"), 1.0, 1.25,
                   "Great Court, east half (mirror x = 0)", "whole court: the half and its mirror image"),
     "quarter": Case(BOUNDARIES / "courtyard-quarter.json", ("--height", "8"), 1.0, 1.0,
                     "courtyard quarter (mirrors x = 0, y = 0): NOT the Great Court",

@@ -17,7 +17,7 @@ from scmc.film.wires import boundary_from_json_dict
 from scmc.film.solve import solve_film
 from scmc.net import holomorphic
 from scmc.net.curvature import Curvature
-from scmc.net.conformal import conformal_map
+from scmc.net.conformal import conformal_map, dz_dzeta
 from scmc.net.trisurface import surface_from_arrays
 from scmc.net.cone_net import locate_z
 
@@ -167,3 +167,69 @@ def test_a_sphere_piece_and_a_minimal_surface_are_still_refused():
     Xe = np.column_stack([u - u ** 3 / 3 + u * v ** 2, v - v ** 3 / 3 + v * u ** 2, u ** 2 - v ** 2])
     with pytest.raises(SCMCError, match="minimal"):
         generate(MeshSpec(surface_from_arrays(Xe, Delaunay(P).simplices), edge_length=0.1))
+
+
+def _flat_notched_disc(n=48, seed=5):
+    """The half annulus 0.5 < |ξ| < 1.5, Re ξ > 0: a chart with a pocket (the inner half disc)."""
+    rng = np.random.default_rng(seed)
+    outer = 1.5 * np.exp(1j * np.linspace(-np.pi / 2, np.pi / 2, 3 * n))
+    inner = 0.5 * np.exp(1j * np.linspace(np.pi / 2, -np.pi / 2, n))[1:-1]
+    axis = np.r_[np.linspace(1.5j, 0.5j, n // 2, endpoint=False)[1:], np.linspace(-0.5j, -1.5j, n // 2, endpoint=False)[1:]]
+    inside = rng.uniform(-1.5, 1.5, (6000, 2)) @ np.array([1, 1j])
+    inside = inside[(inside.real > 0.02) & (np.abs(inside) > 0.52) & (np.abs(inside) < 1.48)]
+    pts = np.r_[outer, inner, axis, inside]
+    P = np.column_stack([pts.real, pts.imag])
+    tri = Delaunay(P).simplices
+    c = P[tri].mean(axis=1) @ np.array([1, 1j])
+    tri = tri[(np.abs(c) > 0.5) & (c.real > 0)]
+    u, v = P[tri[:, 1]] - P[tri[:, 0]], P[tri[:, 2]] - P[tri[:, 0]]
+    tri = tri[u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0] > 0]
+    return surface_from_arrays(np.column_stack([P, np.zeros(len(P))]), tri)
+
+
+def test_a_chart_with_a_pocket_gets_a_pole_and_its_laurent_series():
+    """Q(ξ) = (ξ − b) exp(0.4/ξ) on the half annulus: holomorphic on the film, singular at the
+    centre of its pocket. A polynomial converges slowly there; with the pole the pocket gets
+    (at its point farthest from the film, ξ = 0) the fit is close to exact and finds the zero
+    b where it is."""
+    surf = _flat_notched_disc()
+    assert len(surf.boundary_loops) == 1
+    b = 0.9 + 0.3j
+    X, F = surf.vertices, surf.faces
+    e1 = X[F[:, 1]] - X[F[:, 0]]
+    alpha = np.arctan2(e1[:, 1], e1[:, 0])
+    xi = X[F].mean(axis=1)[:, :2] @ np.array([1, 1j])
+    q = np.conj((xi - b) * np.exp(0.4 / xi) * np.exp(2j * alpha))
+    curv = Curvature(normals=np.tile([0, 0, 1.0], (len(X), 1)), shape=np.zeros((len(X), 3, 3)),
+                     H_vertex=np.ones(len(X)), face_frame=np.zeros((len(F), 2, 3)), hopf=q,
+                     H_face=np.ones(len(F)), flipped=False)
+    whole, z, _ = holomorphic.whole_hopf(surf, curv, conformal_map(surf), 1.0, lambda area: 0.05)
+    fit = whole.fit
+    assert len(fit.poles) == 1
+    pole = fit.poles[0].a
+    # the pole is where ξ = 0 lands in the chart: the point of the pocket farthest from the film
+    ends = [int(np.argmin(np.abs(xi_v - (X[:, 0] + 1j * X[:, 1])))) for xi_v in (0.5j, -0.5j)]
+    assert abs(pole - 0.5 * (z[ends[0]] + z[ends[1]])) < 0.05 * abs(z[ends[0]] - z[ends[1]])
+    assert fit.residual_rms < 1e-6
+    # the plain polynomial: still a 1 % residual at 40 terms (the pole needs under 20)
+    plain, res = holomorphic.fit_whole(surf, curv, z, dz_dzeta(surf, z), poles=None)
+    assert fit.n_terms < 20 and min(res) > 1e-3
+    (zero,) = whole.zeros
+    f, bary = locate_z(surf, z, zero.z)
+    assert zero.order == 1 and abs(complex(*(bary @ X[F[f], :2])) - b) < 1e-3
+
+
+def test_rounding_offsets_and_the_step_that_moves_umbilics_least():
+    """Two umbilics half a cell apart across the curvature lines: rounding moves them half a
+    cell; the largest step under which they move at most 0.2 of a cell is 0.5/0.8 = 0.625 of
+    it (0.5/f within 0.2 of a whole number: f ≤ 0.625 or f ≥ 2.5)."""
+    from scmc.net.cones import commensurate_factor, rounding_offset
+    from scmc.net.whole_film import grid_rounding
+
+    seps = [np.array([0.5]), np.array([-3.0])]
+    assert rounding_offset(seps) == pytest.approx(0.5)
+    assert commensurate_factor(seps, 0.2) == pytest.approx(0.625, abs=2e-3)   # the scan's resolution
+    assert rounding_offset(seps, 0.625) == pytest.approx(0.2)
+    info = grid_rounding(seps, 0.05)
+    assert "--edge-length 0.0312" in info["hint"] and info["largest_offset_cells"] == pytest.approx(0.5)
+    assert grid_rounding([np.array([2.0]), np.zeros(0)], 0.05)["hint"] == ""

@@ -220,11 +220,13 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
     sol = [system.solve(a, dict(pin), {}) for a in (0, 1)]
     w = np.stack([sol[0][0], sol[1][0]], axis=1)
     eps = step_fn(float(signed_areas(w, system.faces).sum()))
+    separations = grid_separations(w, sol, system.sides, cones, eps)
     w, origin = _round_chart(system, w, sol, cones, eps, cone_disc, surf.n_vertices, pin)
     chart = ConeChart(surf=surf, curv=curv, faces=system.faces, original=original, w=w,
                       cone_vertices=cones, orders=orders, step=eps, origin=origin,
                       info={"paths": [p.tolist() for p in paths], "sides": len(system.sides),
-                            "transitions": [t[0] for t in system.trans]})
+                            "transitions": [t[0] for t in system.trans],
+                            "separations": [sep.tolist() for sep in separations]})
     chart.info["flipped_faces"] = int(np.sum(signed_areas(w, system.faces) <= 0))
     return chart
 
@@ -318,6 +320,35 @@ class _ChartSystem:
             rhs.append(val)
         x = _constrained_lsq(self.K, self.GTW @ self.targets[axis], rows, rhs, n_trans + len(self.sides))
         return x[:Vc], x[Vc + n_trans:]
+
+
+def grid_separations(w: np.ndarray, sol: list, sides: list, cones: list[int], eps: float
+                     ) -> list[np.ndarray]:
+    """Per axis of the unrounded chart, its cones and that axis' curvature-line sides from the
+    first of them, in steps: the numbers rounding makes whole, each by moving its cone or side
+    and bending the chart around it."""
+    out = []
+    for a in (0, 1):
+        vals = [w[c, a] for c in cones] + [sol[a][1][k] for k, (ax, _) in enumerate(sides) if ax == a]
+        out.append((np.asarray(vals[1:], float) - vals[0]) / eps if vals else np.zeros(0))
+    return out
+
+
+def rounding_offset(separations: list[np.ndarray], factor: float = 1.0) -> float:
+    """The largest move, in cells, that rounding makes on a net whose step is ``factor`` times
+    the one the ``separations`` are in."""
+    q = np.concatenate([np.zeros(1)] + [np.asarray(s, float) / factor for s in separations])
+    return float(np.abs(q - np.round(q)).max())
+
+
+def commensurate_factor(separations: list[np.ndarray], limit: float, lowest: float = 0.5,
+                        samples: int = 501) -> float | None:
+    """The largest step factor in [``lowest``, 1] whose rounding moves nothing by more than
+    ``limit`` of a cell, on a grid of ``samples`` factors; None if there is none."""
+    for f in np.linspace(1.0, lowest, samples):
+        if rounding_offset(separations, f) <= limit:
+            return float(f)
+    return None
 
 
 def _round_chart(system: _ChartSystem, w: np.ndarray, sol: list, cones: list[int], eps: float,

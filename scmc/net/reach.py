@@ -44,6 +44,7 @@ class WireReach:
     tol: float = 0.002                  # the gap aimed at, over the span
     mirrors: list[tuple[np.ndarray, float, np.ndarray]] = field(default_factory=list)
     # per sliding side its plane (unit normal a, offset) and the net's nodes on it
+    hint: str = ""                      # said after a refusal: what else could be tried
 
     def mirror_phi(self, mesh) -> np.ndarray:
         """(V,) Φ = π on the nodes of the sliding sides (their Gauss image a great circle),
@@ -285,5 +286,5 @@ def wire_fit_summary(reach: WireReach, X: np.ndarray, quads: np.ndarray, span: f
         miss = f", {worst['uncovered_samples']} of its samples beyond the S-CMC" if worst["uncovered_samples"] else ""
         raise SCMCError(f"{worst['name']} could not be fitted: it lies {worst['max']:.4g} "
                         f"({100 * worst['max_over_span']:.3g} % of the span) from the S-CMC{miss}, "
-                        f"above {100 * tol:.3g} %; --allow-unfitted writes it anyway")
+                        f"above {100 * tol:.3g} %{reach.hint}; --allow-unfitted writes it anyway")
     return out
