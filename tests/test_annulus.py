@@ -120,3 +120,46 @@ def test_odcp_on_a_ring_closes_by_t_and_meets_the_rotational_relation():
     theta = np.arccos(np.clip(P @ axis, -1, 1))
     R_exact = np.arcsin(np.sin(theta) * np.sin(np.pi / around))
     assert np.max(np.abs(R_exact - np.asarray(pk.R_vertex, float))) < 1e-10
+
+
+@pytest.fixture(scope="module")
+def court_net():
+    """The off-axis drum's film, coarse (2 m triangles, 4 m cells), and its periodic net."""
+    from pathlib import Path
+
+    from scmc.film import read_boundary
+    from scmc.film.solve import solve_film
+    from scmc.net import annulus_net
+
+    root = Path(__file__).resolve().parents[1]
+    f = solve_film(read_boundary(root / "examples" / "boundaries" / "annulus-offset.json"),
+                   volume=16000.0, edge_length=2.0)
+    surf = surface_from_arrays(f.x, f.faces, units="m", source="annulus-offset")
+    curv = curvature(surf)
+    H = float(np.median(curv.H_vertex))
+    return surf, H, annulus_net.annulus_net(surf, curv, H, 4.0)
+
+
+def test_the_film_net_closes_round_the_drum(court_net):
+    surf, H, net = court_net
+    m = net.mesh
+    assert m.n_vertices - m.n_edges + m.n_faces == 0 and len(m.boundary_loops) == 2
+    c = np.array(net.info["through"][0]) / net.step           # the cut's transition: a grid map
+    assert np.max(np.abs(c - np.rint(c))) < 1e-9
+
+
+def test_closing_the_seam_gives_a_checked_scmc_that_closes(court_net):
+    from scmc.checks import check_mesh
+    from scmc.net import annulus_net
+
+    surf, H, net = court_net
+    out = annulus_net.close_seam(net, H)
+    first, _, first_mismatch, first_closure = annulus_net.closed_scmc(net, out["first"], H)
+    assert first_closure > 1e-3                                  # the chords alone do not close it
+    mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, out["packing"], H)
+    assert out["history"][-1] < 1e-12
+    # the layout's closure over every incidence and M's over every edge, the seam's included,
+    # from the library's own layout and integration (not the residual the fit drove to zero)
+    assert closure < 1e-12
+    assert mismatch < 1e-9 * surf.span
+    assert check_mesh(mesh).ok

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import SCMCError
 from ..mesh import QuadMesh
 from .curvature import Curvature
 from .conformal import dz_dzeta
@@ -180,7 +181,6 @@ def hole_loops(surf: TriSurface, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     counter-clockwise in z: the outer one encloses the larger area of the image."""
     loops = surf.boundary_loops
     if len(loops) != 2:
-        from ..errors import SCMCError
         raise SCMCError(f"{surf.source}: an annulus has 2 boundary loops, this film has {len(loops)}")
     area = [float(_signed_area(z[lp])) for lp in loops]
     order = np.argsort(np.abs(area))[::-1]
@@ -237,8 +237,6 @@ class CylinderNet:
 def cylinder_net(around: int, along: int, twist: int = 0) -> CylinderNet:
     """The periodic combinatorics of a curvature-line net whose period rounds to the grid
     vector (around, twist): the faces of the strip whose four corners exist."""
-    from ..errors import SCMCError
-
     if around < 3 or along < 1:
         raise SCMCError(f"a cylinder net needs at least 3 cells around and 1 along, got "
                         f"{around} x {along}")
@@ -354,3 +352,37 @@ def close_ring_by_t(cyl: CylinderNet, phi: np.ndarray, r_start: np.ndarray, t0: 
         ts.append(max(t_new, 1.0))
         fs.append(angle(ts[-1]))
     return ts[-1], fs
+
+
+def through_path(surf: TriSurface, blocked: np.ndarray) -> np.ndarray:
+    """The shortest edge path from the first boundary loop to the second through the interior,
+    avoiding the ``blocked`` vertices (the cones and their cuts): the cut that opens an
+    annulus into a disc."""
+    import scipy.sparse as sp
+    import scipy.sparse.csgraph as csg
+
+    loops = surf.boundary_loops
+    if len(loops) != 2:
+        raise SCMCError(f"{surf.source}: a cut through an annulus needs 2 boundary loops, "
+                        f"not {len(loops)}")
+    e, _ = surf.edges
+    length = np.linalg.norm(surf.vertices[e[:, 0]] - surf.vertices[e[:, 1]], axis=1)
+    bad = np.zeros(surf.n_vertices, bool)
+    bad[np.asarray(blocked, np.int64)] = True
+    bd = surf.is_boundary_vertex
+    ok = ~bad[e[:, 0]] & ~bad[e[:, 1]] & ~(bd[e[:, 0]] & bd[e[:, 1]])
+    n = surf.n_vertices
+    src = n                                        # one source joined to the first loop
+    start = np.setdiff1d(loops[0], np.nonzero(bad)[0])
+    rows = np.r_[e[ok, 0], np.full(len(start), src)]
+    cols = np.r_[e[ok, 1], start]
+    G = sp.coo_matrix((np.r_[length[ok], np.full(len(start), 1e-12)], (rows, cols)), shape=(n + 1, n + 1))
+    dist, pred = csg.dijkstra(G, directed=False, indices=src, return_predecessors=True)
+    end_cand = np.setdiff1d(loops[1], np.nonzero(bad)[0])
+    end_cand = end_cand[np.isfinite(dist[end_cand])]
+    if not len(end_cand):
+        raise SCMCError(f"{surf.source}: no cut joins the two boundary loops")
+    path = [int(end_cand[np.argmin(dist[end_cand])])]
+    while pred[path[-1]] != src:
+        path.append(int(pred[path[-1]]))
+    return np.array(path[::-1], np.int64)

@@ -119,11 +119,13 @@ def _cut_paths(surf: TriSurface, cones: list[int], odd: list[bool]) -> list[np.n
     return paths
 
 
-def cut_open(surf: TriSurface, paths: list[np.ndarray]
+def cut_open(surf: TriSurface, paths: list[np.ndarray], n_through: int = 0
              ) -> tuple[np.ndarray, np.ndarray, list[list[tuple[int, int]]]]:
     """(faces of the cut mesh, original vertex per cut vertex, per path its (vertex,
     duplicate) pairs). Faces on the right of a path (holding its half-edges backwards) get
-    duplicates of the path's vertices after the cone."""
+    duplicates of the path's vertices after the cone; the last ``n_through`` paths run from
+    one boundary loop to another (the cut that opens an annulus into a disc) and are
+    duplicated along their whole length, their first vertex included."""
     F = surf.faces.copy()
     V = surf.n_vertices
     original = list(range(V))
@@ -133,11 +135,12 @@ def cut_open(surf: TriSurface, paths: list[np.ndarray]
         he_face[(b, c)] = f
         he_face[(c, a)] = f
     pairs_per_path = []
-    for path in paths:
+    for n, path in enumerate(paths):
         pv = path.tolist()
-        on_path = set(pv[1:])
-        dup = {v: len(original) + k for k, v in enumerate(pv[1:])}
-        original += pv[1:]
+        split = pv if n >= len(paths) - n_through else pv[1:]
+        on_path = set(split)
+        dup = {v: len(original) + k for k, v in enumerate(split)}
+        original += split
         pairs_per_path.append(list(dup.items()))
         path_edges = {tuple(sorted(p)) for p in zip(pv[:-1], pv[1:])}
         seeds = [he_face[(b, a)] for a, b in zip(pv[:-1], pv[1:]) if (b, a) in he_face]
@@ -192,7 +195,7 @@ def _disc_values(w: np.ndarray, cone: int, shift: float, disc: float | None, eps
 
 def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
                field=None, inserted: list[int] | None = None,
-               cone_disc: float | None = None) -> ConeChart:
+               cone_disc: float | None = None, through=None) -> ConeChart:
     """The rounded chart of a surface with umbilics; ``step_fn(chart_area)`` gives ε.
     ``field(surf, curv)``, when given, is the Hopf field per face of the surface with the
     umbilics inserted (a fitted holomorphic one); otherwise the measured field is smoothed.
@@ -200,12 +203,17 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
     is rounded by translating the whole disc |w − w_cone| < cone_disc · ε around it (so the
     fan at the cone keeps the exact chart's shape, and the correction is spread over the
     annulus beyond), instead of moving the cone vertex alone, whose fan is tiny in w
-    (w ~ z^{(m+2)/2}) and folds under a shift of a fraction of a cell."""
+    (w ~ z^{(m+2)/2}) and folds under a shift of a fraction of a cell. ``through_cut``: the
+    surface is an annulus, opened into a disc by one more cut between its two boundary loops
+    (:func:`through_path`), whose transition w ↦ σw + c is rounded to a grid map like the
+    cones (the period of the chart around the hole; ``info["through"]`` holds (c_u, c_v))."""
     surf, cones = (surf0, list(inserted)) if inserted is not None else insert_umbilics(surf0, umbilics)
     curv = _cone_curvature(surf, field)
     orders = [u.order for u in umbilics]
     paths = _cut_paths(surf, cones, [m % 2 == 1 for m in orders])
-    system = _ChartSystem.build(surf, curv, H, paths)
+    if through is not None:
+        paths.append(through(surf, np.unique(np.concatenate([np.asarray(cones, np.int64), *paths]))))
+    system = _ChartSystem.build(surf, curv, H, paths, int(through is not None))
     pin = {int(cones[0]): 0.0} if cones else {0: 0.0}
     w = np.stack([system.solve(a, dict(pin), {})[0] for a in (0, 1)], axis=1)
     original, cut_pairs = system.original, system.cut_pairs
@@ -219,7 +227,8 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
     chart = ConeChart(surf=surf, curv=curv, faces=system.faces, original=original, w=w,
                       cone_vertices=cones, orders=orders, step=eps, origin=origin,
                       info={"paths": [p.tolist() for p in paths], "sides": len(system.sides),
-                            "transitions": [t[0] for t in system.trans]})
+                            "transitions": [t[0] for t in system.trans],
+                            "through": system.through.tolist()})
     chart.info["flipped_faces"] = int(np.sum(signed_areas(w, system.faces) <= 0))
     return chart
 
@@ -256,10 +265,14 @@ class _ChartSystem:
     GTW: sp.spmatrix
     targets: list[np.ndarray]
     sides: list[tuple[int, np.ndarray]]
+    n_through: int = 0                   # the last paths run between two boundary loops
+    transitions: np.ndarray = field(default_factory=lambda: np.zeros(0))  # c_t of the last solve
+    through: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # their rounded (c_u, c_v)
 
     @classmethod
-    def build(cls, surf: TriSurface, curv: Curvature, H: float, paths: list[np.ndarray]) -> "_ChartSystem":
-        Fc, original, pairs_per_path = cut_open(surf, paths)
+    def build(cls, surf: TriSurface, curv: Curvature, H: float, paths: list[np.ndarray],
+              n_through: int = 0) -> "_ChartSystem":
+        Fc, original, pairs_per_path = cut_open(surf, paths, n_through)
         # comb e1 over the cut mesh (faces adjacent across uncut edges only)
         he = {}
         for f, tri in enumerate(Fc.tolist()):
@@ -277,26 +290,35 @@ class _ChartSystem:
         trans = []
         for path, bank in zip(paths, pairs_per_path):
             a, b = int(path[0]), int(path[1])
-            fl, fr = he.get((a, b)), he.get((dict(bank)[b], a))
+            dup = dict(bank)
+            fl, fr = he.get((a, b)), he.get((dup.get(b, b), dup.get(a, a)))
             sigma = 1 if fl is None or fr is None or float(e1[fl] @ e1[fr]) >= 0 else -1
             trans.append((sigma, bank))
         cut_pairs = {tuple(sorted((int(x), int(y)))) for p in paths for x, y in zip(p[:-1], p[1:])}
         return cls(cut=cut, faces=Fc, original=original, paths=paths, trans=trans,
                    cut_pairs=cut_pairs, K=(G.T @ W @ G).tocsr(), GTW=G.T @ W,
-                   targets=[(s[:, None] * e1).ravel(), (s[:, None] * e2).ravel()], sides=[])
+                   targets=[(s[:, None] * e1).ravel(), (s[:, None] * e2).ravel()], sides=[],
+                   n_through=n_through)
 
     def solve(self, axis: int, fixed_vertices: dict[int, float],
-              fixed_sides: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
-        """(w_axis per cut vertex, each side's value) with these vertices and sides fixed."""
+              fixed_sides: dict[int, float],
+              fixed_trans: dict[int, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(w_axis per cut vertex, each side's value) with these vertices, sides and the
+        transitions of through cuts (``fixed_trans``: cut → c_t) fixed; the transitions
+        reached are kept in ``transitions``."""
         Vc, n_trans = len(self.original), len(self.trans)
         rows, rhs = [], []
         for t, (sigma, bank) in enumerate(self.trans):
             for v, d in bank:                    # w_d − σ w_v − c_t = 0
                 rows.append({d: 1.0, v: -float(sigma), Vc + t: -1.0})
                 rhs.append(0.0)
-            # the cone itself is not duplicated: w_tip = σ w_tip + c_t
-            rows.append({Vc + t: 1.0, int(self.paths[t][0]): -(1.0 - sigma)})
-            rhs.append(0.0)
+            if t < n_trans - self.n_through:
+                # the cone itself is not duplicated: w_tip = σ w_tip + c_t
+                rows.append({Vc + t: 1.0, int(self.paths[t][0]): -(1.0 - sigma)})
+                rhs.append(0.0)
+            elif fixed_trans and t in fixed_trans:
+                rows.append({Vc + t: 1.0})
+                rhs.append(fixed_trans[t])
         for k, (ax, verts) in enumerate(self.sides):
             if ax != axis:                       # the other axis' side values: unused here
                 rows.append({Vc + n_trans + k: 1.0})
@@ -312,6 +334,7 @@ class _ChartSystem:
             rows.append({v: 1.0})
             rhs.append(val)
         x = _constrained_lsq(self.K, self.GTW @ self.targets[axis], rows, rhs, n_trans + len(self.sides))
+        self.transitions = x[Vc:Vc + n_trans]
         return x[:Vc], x[Vc + n_trans:]
 
 
@@ -326,22 +349,36 @@ def _round_chart(system: _ChartSystem, w: np.ndarray, sol: list, cones: list[int
     if cones:
         for a in (0, 1):
             fixed_v[a].update(_disc_values(w, cones[0], 0.0, cone_disc, eps, a, n_vertices, cones))
+    n_trans = len(system.trans)
+    through = []
     for a in (0, 1):
         todo_v = list(cones[1:])
         todo_s = [k for k, (ax, _) in enumerate(system.sides) if ax == a]
+        todo_t = list(range(n_trans - system.n_through, n_trans))
+        fixed_t: dict[int, float] = {}
         if not cones and todo_s:
             k0 = todo_s.pop(0)
             origin[a] = sol[a][1][k0]
             fixed_s[a][k0] = float(origin[a])
-        x, sv = system.solve(a, fixed_v[a] or dict(pin), fixed_s[a])
+        x, sv = system.solve(a, fixed_v[a] or dict(pin), fixed_s[a], fixed_t)
 
-        def off(value: float) -> float:
-            return abs((value - origin[a]) / eps - round((value - origin[a]) / eps))
+        def off(value: float, base: float = 0.0) -> float:
+            d = (value - base - origin[a]) / eps
+            return abs(d - round(d))
 
-        while todo_v or todo_s:
+        def trans_base(t: int) -> float:
+            # w ↦ σw + c maps the grid onto itself when c ∈ (1 − σ)·origin + εZ
+            return -system.trans[t][0] * float(origin[a])
+
+        while todo_v or todo_s or todo_t:
             _, kind, item = min([(off(x[c]), "v", c) for c in todo_v] +
-                                [(off(sv[k]), "s", k) for k in todo_s])
-            if kind == "v":
+                                [(off(sv[k]), "s", k) for k in todo_s] +
+                                [(off(system.transitions[t], trans_base(t)), "t", t) for t in todo_t])
+            if kind == "t":
+                todo_t.remove(item)
+                c, base = float(system.transitions[item]), trans_base(item)
+                fixed_t[item] = base + origin[a] + round((c - base - origin[a]) / eps) * eps
+            elif kind == "v":
                 todo_v.remove(item)
                 target = float(origin[a] + round((x[item] - origin[a]) / eps) * eps)
                 xw = w.copy()
@@ -351,6 +388,8 @@ def _round_chart(system: _ChartSystem, w: np.ndarray, sol: list, cones: list[int
             else:
                 todo_s.remove(item)
                 fixed_s[a][item] = float(origin[a] + round((sv[item] - origin[a]) / eps) * eps)
-            x, sv = system.solve(a, fixed_v[a] or dict(pin), fixed_s[a])
+            x, sv = system.solve(a, fixed_v[a] or dict(pin), fixed_s[a], fixed_t)
         w[:, a] = x
+        through.append(system.transitions[n_trans - system.n_through:].copy())
+    system.through = np.column_stack(through) if through else np.zeros((0, 2))
     return w, origin
