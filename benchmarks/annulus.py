@@ -7,12 +7,15 @@ Step by step, each measured (docs/annulus.md explains the figures):
 2. its chart: the Laurent fit of Q, the winding of Q along the drum wire and along loops
    farther out, the zeros in the annulus, the period √H ∮ √Q dz around the hole and the grid
    vector it rounds to for a few cell sizes;
-3. the ODCP on a periodic net (a closed unduloid ring, the one periodic CMC net known in
-   closed form): its residual, and the two periods around the hole it leaves open;
-4. closing the ring: t by secant iteration, and the periods reached; then a ring whose
-   boundary angles break the symmetry, to show what a generic hole leaves open.
+3. the ODCP on a periodic net: a closed unduloid ring (the one periodic CMC net known in
+   closed form), then the film's own net, traced with its cut from the drum to the outer
+   wire: its residual, and the two periods around the hole it leaves open;
+4. closing: the ring by t (secant iteration), a ring whose boundary angles break the
+   symmetry (what a generic hole leaves open), and the film's net by t and ten smooth modes
+   of its boundary's chord targets (Gauss–Newton), with `check` at 1e-9 and the distance of
+   the closed S-CMC to the film.
 
-    python benchmarks/annulus.py [--edge 1.5] [--film-edge 1.0]
+    python benchmarks/annulus.py [--film-edge 1.0] [--cells 2 4]
 """
 
 from __future__ import annotations
@@ -112,9 +115,41 @@ def step_ring(around: int = 24, along: int = 6, neck: float = 0.3):
             f"period {np.round(rp.period / rp.span, 6).tolist()} of the span")
 
 
+def step_film_net(surf, cells: float):
+    from scmc.checks import check_mesh
+    from scmc.net import annulus_net
+
+    t0 = time.perf_counter()
+    curv = curvature(surf)
+    H = float(np.median(curv.H_vertex))
+    net = annulus_net.annulus_net(surf, curv, H, cells)
+    m = net.mesh
+    c = np.array(net.info["through"][0]) / net.step
+    row(f"3 film net, {cells} m cells", f"{m.n_vertices} nodes, {m.n_faces} cells",
+        f"χ = {m.n_vertices - m.n_edges + m.n_faces}, {len(m.boundary_loops)} boundary loops",
+        f"valence ≥ 6: {int(np.sum(m.valence >= 6))}",
+        f"cut drum → wire: w ↦ {net.info['transitions'][-1]:+d}w + ε({c[0]:.9g}, {c[1]:.9g})",
+        f"{time.perf_counter() - t0:.1f} s")
+    out = annulus_net.close_seam(net, H)
+    _, d0, _, c0 = annulus_net.closed_scmc(net, out["first"], H)
+    f0 = annulus_net.seam_residual(m, out["first"], out["seam"])
+    row(f"3 film ODCP, {cells} m cells", "chords held (whole-film route)", f"t = {net.t:.9f}",
+        f"‖F‖∞ ≤ {out['odcp_residual_max']:.1e} over {out['solves']} solves",
+        f"holonomy {np.linalg.norm(f0[:3]):.3e} rad, layout closure {c0:.2e}",
+        f"nodes off the film (tree-integrated M): max {100 * d0.max() / surf.span:.2f} %")
+    mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, out["packing"], H)
+    row(f"4 film closed, {cells} m cells", f"{len(out['history']) - 1} Gauss–Newton steps, t = {out['t']:.9f}",
+        f"largest mode {np.max(np.abs(out['unknowns'][1:])):.3f} (log chord)",
+        f"layout closure {closure:.1e}, M over every edge {mismatch / surf.span:.1e} of the span",
+        f"check 1e-9: {'yes' if check_mesh(mesh).ok else 'NO'}",
+        f"off the film: max {100 * dist.max() / surf.span:.2f} %, median {100 * np.median(dist) / surf.span:.2f} % "
+        f"({time.perf_counter() - t0:.1f} s)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--film-edge", type=float, default=1.0, help="inflate's edge length (m)")
+    ap.add_argument("--cells", type=float, nargs="+", default=[2.0, 4.0], help="the nets' cells (m)")
     args = ap.parse_args()
     row("step", "", "", "", "", "")
     row(*["---"] * 6)
@@ -122,6 +157,8 @@ def main() -> None:
     surf, curv, fit, z, inner, H = step_chart(surf, [])
     step_period(surf, fit, z, inner, H, [1.0, 2.0, 4.0])
     step_ring()
+    for cells in args.cells:
+        step_film_net(surf, cells)
 
 
 if __name__ == "__main__":

@@ -190,9 +190,10 @@ def boundary_modes(mesh: QuadMesh, points: np.ndarray, order: int = ORDER) -> np
 
 
 def boundary_solver(net: AnnulusNet, H: float, lengths: bool):
-    """solve(p, warm) → the packing for the unknowns p = (log(t² − 1) shift, mode weights):
-    with ``lengths`` the boundary's chord targets L₀ · exp(B p) (the whole-film route's second
-    solve, L₀ the film's chords), otherwise its held radii ϱ₀ · exp(B p)."""
+    """(solve, number of unknowns, ODCP residual of every solve): solve(p, warm) is the
+    packing for the unknowns p = (log(t² − 1) shift, mode weights), with ``lengths`` the
+    boundary's chord targets L₀ · exp(B p) (the whole-film route's second solve, L₀ the
+    film's chords), otherwise its held radii ϱ₀ · exp(B p)."""
     from ..dirichlet import solve_signed_odcp_edge_lengths, solve_signed_odcp_fixed_boundary
 
     m = net.mesh
@@ -201,6 +202,7 @@ def boundary_solver(net: AnnulusNet, H: float, lengths: bool):
     a, b = m.edges[:, 0], m.edges[:, 1]
     chord = np.linalg.norm(net.points[a] - net.points[b], axis=1) * H
     L0 = np.bincount(a, chord, minlength=m.n_vertices) + np.bincount(b, chord, minlength=m.n_vertices)
+    residuals: list[float] = []
 
     def solve(p: np.ndarray, warm: np.ndarray):
         t = float(np.sqrt(1 + net.step ** 2 * np.exp(p[0])))
@@ -213,8 +215,9 @@ def boundary_solver(net: AnnulusNet, H: float, lengths: bool):
             res = solve_signed_odcp_fixed_boundary(m, t, rho)
         if not res.success:
             raise SCMCError(f"the packing does not converge while closing the seam: {res.message}")
+        residuals.append(float(res.residual))
         return res.packing
-    return solve, 1 + B.shape[1]
+    return solve, 1 + B.shape[1], residuals
 
 
 def close_seam(net: AnnulusNet, H: float, lengths: bool = True, max_steps: int = 30,
@@ -223,7 +226,7 @@ def close_seam(net: AnnulusNet, H: float, lengths: bool = True, max_steps: int =
     the minimum-norm step (more unknowns than the six conditions), halved until the residual
     falls. Returns the history, the unknowns reached, the first and the last packing."""
     m = net.mesh
-    solve, n = boundary_solver(net, H, lengths)
+    solve, n, residuals = boundary_solver(net, H, lengths)
     p = np.zeros(n)
     pk = first = solve(p, net.rho_start)
     seam = find_seam(m, pk)
@@ -254,6 +257,7 @@ def close_seam(net: AnnulusNet, H: float, lengths: bool = True, max_steps: int =
             f, reread = seam_residual(m, pk, seam), True
         history.append(float(np.linalg.norm(f)))
     return {"history": history, "unknowns": p, "packing": pk, "first": first, "seam": seam, "residual": f,
+            "odcp_residual_max": max(residuals), "solves": len(residuals),
             "t": float(np.sqrt(1 + net.step ** 2 * np.exp(p[0])))}
 
 
