@@ -24,7 +24,9 @@ the S-CMC around the hole asks for, and what this module measures:
    period (a cylinder of quads), on which :func:`scmc.odcp.solve_odcp` runs unchanged, and
    :func:`ring_periods` measures what the ODCP does not impose: the holonomy of the packing's
    layout on the sphere around the hole (a rotation, three conditions) and the period of the
-   Combescure 1-form dM around it (a 3-vector, three more).
+   Combescure 1-form dM around it (a 3-vector, three more). :func:`unduloid_ring` is the one
+   such net known in closed form; :func:`through_path` is the cut that opens the film's
+   annulus into a disc for the chart, whose net :mod:`scmc.net.annulus_net` traces and closes.
 """
 
 from __future__ import annotations
