@@ -8,6 +8,7 @@ transitions are w ↦ ±w + c, never a quarter turn (films-and-nets §3.4, F3). 
    nearest vertex is used when the position is next to one);
 2. umbilics of odd order are joined to the boundary by shortest edge paths, and the mesh is
    cut open along them (duplicated vertices on the right side); the combed e1 flips across;
+   an annulus is also cut from one boundary loop to the other (its transition is a period);
 3. w is the constrained least-squares integral of the scaled frame (a KKT system): across every
    cut w_right = σ w_left + c with one unknown c per cut, curvature-line sides constant; then
    the umbilics are rounded to grid nodes and the sides to grid lines, greedily (MIQ-style);
@@ -203,10 +204,12 @@ def cone_chart(surf0: TriSurface, umbilics: list[Umbilic], H: float, step_fn,
     is rounded by translating the whole disc |w − w_cone| < cone_disc · ε around it (so the
     fan at the cone keeps the exact chart's shape, and the correction is spread over the
     annulus beyond), instead of moving the cone vertex alone, whose fan is tiny in w
-    (w ~ z^{(m+2)/2}) and folds under a shift of a fraction of a cell. ``through_cut``: the
-    surface is an annulus, opened into a disc by one more cut between its two boundary loops
-    (:func:`through_path`), whose transition w ↦ σw + c is rounded to a grid map like the
-    cones (the period of the chart around the hole; ``info["through"]`` holds (c_u, c_v))."""
+    (w ~ z^{(m+2)/2}) and folds under a shift of a fraction of a cell. ``through(surf,
+    blocked)``, when given: the surface is an annulus, opened into a disc by one more cut,
+    the edge path it returns between the two boundary loops avoiding the ``blocked`` vertices
+    (the cones and their cuts; :func:`scmc.net.annulus.through_path`); that cut's transition
+    w ↦ σw + c is rounded to a grid map like the cones, so the traced grid closes around the
+    hole (``info["through"]`` holds its (c_u, c_v))."""
     surf, cones = (surf0, list(inserted)) if inserted is not None else insert_umbilics(surf0, umbilics)
     curv = _cone_curvature(surf, field)
     orders = [u.order for u in umbilics]
