@@ -131,15 +131,15 @@ def step_film_net(surf, cells: float):
         f"cut drum → wire: w ↦ {net.info['transitions'][-1]:+d}w + ε({c[0]:.9g}, {c[1]:.9g})",
         f"{time.perf_counter() - t0:.1f} s")
     out = annulus_net.close_seam(net, H)
-    _, d0, _, c0 = annulus_net.closed_scmc(net, out["first"], H)
-    f0 = annulus_net.seam_residual(m, out["first"], out["seam"])
+    _, d0, _, c0 = annulus_net.closed_scmc(net, out.first, H)
+    f0 = annulus_net.seam_residual(m, out.first, out.seam)
     row(f"3 film ODCP, {cells} m cells", "chords held (whole-film route)", f"t = {net.t:.9f}",
-        f"‖F‖∞ ≤ {out['odcp_residual_max']:.1e} over {out['solves']} solves",
+        f"‖F‖∞ ≤ {out.odcp_residual_max:.1e} over {out.solves} solves",
         f"holonomy {np.linalg.norm(f0[:3]):.3e} rad, layout closure {c0:.2e}",
         f"nodes off the film (tree-integrated M): max {100 * d0.max() / surf.span:.2f} %")
-    mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, out["packing"], H)
-    row(f"4 film closed, {cells} m cells", f"{len(out['history']) - 1} Gauss–Newton steps, t = {out['t']:.9f}",
-        f"largest mode {np.max(np.abs(out['unknowns'][1:])):.3f} (log chord)",
+    mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, out.packing, H)
+    row(f"4 film closed, {cells} m cells", f"{len(out.history) - 1} Gauss–Newton steps, t = {out.t:.9f}",
+        f"largest mode {np.max(np.abs(out.unknowns[1:])):.3f} (log chord)",
         f"layout closure {closure:.1e}, M over every edge {mismatch / surf.span:.1e} of the span",
         f"check 1e-9: {'yes' if check_mesh(mesh).ok else 'NO'}",
         f"off the film: max {100 * dist.max() / surf.span:.2f} %, median {100 * np.median(dist) / surf.span:.2f} % "

@@ -154,10 +154,10 @@ def test_closing_the_seam_gives_a_checked_scmc_that_closes(court_net):
 
     surf, H, net = court_net
     out = annulus_net.close_seam(net, H)
-    first, _, first_mismatch, first_closure = annulus_net.closed_scmc(net, out["first"], H)
+    first, _, first_mismatch, first_closure = annulus_net.closed_scmc(net, out.first, H)
     assert first_closure > 1e-3                                  # the chords alone do not close it
-    mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, out["packing"], H)
-    assert out["history"][-1] < 1e-12
+    mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, out.packing, H)
+    assert out.history[-1] < 1e-12
     # the layout's closure over every incidence and M's over every edge, the seam's included,
     # from the library's own layout and integration (not the residual the fit drove to zero)
     assert closure < 1e-12

@@ -32,6 +32,7 @@ the S-CMC around the hole asks for, and what this module measures:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -41,6 +42,9 @@ from .curvature import Curvature
 from .conformal import dz_dzeta
 from .holomorphic import GAIN, LOOK_AHEAD, continued_sqrt
 from .trisurface import TriSurface
+
+if TYPE_CHECKING:
+    from ..odcp import Packing
 
 MAX_ORDER = 12              # Laurent terms up to (z − z_h)^{±MAX_ORDER}
 LOOP_NODES = 16             # Gauss–Legendre nodes per loop segment
@@ -133,7 +137,7 @@ def fit_laurent(surf: TriSurface, curv: Curvature, z: np.ndarray, inner: np.ndar
                        residual_rms=res[n - 1], residuals_tried=res)
 
 
-def loop_winding(Q, loop: np.ndarray, samples: int = WINDING_SAMPLES) -> int:
+def loop_winding(Q: Callable[[np.ndarray], np.ndarray], loop: np.ndarray, samples: int = WINDING_SAMPLES) -> int:
     """The winding number of Q along the closed polygon ``loop`` (argument principle)."""
     pts = _loop_samples(loop, np.linspace(0, 1, samples, endpoint=False))
     v = Q(pts)
@@ -147,7 +151,7 @@ def _loop_samples(loop: np.ndarray, s: np.ndarray) -> np.ndarray:
     return (a[:, None] + s[None, :] * (b - a)[:, None]).ravel()
 
 
-def loop_period(Q, loop: np.ndarray, nodes: int = LOOP_NODES) -> tuple[complex, int]:
+def loop_period(Q: Callable[[np.ndarray], np.ndarray], loop: np.ndarray, nodes: int = LOOP_NODES) -> tuple[complex, int]:
     """P = ∮ √Q dz along the closed polygon (√Q continued along it from the principal root
     at the first node) and the monodromy: +1 when the continued root comes back to itself,
     −1 when it comes back as its negative (an odd winding of Q)."""
@@ -267,7 +271,7 @@ def cylinder_net(around: int, along: int, twist: int = 0) -> CylinderNet:
     return CylinderNet(mesh=mesh, cut=cut, original=original, ij=ij)
 
 
-def cut_packing(cyl: CylinderNet, packing) -> "Packing":
+def cut_packing(cyl: CylinderNet, packing: Packing) -> Packing:
     """The packing of the periodic net carried onto its cut net (seam vertices duplicated)."""
     from ..odcp import Packing
 
@@ -296,7 +300,7 @@ class RingPeriods:
     layout_closure: float
 
 
-def ring_periods(cyl: CylinderNet, packing, branch: str = "plus") -> RingPeriods:
+def ring_periods(cyl: CylinderNet, packing: Packing, branch: str = "plus") -> RingPeriods:
     """Lay the periodic packing out on its cut net and measure the two periods around the hole."""
     from scipy.spatial.transform import Rotation
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from types import SimpleNamespace
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -31,6 +32,11 @@ from .annulus import LaurentHopf, chart_step, fit_laurent, hole_loops, through_p
 from .conformal import conformal_map, dz_dzeta
 from .curvature import Curvature
 from .trisurface import TriSurface
+
+if TYPE_CHECKING:
+    from ..odcp import Packing
+    from ..scmc_mesh import SCMCMesh
+    from .cones import ConeChart
 
 CONE_Q = 0.3                # |q| < this × H: next to a cone, the start takes the measured half-arcs
 FD_STEP = 1e-6              # relative step of the finite differences of the seam residual
@@ -52,7 +58,8 @@ class AnnulusNet:
     info: dict = field(default_factory=dict)
 
 
-def annulus_chart(surf: TriSurface, curv: Curvature, H: float, edge_length: float):
+def annulus_chart(surf: TriSurface, curv: Curvature, H: float, edge_length: float
+                  ) -> tuple[ConeChart, LaurentHopf, float]:
     """(the rounded cone chart with its through cut, the Laurent fit, ε)."""
     from .cone_net import CONE_DISC, insert_zeros
     from .cones import cone_chart
@@ -114,7 +121,8 @@ class Seam:
     edge: int
 
 
-def _sphere_frames(mesh: QuadMesh, packing, root: int):
+def _sphere_frames(mesh: QuadMesh, packing: Packing, root: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The layout of :func:`scmc.layout.layout_on_sphere` (positions and frames of every
     centre along its tree), with every incidence's prediction of its face centre and frame."""
     from ..graph import bfs_tree
@@ -135,7 +143,7 @@ def _sphere_frames(mesh: QuadMesh, packing, root: int):
     return P[cf], E[cf], Qp, Qe
 
 
-def _holonomy(P, E, Qp, Qe, corner: int) -> np.ndarray:
+def _holonomy(P: np.ndarray, E: np.ndarray, Qp: np.ndarray, Qe: np.ndarray, corner: int) -> np.ndarray:
     """The rotation vector taking the placed frame of the corner's face onto its prediction."""
     from scipy.spatial.transform import Rotation
 
@@ -144,7 +152,7 @@ def _holonomy(P, E, Qp, Qe, corner: int) -> np.ndarray:
     return Rotation.from_matrix(pred @ placed.T).as_rotvec()
 
 
-def _edge_mismatch(mesh: QuadMesh, packing, root: int) -> tuple[np.ndarray, float]:
+def _edge_mismatch(mesh: QuadMesh, packing: Packing, root: int) -> tuple[np.ndarray, float]:
     """(E, 3) X_b − X_a − (edge vector) of M+ integrated along its tree from ``root``, and
     the span of M."""
     from ..discrete import discrete_gauss_map, edge_vectors, integrate_edges, sphere_radii
@@ -158,7 +166,7 @@ def _edge_mismatch(mesh: QuadMesh, packing, root: int) -> tuple[np.ndarray, floa
     return np.asarray(X[b] - X[a] - vec, float), float(np.linalg.norm(np.ptp(np.asarray(X, float), axis=0)))
 
 
-def find_seam(mesh: QuadMesh, packing, root: int = 0) -> Seam:
+def find_seam(mesh: QuadMesh, packing: Packing, root: int = 0) -> Seam:
     """The incidence and the edge with the largest mismatch of a packing whose layout does
     not close around the hole: their loops are the ones that go round it."""
     P, E, Qp, Qe = _sphere_frames(mesh, packing, root)
@@ -167,7 +175,7 @@ def find_seam(mesh: QuadMesh, packing, root: int = 0) -> Seam:
                 edge=int(np.argmax(np.linalg.norm(d, axis=1))))
 
 
-def seam_residual(mesh: QuadMesh, packing, seam: Seam) -> np.ndarray:
+def seam_residual(mesh: QuadMesh, packing: Packing, seam: Seam) -> np.ndarray:
     """(6,) the holonomy's rotation vector (rad) and the Combescure period over M's span."""
     P, E, Qp, Qe = _sphere_frames(mesh, packing, seam.root)
     d, span = _edge_mismatch(mesh, packing, seam.root)
@@ -189,7 +197,8 @@ def boundary_modes(mesh: QuadMesh, points: np.ndarray, order: int = ORDER) -> np
     return np.column_stack(cols)
 
 
-def boundary_solver(net: AnnulusNet, H: float, lengths: bool):
+def boundary_solver(net: AnnulusNet, H: float, lengths: bool
+                    ) -> tuple[Callable[[np.ndarray, np.ndarray], Packing], int, list[float]]:
     """(solve, number of unknowns, ODCP residual of every solve): solve(p, warm) is the
     packing for the unknowns p = (log(t² − 1) shift, mode weights), with ``lengths`` the
     boundary's chord targets L₀ · exp(B p) (the whole-film route's second solve, L₀ the
@@ -204,7 +213,7 @@ def boundary_solver(net: AnnulusNet, H: float, lengths: bool):
     L0 = np.bincount(a, chord, minlength=m.n_vertices) + np.bincount(b, chord, minlength=m.n_vertices)
     residuals: list[float] = []
 
-    def solve(p: np.ndarray, warm: np.ndarray):
+    def solve(p: np.ndarray, warm: np.ndarray) -> Packing:
         t = float(np.sqrt(1 + net.step ** 2 * np.exp(p[0])))
         scale = np.exp(B @ p[1:])
         if lengths:
@@ -220,11 +229,29 @@ def boundary_solver(net: AnnulusNet, H: float, lengths: bool):
     return solve, 1 + B.shape[1], residuals
 
 
+@dataclass
+class SeamFit:
+    """The closing of :func:`close_seam`: the residual's norm after every step, the unknowns
+    reached (log(t² − 1) shift, mode weights), the packing before and after, where the
+    residual was read and its last value, the largest ODCP residual over all solves, their
+    number and the t reached."""
+
+    history: list[float]
+    unknowns: np.ndarray
+    packing: Packing
+    first: Packing
+    seam: Seam
+    residual: np.ndarray
+    odcp_residual_max: float
+    solves: int
+    t: float
+
+
 def close_seam(net: AnnulusNet, H: float, lengths: bool = True, max_steps: int = 30,
-               tol: float = 1e-12) -> dict:
+               tol: float = 1e-12) -> SeamFit:
     """Gauss–Newton on the unknowns of :func:`boundary_solver` towards a zero seam residual:
     the minimum-norm step (more unknowns than the six conditions), halved until the residual
-    falls. Returns the history, the unknowns reached, the first and the last packing."""
+    falls."""
     m = net.mesh
     solve, n, residuals = boundary_solver(net, H, lengths)
     p = np.zeros(n)
@@ -256,16 +283,18 @@ def close_seam(net: AnnulusNet, H: float, lengths: bool = True, max_steps: int =
             seam = Seam(seam.root, seam.corner, int(np.argmax(np.linalg.norm(d, axis=1))))
             f, reread = seam_residual(m, pk, seam), True
         history.append(float(np.linalg.norm(f)))
-    return {"history": history, "unknowns": p, "packing": pk, "first": first, "seam": seam, "residual": f,
-            "odcp_residual_max": max(residuals), "solves": len(residuals),
-            "t": float(np.sqrt(1 + net.step ** 2 * np.exp(p[0])))}
+    return SeamFit(history=history, unknowns=p, packing=pk, first=first, seam=seam, residual=f,
+                   odcp_residual_max=max(residuals), solves=len(residuals),
+                   t=float(np.sqrt(1 + net.step ** 2 * np.exp(p[0]))))
 
 
-def closed_scmc(net: AnnulusNet, packing, H: float):
+def closed_scmc(net: AnnulusNet, packing: Packing, H: float
+                ) -> tuple[SCMCMesh, np.ndarray, float, float]:
     """The S-CMC M+ of a packing on the periodic net in the film's units (scale 1/H), moved
     onto the film by the rigid motion that fits its nodes best, and the distance of every
     node to its point of the net on the film. Every edge of the periodic net is integrated,
-    so M's closing around the hole is in ``scmc_mesh``'s mismatch (returned third)."""
+    so M's closing around the hole is in ``scmc_mesh``'s mismatch (returned third, in the
+    film's units), and the layout's in its closure (fourth)."""
     from ..discrete import discrete_gauss_map, scmc_mesh
     from ..layout import layout_on_sphere
     from ..scmc_mesh import SCMCMesh
