@@ -11,9 +11,9 @@ Step by step, each measured (docs/annulus.md explains the figures):
    closed form), then the film's own net, traced with its cut from the drum to the outer
    wire: its residual, and the two periods around the hole it leaves open;
 4. closing: the ring by t (secant iteration), a ring whose boundary angles break the
-   symmetry (what a generic hole leaves open), and the film's net by t and ten smooth modes
-   of its boundary's chord targets (Gauss–Newton), with `check` at 1e-9 and the distance of
-   the closed S-CMC to the film.
+   symmetry (what a generic hole leaves open), and the film's net by t and 26 smooth modes
+   of its boundary's chord targets (Gauss–Newton), then moved towards the film with the seam
+   kept closed, with `check` at 1e-9 and the distance of the S-CMC to the film.
 
     python benchmarks/annulus.py [--film-edge 1.0] [--cells 2 4]
 """
@@ -140,6 +140,14 @@ def step_film_net(surf, cells: float):
     mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, out.packing, H)
     row(f"4 film closed, {cells} m cells", f"{len(out.history) - 1} Gauss–Newton steps, t = {out.t:.9f}",
         f"largest mode {np.max(np.abs(out.unknowns[1:])):.3f} (log chord)",
+        f"layout closure {closure:.1e}, M over every edge {mismatch / surf.span:.1e} of the span",
+        f"check 1e-9: {'yes' if check_mesh(mesh).ok else 'NO'}",
+        f"off the film: max {100 * dist.max() / surf.span:.2f} %, median {100 * np.median(dist) / surf.span:.2f} % "
+        f"({time.perf_counter() - t0:.1f} s)")
+    fit = annulus_net.fit_closed(net, H, out, surf.span)
+    mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, fit.packing, H)
+    row(f"4 film closed and fitted, {cells} m cells", f"{len(fit.history) - 1} steps",
+        f"largest mode {np.max(np.abs(fit.unknowns[1:])):.3f} (log chord)",
         f"layout closure {closure:.1e}, M over every edge {mismatch / surf.span:.1e} of the span",
         f"check 1e-9: {'yes' if check_mesh(mesh).ok else 'NO'}",
         f"off the film: max {100 * dist.max() / surf.span:.2f} %, median {100 * np.median(dist) / surf.span:.2f} % "

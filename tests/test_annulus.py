@@ -163,3 +163,17 @@ def test_closing_the_seam_gives_a_checked_scmc_that_closes(court_net):
     assert closure < 1e-12
     assert mismatch < 1e-9 * surf.span
     assert check_mesh(mesh).ok
+
+
+def test_the_fit_to_the_film_keeps_the_seam_closed(court_net):
+    from scmc.checks import check_mesh
+    from scmc.net import annulus_net
+
+    surf, H, net = court_net
+    closed = annulus_net.close_seam(net, H)
+    fit = annulus_net.fit_closed(net, H, closed, surf.span, max_steps=2)
+    mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, fit.packing, H)
+    assert closure < 1e-11 and mismatch < 1e-9 * surf.span
+    assert check_mesh(mesh).ok
+    _, before, _, _ = annulus_net.closed_scmc(net, closed.packing, H)
+    assert np.sqrt(np.mean(dist ** 2)) < np.sqrt(np.mean(before ** 2))   # the step kept lowers the offsets

@@ -14,8 +14,10 @@ The chart of :mod:`scmc.net.annulus` goes on here to the net and the packing:
    fixed edge that close a loop around it (:func:`seam_residual`): the rotation by which the
    layout on the sphere comes back (three conditions) and the period of the Combescure
    1-form dM (three more; both vanish for an S-CMC of the annulus);
-4. :func:`close_seam` fits the held boundary radii (smooth modes along each wire) and t to
-   those six conditions by Gauss–Newton, every step an exactly converged ODCP.
+4. :func:`close_seam` fits t and the boundary's chord targets (smooth modes along each wire)
+   to those six conditions by Gauss–Newton, every step an exactly converged ODCP;
+5. :func:`fit_closed` then moves the closed packing towards the film with the seam kept
+   closed (least squares within the linearised conditions, projected back onto them).
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ if TYPE_CHECKING:
 
 CONE_Q = 0.3                # |q| < this × H: next to a cone, the start takes the measured half-arcs
 FD_STEP = 1e-6              # relative step of the finite differences of the seam residual
-ORDER = 2                   # boundary modes up to cos/sin 2π·ORDER·s along each wire
+ORDER = 6                   # boundary modes up to cos/sin 2π·ORDER·s along each wire
 REREAD = 1e-6               # holonomy (rad) below which the period's edge is chosen again
 
 
@@ -197,7 +199,7 @@ def boundary_modes(mesh: QuadMesh, points: np.ndarray, order: int = ORDER) -> np
     return np.column_stack(cols)
 
 
-def boundary_solver(net: AnnulusNet, H: float, lengths: bool
+def boundary_solver(net: AnnulusNet, H: float, lengths: bool, order: int = ORDER
                     ) -> tuple[Callable[[np.ndarray, np.ndarray], Packing], int, list[float]]:
     """(solve, number of unknowns, ODCP residual of every solve): solve(p, warm) is the
     packing for the unknowns p = (log(t² − 1) shift, mode weights), with ``lengths`` the
@@ -206,7 +208,7 @@ def boundary_solver(net: AnnulusNet, H: float, lengths: bool
     from ..dirichlet import solve_signed_odcp_edge_lengths, solve_signed_odcp_fixed_boundary
 
     m = net.mesh
-    B = boundary_modes(m, net.points, ORDER)
+    B = boundary_modes(m, net.points, order)
     bd = m.is_boundary_vertex
     a, b = m.edges[:, 0], m.edges[:, 1]
     chord = np.linalg.norm(net.points[a] - net.points[b], axis=1) * H
@@ -248,12 +250,12 @@ class SeamFit:
 
 
 def close_seam(net: AnnulusNet, H: float, lengths: bool = True, max_steps: int = 30,
-               tol: float = 1e-12) -> SeamFit:
+               tol: float = 1e-12, order: int = ORDER) -> SeamFit:
     """Gauss–Newton on the unknowns of :func:`boundary_solver` towards a zero seam residual:
     the minimum-norm step (more unknowns than the six conditions), halved until the residual
     falls."""
     m = net.mesh
-    solve, n, residuals = boundary_solver(net, H, lengths)
+    solve, n, residuals = boundary_solver(net, H, lengths, order)
     p = np.zeros(n)
     pk = first = solve(p, net.rho_start)
     seam = find_seam(m, pk)
@@ -315,3 +317,65 @@ def closed_scmc(net: AnnulusNet, packing: Packing, H: float
                     gauss=Gp, sphere_radius=np.asarray(rho, float) * s,
                     curvature_sign=sv.astype(np.int64), t=float(packing.t), scale=s, units="m")
     return mesh, np.linalg.norm(Xp - net.points, axis=1), float(mismatch) * s, float(lay.closure)
+
+
+@dataclass
+class FilmFit:
+    """:func:`fit_closed`: the closed packing nearest the film that it reached, its unknowns,
+    and per step the nodes' largest and median distance to the film over its span."""
+
+    packing: Packing
+    unknowns: np.ndarray
+    history: list[tuple[float, float]]
+
+
+def fit_closed(net: AnnulusNet, H: float, closed: SeamFit, span: float, order: int = ORDER,
+               max_steps: int = 8, gain: float = 0.002) -> FilmFit:
+    """The closed packing moved towards the film: the whole-film route's boundary fit with the
+    seam kept closed. Each step is the least-squares step of the nodes' offsets from their
+    points on the film (Levenberg–Marquardt damping) within the linearised closing conditions
+    (a KKT system), then projected back onto them by minimum-norm Gauss–Newton; it is kept
+    when the offsets fall, until a step gains less than ``gain``."""
+    solve, n, _ = boundary_solver(net, H, True, order)
+    m, seam = net.mesh, closed.seam
+
+    def evaluate(p: np.ndarray, warm: Packing):
+        pk = solve(p, warm.signed_all())
+        mesh, dist, _, _ = closed_scmc(net, pk, H)
+        return pk, seam_residual(m, pk, seam), (mesh.vertices - net.points).ravel() / span, dist
+
+    def project(p: np.ndarray, warm: Packing):
+        pk, f, r, d = evaluate(p, warm)
+        for _ in range(6):
+            if np.linalg.norm(f) < 1e-12:
+                break
+            J = np.column_stack([(evaluate(p + FD_STEP * e, pk)[1] - f) / FD_STEP for e in np.eye(n)])
+            p = p + np.linalg.lstsq(J, -f, rcond=None)[0]
+            pk, f, r, d = evaluate(p, pk)
+        return p, (pk, f, r, d)
+
+    p = closed.unknowns.copy()
+    pk, f, r, d = evaluate(p, closed.packing)
+    history, mu = [(float(d.max() / span), float(np.median(d) / span))], 1e-3
+    for _ in range(max_steps):
+        cols = [evaluate(p + FD_STEP * e, pk) for e in np.eye(n)]
+        J = np.column_stack([(c[1] - f) / FD_STEP for c in cols])
+        D = np.column_stack([(c[2] - r) / FD_STEP for c in cols])
+        for _ in range(6):
+            K = np.block([[D.T @ D + mu * np.eye(n), J.T], [J, np.zeros((6, 6))]])
+            dp = np.linalg.solve(K, np.r_[-D.T @ r, -f])[:n]
+            try:
+                p2, trial = project(p + dp, pk)
+            except SCMCError:
+                trial = None
+            if trial is not None and np.linalg.norm(trial[1]) < 1e-11 and np.linalg.norm(trial[2]) < np.linalg.norm(r):
+                break
+            mu *= 10
+        else:
+            break
+        done = 1 - np.linalg.norm(trial[2]) / np.linalg.norm(r) < gain
+        p, (pk, f, r, d), mu = p2, trial, max(mu / 10, 1e-6)
+        history.append((float(d.max() / span), float(np.median(d) / span)))
+        if done:
+            break
+    return FilmFit(packing=pk, unknowns=p, history=history)
