@@ -21,6 +21,7 @@ Step by step, each measured (docs/annulus.md explains the figures):
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
@@ -115,7 +116,33 @@ def step_ring(around: int = 24, along: int = 6, neck: float = 0.3):
             f"period {np.round(rp.period / rp.span, 6).tolist()} of the span")
 
 
-def step_film_net(surf, cells: float):
+def figure(mesh, dist, span: float, path: Path) -> None:
+    """The closed S-CMC in plan, each face by its nodes' mean distance to the film, with the
+    wires and the nodes of valence 6 (the cones)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import PolyCollection
+
+    b = json.loads((ROOT / "examples" / "boundaries" / "annulus-offset.json").read_text())
+    fig, ax = plt.subplots(figsize=(6.4, 8))
+    polys = PolyCollection(mesh.vertices[mesh.faces][:, :, :2], array=100 * dist[mesh.faces].mean(1) / span,
+                           cmap="viridis", edgecolors="k", linewidths=0.2)
+    ax.add_collection(polys)
+    for c in b["curves"]:
+        c = np.array(c + c[:1])
+        ax.plot(c[:, 0], c[:, 1], "r-", lw=1)
+    val = mesh.combinatorics.valence
+    cone = mesh.vertices[val >= 6]
+    ax.plot(cone[:, 0], cone[:, 1], "wo", ms=5, mec="k")
+    fig.colorbar(polys, ax=ax, shrink=0.6, label="distance to the film (% of the span)")
+    ax.set_aspect("equal")
+    ax.set_title("closed S-CMC round the off-axis drum (plan)")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def step_film_net(surf, cells: float, picture: Path | None = None):
     from scmc.checks import check_mesh
     from scmc.net import annulus_net
 
@@ -146,6 +173,8 @@ def step_film_net(surf, cells: float):
         f"({time.perf_counter() - t0:.1f} s)")
     fit = annulus_net.fit_closed(net, H, out, surf.span)
     mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, fit.packing, H)
+    if picture is not None:
+        figure(mesh, dist, surf.span, picture)
     row(f"4 film closed and fitted, {cells} m cells", f"{len(fit.history) - 1} steps",
         f"largest mode {np.max(np.abs(fit.unknowns[1:])):.3f} (log chord)",
         f"layout closure {closure:.1e}, M over every edge {mismatch / surf.span:.1e} of the span",
@@ -158,6 +187,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--film-edge", type=float, default=1.0, help="inflate's edge length (m)")
     ap.add_argument("--cells", type=float, nargs="+", default=[2.0, 4.0], help="the nets' cells (m)")
+    ap.add_argument("--figure", type=Path, help="write the first net's closed S-CMC in plan here (PNG)")
     args = ap.parse_args()
     row("step", "", "", "", "", "")
     row(*["---"] * 6)
@@ -165,8 +195,8 @@ def main() -> None:
     surf, curv, fit, z, inner, H = step_chart(surf, [])
     step_period(surf, fit, z, inner, H, [1.0, 2.0, 4.0])
     step_ring()
-    for cells in args.cells:
-        step_film_net(surf, cells)
+    for k, cells in enumerate(args.cells):
+        step_film_net(surf, cells, args.figure if k == 0 else None)
 
 
 if __name__ == "__main__":
