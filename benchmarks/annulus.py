@@ -171,16 +171,17 @@ def step_film_net(surf, cells: float, picture: Path | None = None):
         f"check 1e-9: {'yes' if check_mesh(mesh).ok else 'NO'}",
         f"off the film: max {100 * dist.max() / surf.span:.2f} %, median {100 * np.median(dist) / surf.span:.2f} % "
         f"({time.perf_counter() - t0:.1f} s)")
-    fit = annulus_net.fit_closed(net, H, out, surf.span)
-    mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, fit.packing, H)
-    if picture is not None:
-        figure(mesh, dist, surf.span, picture)
-    row(f"4 film closed and fitted, {cells} m cells", f"{len(fit.history) - 1} steps",
-        f"largest mode {np.max(np.abs(fit.unknowns[1:])):.3f} (log chord)",
-        f"layout closure {closure:.1e}, M over every edge {mismatch / surf.span:.1e} of the span",
-        f"check 1e-9: {'yes' if check_mesh(mesh).ok else 'NO'}",
-        f"off the film: max {100 * dist.max() / surf.span:.2f} %, median {100 * np.median(dist) / surf.span:.2f} % "
-        f"({time.perf_counter() - t0:.1f} s)")
+    for norm in (2, 8):
+        fit = annulus_net.fit_closed(net, H, out, surf.span, norm=norm)
+        mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, fit.packing, H)
+        if picture is not None and norm == 8:
+            figure(mesh, dist, surf.span, picture)
+        row(f"4 film closed and fitted ({norm}-norm), {cells} m cells", f"{len(fit.history) - 1} steps",
+            f"largest mode {np.max(np.abs(fit.unknowns[1:])):.3f} (log chord)",
+            f"layout closure {closure:.1e}, M over every edge {mismatch / surf.span:.1e} of the span",
+            f"check 1e-9: {'yes' if check_mesh(mesh).ok else 'NO'}",
+            f"off the film: max {100 * dist.max() / surf.span:.2f} %, median {100 * np.median(dist) / surf.span:.2f} % "
+            f"({time.perf_counter() - t0:.1f} s)")
 
 
 def main() -> None:

@@ -330,19 +330,23 @@ class FilmFit:
 
 
 def fit_closed(net: AnnulusNet, H: float, closed: SeamFit, span: float, order: int = ORDER,
-               max_steps: int = 8, gain: float = 0.002) -> FilmFit:
+               max_steps: int = 8, gain: float = 0.002, norm: int = 2) -> FilmFit:
     """The closed packing moved towards the film: the whole-film route's boundary fit with the
-    seam kept closed. Each step is the least-squares step of the nodes' offsets from their
-    points on the film (Levenberg–Marquardt damping) within the linearised closing conditions
-    (a KKT system), then projected back onto them by minimum-norm Gauss–Newton; it is kept
-    when the offsets fall, until a step gains less than ``gain``."""
+    seam kept closed. Each step is the Gauss–Newton step (Levenberg–Marquardt damping) of the
+    nodes' distances to their points on the film in the ``norm`` (2: the offsets' sum of
+    squares; 8, as the whole-film route, close to the largest), within the linearised closing
+    conditions (a KKT system), then projected back onto them by minimum-norm Gauss–Newton; it
+    is kept when the norm falls, until a step gains less than ``gain``."""
     solve, n, _ = boundary_solver(net, H, True, order)
     m, seam = net.mesh, closed.seam
+    scale = [span]
 
     def evaluate(p: np.ndarray, warm: Packing):
         pk = solve(p, warm.signed_all())
         mesh, dist, _, _ = closed_scmc(net, pk, H)
-        return pk, seam_residual(m, pk, seam), (mesh.vertices - net.points).ravel() / span, dist
+        # the residual whose sum of squares is the norm: (d/s)^(norm/2) per node
+        g = (mesh.vertices - net.points).ravel() / span if norm == 2 else (dist / scale[0]) ** (norm // 2)
+        return pk, seam_residual(m, pk, seam), g, dist
 
     def project(p: np.ndarray, warm: Packing):
         pk, f, r, d = evaluate(p, warm)
@@ -355,6 +359,8 @@ def fit_closed(net: AnnulusNet, H: float, closed: SeamFit, span: float, order: i
         return p, (pk, f, r, d)
 
     p = closed.unknowns.copy()
+    pk, f, r, d = evaluate(p, closed.packing)
+    scale[0] = float(d.max())                 # the largest distance is 1 in the 8-norm's terms
     pk, f, r, d = evaluate(p, closed.packing)
     history, mu = [(float(d.max() / span), float(np.median(d) / span))], 1e-3
     for _ in range(max_steps):
