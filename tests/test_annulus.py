@@ -177,3 +177,15 @@ def test_the_fit_to_the_film_keeps_the_seam_closed(court_net):
     assert check_mesh(mesh).ok
     _, before, _, _ = annulus_net.closed_scmc(net, closed.packing, H)
     assert np.sqrt(np.mean(dist ** 2)) < np.sqrt(np.mean(before ** 2))   # the step kept lowers the offsets
+
+
+def test_the_eight_norm_fit_lowers_the_largest_distances(court_net):
+    from scmc.net import annulus_net
+
+    surf, H, net = court_net
+    closed = annulus_net.close_seam(net, H)
+    fit = annulus_net.fit_closed(net, H, closed, surf.span, max_steps=1, norm=8)
+    _, dist, mismatch, closure = annulus_net.closed_scmc(net, fit.packing, H)
+    _, before, _, _ = annulus_net.closed_scmc(net, closed.packing, H)
+    assert closure < 1e-11 and mismatch < 1e-9 * surf.span
+    assert np.sum(dist ** 8) < np.sum(before ** 8)
