@@ -223,7 +223,7 @@ def test_rounding_offsets_and_the_step_that_moves_umbilics_least():
     """Two umbilics half a cell apart across the curvature lines: rounding moves them half a
     cell; the largest step under which they move at most 0.2 of a cell is 0.5/0.8 = 0.625 of
     it (0.5/f within 0.2 of a whole number: f ≤ 0.625 or f ≥ 2.5)."""
-    from scmc.net.cones import commensurate_factor, rounding_offset
+    from scmc.net.rounding import commensurate_factor, rounding_offset
     from scmc.net.whole_film import grid_rounding
 
     seps = [np.array([0.5]), np.array([-3.0])]

@@ -28,7 +28,7 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import SCMCError
 from .hopf import restrict_grid
 from .quadnet import GridNet
-from .cones import commensurate_factor, rounding_offset
+from .rounding import commensurate_factor, rounding_offset
 from .trace import cone_grid
 from .cone_net import WholeFilmChart, whole_film_chart
 from .reach import cell_length, kept_cells, wire_reach
