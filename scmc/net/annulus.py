@@ -40,7 +40,8 @@ from ..errors import SCMCError
 from ..mesh import QuadMesh
 from .curvature import Curvature
 from .conformal import dz_dzeta
-from .holomorphic import GAIN, LOOK_AHEAD, continued_sqrt
+from ..film.polygon import polygon_area_2d
+from .holomorphic import continued_sqrt, nested_fit
 from .trisurface import TriSurface
 
 if TYPE_CHECKING:
@@ -108,31 +109,17 @@ def polygon_centroid(loop: np.ndarray) -> complex:
 def fit_laurent(surf: TriSurface, curv: Curvature, z: np.ndarray, inner: np.ndarray,
                 max_order: int = MAX_ORDER) -> LaurentHopf:
     """The Laurent fit of conj(q_f) = Q(z_f)(∂z/∂ζ)² about the centroid of the hole's image
-    ``z[inner]``; the number of terms by the plateau rule of :func:`fit_whole`."""
-    from scipy.linalg import solve_triangular
-
+    ``z[inner]``; the number of terms by the plateau rule of :func:`nested_fit`."""
     zf = z[surf.faces].mean(axis=1)
     centre = polygon_centroid(z[inner])
     r_out = float(np.max(np.abs(zf - centre)))
     r_in = float(np.min(np.abs(z[inner] - centre)))
-    n_max = 2 * max_order + 1
-    powers = laurent_powers(n_max)
+    powers = laurent_powers(2 * max_order + 1)
     dz = dz_dzeta(surf, z)
     sw = np.sqrt(surf.face_areas)
     A = _laurent_basis(zf, powers, centre, r_out, r_in) * (dz ** 2 * sw)[:, None]
-    target = np.conj(curv.hopf) * sw
-    Qm, R = np.linalg.qr(A)
-    qb = Qm.conj().T @ target
-    total = float(np.sum(np.abs(target) ** 2))
-    res = [float(np.sqrt(max(total - np.sum(np.abs(qb[:k]) ** 2), 0.0) / total))
-           for k in range(1, n_max + 1)]
-    n = n_max
-    for i in range(n_max):
-        ahead = res[i + 1:i + 1 + LOOK_AHEAD]
-        if len(ahead) == LOOK_AHEAD and all(r > (1 - GAIN) * res[i] for r in ahead):
-            n = i + 1
-            break
-    coef = solve_triangular(R[:n, :n], qb[:n])
+    coef, res = nested_fit(A, np.conj(curv.hopf) * sw)
+    n = len(coef)
     return LaurentHopf(coef=coef, powers=powers[:n], centre=centre, r_out=r_out, r_in=r_in,
                        residual_rms=res[n - 1], residuals_tried=res)
 
@@ -198,7 +185,7 @@ def hole_loops(surf: TriSurface, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 def _signed_area(loop: np.ndarray) -> float:
-    return float((np.conj(loop) * np.roll(loop, -1)).imag.sum() / 2)
+    return polygon_area_2d(np.column_stack([loop.real, loop.imag]))
 
 
 def level_loop(surf: TriSurface, z: np.ndarray, inner: np.ndarray, rings: int) -> np.ndarray:

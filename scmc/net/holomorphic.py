@@ -81,41 +81,46 @@ def centred_parameter(surf: TriSurface, z: np.ndarray) -> tuple[np.ndarray, comp
     return z - c, c
 
 
+def nested_fit(A: np.ndarray, target: np.ndarray, gain: float = GAIN
+               ) -> tuple[np.ndarray, list[float]]:
+    """The least-squares coefficients of ``target`` on the first n columns of ``A`` (weighted),
+    n by the plateau rule of the module docstring, and the relative residual of every n.
+
+    One QR factorisation gives every nested fit: with A = QR, the first k coefficients solve
+    R[:k, :k] c = (Qᴴ b)[:k] and the residual is |b|² − |(Qᴴ b)[:k]|²."""
+    from scipy.linalg import solve_triangular
+
+    Qm, R = np.linalg.qr(A)
+    qb = Qm.conj().T @ target
+    total = float(np.sum(np.abs(target) ** 2))
+    res = [float(np.sqrt(max(total - np.sum(np.abs(qb[:k]) ** 2), 0.0) / total))
+           for k in range(1, A.shape[1] + 1)]
+    n = len(res)
+    for i in range(len(res)):
+        ahead = res[i + 1:i + 1 + LOOK_AHEAD]
+        if len(ahead) == LOOK_AHEAD and all(r > (1 - gain) * res[i] for r in ahead):
+            n = i + 1
+            break
+    return solve_triangular(R[:n, :n], qb[:n]), res
+
+
 def fit_whole(surf: TriSurface, curv: Curvature, z: np.ndarray, dz: np.ndarray,
               max_terms: int = MAX_TERMS, gain: float = GAIN,
               poles: list[Pole] | None = None) -> tuple[LaurentFit, list[float]]:
     """The fit on the basis of :mod:`scmc.net.laurent` (powers of z, and of ρ/(z − a) for each
-    pole), its number of terms chosen by the plateau rule of the module docstring; also the
-    residual of every number of terms tried.
-
-    One QR factorisation of the weighted basis (in :func:`~scmc.net.laurent.basis_order`)
-    gives every nested fit: with B = QR, the first k coefficients solve R[:k, :k] c = (Qᴴ b)[:k]
-    and the residual is |b|² − |(Qᴴ b)[:k]|² (the same least squares as :func:`fit_hopf`)."""
-    from scipy.linalg import solve_triangular
-
+    pole, in :func:`~scmc.net.laurent.basis_order`), its number of terms by
+    :func:`nested_fit`; also the residual of every number of terms tried (the same least
+    squares as :func:`fit_hopf`)."""
     poles = poles or []
     zf = z[surf.faces].mean(axis=1)
     scale = float(np.max(np.abs(zf)))
     order = basis_order(max_terms, len(poles))
     basis = basis_columns(zf, order, poles, scale) * (dz ** 2)[:, None] / scale ** 2
     sw = np.sqrt(surf.face_areas)
-    target = np.conj(curv.hopf) * sw
-    Qm, R = np.linalg.qr(basis * sw[:, None])
-    qb = Qm.conj().T @ target
-    total = float(np.sum(np.abs(target) ** 2))
-    res = [float(np.sqrt(max(total - np.sum(np.abs(qb[:k]) ** 2), 0.0) / total))
-           for k in range(1, max_terms + 1)]
-
-    def fit(k: int) -> LaurentFit:
-        mono, per = split_coefficients(solve_triangular(R[:k, :k], qb[:k]), order, len(poles))
-        return LaurentFit(coef=mono, poles=tuple(poles), pole_coef=per, scale=scale,
-                          residual_rms=res[k - 1])
-
-    for i in range(max_terms):
-        ahead = res[i + 1:i + 1 + LOOK_AHEAD]
-        if len(ahead) == LOOK_AHEAD and all(r > (1 - gain) * res[i] for r in ahead):
-            return fit(i + 1), res
-    return fit(max_terms), res
+    coef, res = nested_fit(basis * sw[:, None], np.conj(curv.hopf) * sw, gain)
+    mono, per = split_coefficients(coef, order, len(poles))
+    return LaurentFit(coef=mono, poles=tuple(poles), pole_coef=per, scale=scale,
+                      residual_rms=res[len(coef) - 1]), res
 
 
 def relative_period(Q, a: complex, b: complex) -> float:
