@@ -230,6 +230,6 @@ def test_rounding_offsets_and_the_step_that_moves_umbilics_least():
     assert rounding_offset(seps) == pytest.approx(0.5)
     assert commensurate_factor(seps, 0.2) == pytest.approx(0.625, abs=2e-3)   # the scan's resolution
     assert rounding_offset(seps, 0.625) == pytest.approx(0.2)
-    info = grid_rounding(seps, 0.05)
-    assert "--edge-length 0.0312" in info["hint"] and info["largest_offset_cells"] == pytest.approx(0.5)
-    assert grid_rounding([np.array([2.0]), np.zeros(0)], 0.05)["hint"] == ""
+    info, hint = grid_rounding(seps, 0.05)
+    assert "--edge-length 0.0312" in hint and info["largest_offset_cells"] == pytest.approx(0.5)
+    assert grid_rounding([np.array([2.0]), np.zeros(0)], 0.05)[1] == ""

@@ -131,10 +131,10 @@ def clipped_areas(mesh) -> tuple[float, float]:
     return area, plan
 
 
-def grid_rounding(separations: list, edge_length: float | None) -> dict:
-    """``meta.net.grid_rounding``: how far the chart's rounding moved its umbilics and sides
-    (in cells), the largest step factor ≤ 1 that would move them under ROUNDING_HINT, and a
-    ``hint`` for a refusal. Two umbilics half a cell apart across the curvature lines are
+def grid_rounding(separations: list, edge_length: float | None) -> tuple[dict, str]:
+    """(``meta.net.grid_rounding``, a hint for a refusal): how far the chart's rounding moved
+    its umbilics and sides (in cells) and the largest step factor ≤ 1 that would move them
+    under ROUNDING_HINT. Two umbilics half a cell apart across the curvature lines are
     moved half a cell apart on every S-CMC at that step: its net bends away from the film's."""
     off = rounding_offset(separations)
     factor = commensurate_factor(separations, ROUNDING_HINT) if off > ROUNDING_HINT else 1.0
@@ -144,7 +144,7 @@ def grid_rounding(separations: list, edge_length: float | None) -> dict:
                 else f"a step {factor:.3g} × this one")
         hint = (f" (its umbilics and sides were moved up to {off:.2f} of a cell onto the grid; "
                 f"{size} moves them under {ROUNDING_HINT:g})")
-    return {"largest_offset_cells": off, "factor_under_hint": factor, "hint": hint}
+    return {"largest_offset_cells": off, "factor_under_hint": factor}, hint
 
 
 def kept_grid(wc: WholeFilmChart, whole: GridNet, H: float, core_only: bool, source: str) -> GridNet:
@@ -197,9 +197,9 @@ def generate_whole_film(route, finish):
     grid = kept_grid(wc, whole, H, core_only, surf.source)
     reach = None if wc.band is None else wire_reach(wc.band, grid, cell_length(grid, wc.chart.surf),
                                                  route.spec.wire_tol, surf.span)
-    rounding = grid_rounding(wc.chart.info["separations"], route.spec.edge_length)
+    rounding, hint = grid_rounding(wc.chart.info["separations"], route.spec.edge_length)
     if reach is not None:
-        reach.hint = rounding.pop("hint")
+        reach.hint = hint
 
     def start_fn(mesh, points, normals):
         return signed_start(wc, grid, H, curvature_signs(mesh, points, normals)[2])
@@ -210,7 +210,7 @@ def generate_whole_film(route, finish):
                           "zeros": [{"order": zr.order, "z": [zr.z.real, zr.z.imag],
                                      "merged_roots": len(zr.roots)} for zr in wc.hopf.zeros],
                           "winding": wc.hopf.info.get("winding", [])},
-             "grid_rounding": {k: v for k, v in rounding.items() if k != "hint"},
+             "grid_rounding": rounding,
              "whole_net": {"cells": whole.mesh.n_faces, "vertices": whole.mesh.n_vertices,
                            "negative_K_nodes": int(np.sum(K_node < 0))}}
     out = finish(route, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, eps, extra,
