@@ -18,7 +18,6 @@ mirror image are one type only if the panel is itself mirror-symmetric within th
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -65,11 +64,13 @@ def mirrors(point, normal) -> Mirrors:
 
 
 def boundary_mirrors(path: str | Path) -> Mirrors:
-    """The planes that a boundary file's free runs slide on (the model's mirror planes)."""
-    data = json.loads(Path(path).read_text(encoding="utf-8"))
-    used = sorted({run["plane"] for c in data["curves"] if isinstance(c, dict) for run in c.get("free", ())})
-    planes = [data["planes"][i] for i in used]
-    return mirrors([p["point"] for p in planes], [p["normal"] for p in planes])
+    """The planes that a boundary file's free runs slide on (the model's mirror planes), as
+    the boundary reader (:func:`scmc.read_boundary`) validates them."""
+    from scmc import read_boundary
+
+    b = read_boundary(path)
+    planes = [b.planes[i] for i in sorted({run.plane for runs in b.free for run in runs})]
+    return mirrors([p.point for p in planes], [p.normal for p in planes])
 
 
 def signed_distance(points: np.ndarray, m: Mirrors) -> np.ndarray:
