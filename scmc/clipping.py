@@ -335,7 +335,8 @@ def _edge_beam(k: int, wire: tuple[np.ndarray, bool], X: np.ndarray, faces: np.n
             pts, seg_faces, mid = pts[a:b + 2], seg_faces[a:b + 1], mid[a:b + 1]
     pts, seg_faces = _chords(pts, seg_faces)
     if (seg_faces < 0).any() or not len(seg_faces):
-        at = mid[seg_faces < 0][0] if (seg_faces < 0).any() else W[0]
+        i = int(np.argmax(seg_faces < 0))               # the segments after the chord rule
+        at = 0.5 * (pts[i] + pts[i + 1]) if len(seg_faces) else W[0]
         raise SCMCError(f"the edge beam of wire {k} leaves the S-CMC near ({at[0]:.6g}, {at[1]:.6g})")
     return EdgeBeam(wire=k, points=pts, faces=seg_faces)
 

@@ -384,3 +384,23 @@ def test_check_refuses_wires_off_the_mesh_in_one_line(tmp_path):
         assert len(out.stderr.strip().splitlines()) == 1
     assert "does not reach wire 'w'" in run_cli("check", str(tmp_path / "off.json")).stderr
     assert "meta.wires is not a set of wires" in out.stderr
+
+
+def test_edge_beam_over_a_notch_is_refused_where_it_leaves():
+    """A flat 4 × 4 grid without the cell [1, 2] × [0, 1]; the wire runs 1 mm below that cell's
+    top (within the reach tolerance of the cell above it) and has a corner the chord rule
+    drops (a right turn inside one cell): the edge beam's piece over the notch has no face,
+    and the refusal names a point of it (the chord rule shortens the segments it checks)."""
+    ij = np.array([(i, j) for j in range(5) for i in range(5)], float)
+    X = np.column_stack([ij, np.zeros(len(ij))])
+    cells = [(i, j) for j in range(4) for i in range(4) if (i, j) != (1, 0)]
+    F = np.array([[5 * j + i, 5 * j + i + 1, 5 * j + i + 6, 5 * j + i + 5] for i, j in cells])
+    E = np.unique(np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 3]], F[:, [3, 0]]]),
+                          axis=1), axis=0)
+    W = np.array([[0.5, 0.999], [3.5, 0.999], [3.5, 3.5], [2.5, 3.5], [2.3, 3.3], [2.1, 3.5],
+                  [0.5, 3.5]])
+    W = np.column_stack([W, np.zeros(len(W))])
+    with pytest.raises(SCMCError, match="leaves the S-CMC near") as err:
+        clip_at_wires(X, F, E, WireSet(wires=(Wire(W, True, "notched"),), outline=W))
+    x, y = (float(v) for v in str(err.value).split("near (")[1].rstrip(")").split(", "))
+    assert 1.0 < x < 2.0 and abs(y - 0.999) < 1e-9

@@ -19,6 +19,7 @@ from scmc.codec import read_scmc_mesh
 from scmc.film.io import write_mesh
 from scmc.film.solve import solve_film
 from scmc.film.wires import boundary_from_json_dict
+from scmc.net.reach import grown_cells
 from scmc.net.trisurface import TriSurface, surface_from_arrays
 from scmc.routes import MeshSpec, generate
 
@@ -265,3 +266,20 @@ def test_inside_wires_keeps_the_net_within_the_wire(square_ply, square, tmp_path
     plan = [shapely.Polygon(X[q][:, :2]) for q in mesh.faces]
     beyond = sum(p.difference(outline).area for p in plan)
     assert beyond < 1e-3 * outline.area, beyond
+
+
+@pytest.mark.parametrize("rings", [0, 1, 3])
+def test_grown_cells_add_rings_of_neighbours(rings):
+    """On a 9 × 9 grid of cells, one kept cell at the centre grows to the (2r + 1)² block
+    around it after r rings of cells sharing a node, and a kept corner cell to (r + 1)²."""
+    n = 9
+    F = np.array([[(n + 1) * j + i, (n + 1) * j + i + 1, (n + 1) * (j + 1) + i + 1, (n + 1) * (j + 1) + i]
+                  for j in range(n) for i in range(n)])
+    centre = np.zeros(n * n, bool)
+    centre[4 * n + 4] = True
+    corner = np.zeros(n * n, bool)
+    corner[0] = True
+    assert grown_cells(F, centre, rings).sum() == (2 * rings + 1) ** 2
+    assert grown_cells(F, corner, rings).sum() == (rings + 1) ** 2
+    i, j = np.divmod(np.flatnonzero(grown_cells(F, centre, rings)), n)
+    assert np.abs(i - 4).max() == rings and np.abs(j - 4).max() == rings

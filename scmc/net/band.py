@@ -27,6 +27,7 @@ from scipy.spatial import cKDTree
 from ..film.polygon import polygon_area_2d
 from .trisurface import TriSurface
 
+WIDE_BAND_CELLS = 3.2   # the band when a fitted S-CMC's edge fell inside a wire all the same
 BAND_CELLS = 2.2        # the band's width in cells: a cell kept half a cell beyond the wire
                         # (scmc.net.reach) has its far corner up to 0.5 + √2 cells beyond it
 CORNER_DEG = 15.0       # a boundary turning more than this at a vertex has a corner there
@@ -48,6 +49,7 @@ class Band:
     loop: np.ndarray
     fixed: np.ndarray
     mirrors: list[tuple[np.ndarray, float]] = field(default_factory=list)  # sliding sides' planes
+    cells: float = BAND_CELLS           # its width, in cells
 
     def wire_runs(self) -> list[tuple[np.ndarray, bool]]:
         """The fixed runs of the boundary as (vertex indices in order, closed)."""
@@ -199,13 +201,12 @@ def _slerp(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
 
 
 def extend_past_wires(surf: TriSurface, z: np.ndarray, normals: np.ndarray, shape: np.ndarray,
-                      cell: np.ndarray) -> Band:
+                      cell: np.ndarray, cells: float = BAND_CELLS) -> Band:
     """The film ``surf`` (one boundary loop) with a band beyond its fixed wires.
 
     ``normals`` (V, 3) and ``shape`` (V, 3, 3): the film's normals (on the side where H > 0)
     and shape operators; ``cell`` (V,) the net's cell size in length at each vertex (used on
-    the boundary). The band is :data:`BAND_CELLS` cells wide, in rows about one boundary edge
-    apart."""
+    the boundary). The band is ``cells`` cells wide, in rows about one boundary edge apart."""
     X = surf.vertices
     loop = plan_loop(surf)
     P = X[loop]
@@ -220,7 +221,7 @@ def extend_past_wires(surf: TriSurface, z: np.ndarray, normals: np.ndarray, shap
         loop, P, Nf, fixed = (np.roll(a, -r, axis=0) for a in (loop, P, Nf, fixed))
     gz = _vertex_gradient_z(surf, z, loop)
     h = float(np.median(np.linalg.norm(np.roll(P, -1, axis=0) - P, axis=1)))
-    width = BAND_CELLS * np.clip(cell[loop], 0.5 * np.median(cell[loop]), 2.0 * np.median(cell[loop]))
+    width = cells * np.clip(cell[loop], 0.5 * np.median(cell[loop]), 2.0 * np.median(cell[loop]))
     rows = int(np.clip(np.ceil(np.max(width) / h), 2, 8))
     new_X, new_z, spokes = [], [], []          # spokes: (loop position, [vertex ids by row])
     base = surf.n_vertices
@@ -242,7 +243,7 @@ def extend_past_wires(surf: TriSurface, z: np.ndarray, normals: np.ndarray, shap
     Fe = np.vstack([surf.faces, faces])
     out = TriSurface(Xe, Fe, units=surf.units, source=surf.source)
     return Band(surf=out, z=np.r_[z, np.asarray(new_z, complex)], film_faces=surf.n_faces,
-                loop=loop, fixed=fixed, mirrors=mirrors)
+                loop=loop, fixed=fixed, mirrors=mirrors, cells=cells)
 
 
 def _band_faces(spokes: list, fixed: np.ndarray, n: int, rows: int) -> np.ndarray:

@@ -29,7 +29,7 @@ from .cones import ConeChart, cone_chart
 from .curvature import Curvature
 from .conformal import conformal_map, insert_vertex, refine_fan
 from .holomorphic import WholeHopf, continued_sqrt, whole_hopf
-from .band import Band, extend_past_wires, map_vertices
+from .band import BAND_CELLS, Band, extend_past_wires, map_vertices
 from .trisurface import TriSurface, surface_from_arrays
 from .umbilics import Umbilic
 
@@ -117,9 +117,10 @@ def insert_zeros(surf: TriSurface, z: np.ndarray, hopf: WholeHopf
 
 
 def whole_film_chart(surf: TriSurface, curv: Curvature, H: float, step_fn,
-                     past_wires: bool = False) -> WholeFilmChart:
+                     past_wires: bool = False, band_cells: float = BAND_CELLS) -> WholeFilmChart:
     """The rounded chart of the whole film: fit, zeros, cones, integration and rounding;
-    with ``past_wires`` on the film and a band beyond its fixed wires (:mod:`scmc.net.band`)."""
+    with ``past_wires`` on the film and a band ``band_cells`` cells wide beyond its fixed
+    wires (:mod:`scmc.net.band`)."""
     if len(surf.boundary_loops) != 1:
         raise SCMCError(f"{surf.source}: the film has {len(surf.boundary_loops)} boundary "
                         "loops; the whole-film chart needs a disc (cut a hole open along a mirror)")
@@ -129,7 +130,7 @@ def whole_film_chart(surf: TriSurface, curv: Curvature, H: float, step_fn,
     full, zf, cone_ids, umbilics = insert_zeros(surf, z, hopf)
     band, sides = None, None
     if past_wires:
-        band = _band(surf, curv, full, zf, hopf, H, step)
+        band = _band(surf, curv, full, zf, hopf, H, step, band_cells)
         sides = _side_vertices(band, full.n_vertices, surf.span)
         full, zf = band.surf, band.z
 
@@ -155,7 +156,7 @@ def _side_vertices(band: Band, n_film: int, span: float) -> np.ndarray:
 
 
 def _band(surf: TriSurface, curv: Curvature, full: TriSurface, zf: np.ndarray, hopf: WholeHopf,
-          H: float, step: float) -> Band:
+          H: float, step: float, band_cells: float) -> Band:
     """The film with the zeros inserted (``full``, its z ``zf``) extended past its fixed
     wires; the cell's length at each vertex from the fitted field, ε / √(H |q|)."""
     near = map_vertices(surf.vertices, full.vertices)
@@ -163,7 +164,7 @@ def _band(surf: TriSurface, curv: Curvature, full: TriSurface, zf: np.ndarray, h
     qv = np.bincount(full.faces.ravel(), np.repeat(q * full.face_areas, 3), minlength=full.n_vertices)
     qv /= np.bincount(full.faces.ravel(), np.repeat(full.face_areas, 3), minlength=full.n_vertices)
     cell = step / np.sqrt(H * np.maximum(qv, 1e-6 * H))
-    return extend_past_wires(full, zf, curv.normals[near], curv.shape[near], cell)
+    return extend_past_wires(full, zf, curv.normals[near], curv.shape[near], cell, band_cells)
 
 
 def cone_chart_on(surf: TriSurface, cone_ids: list[int], orders: list[int], H: float, step_fn,

@@ -192,10 +192,13 @@ def wire_set(band: Band) -> WireSet:
     return WireSet(wires=wires, outline=X[band.loop])
 
 
-def kept_cells(grid: GridNet, points: np.ndarray, band: Band, cell: float) -> np.ndarray:
+def kept_cells(grid: GridNet, points: np.ndarray, band: Band, cell: float, rings: int = 0
+               ) -> np.ndarray:
     """(cells,) bool: a corner on the film or less than :data:`MARGIN` cells beyond a wire, or
-    a wire's corner inside (in plan). The margin keeps the cells whose side runs along the
-    wire just outside it: the placed S-CMC is not the film, and the wire may pass beyond it."""
+    a wire's corner inside (in plan), and ``rings`` rings of cells around those. The margin
+    keeps the cells whose side runs along the wire just outside it: the placed S-CMC is not
+    the film, and the wire may pass beyond it; the rings are for a fit that moved the
+    S-CMC's edge inside a wire all the same (at a sharp corner, or by more than the margin)."""
     on = grid.face < band.film_faces
     X = band.surf.vertices
     wire = np.vstack([sample_polyline(X[run], closed, 0.1 * cell) for run, closed in band.wire_runs()])
@@ -205,6 +208,15 @@ def kept_cells(grid: GridNet, points: np.ndarray, band: Band, cell: float) -> np
     if len(corners):
         f = plan_faces(points, grid.mesh.faces, corners)
         keep[f[f >= 0]] = True
+    return grown_cells(grid.mesh.faces, keep, rings)
+
+
+def grown_cells(quads: np.ndarray, keep: np.ndarray, rings: int) -> np.ndarray:
+    """(cells,) bool: ``keep`` and ``rings`` rings of the cells that share a node with it."""
+    for _ in range(rings):
+        node = np.zeros(int(quads.max()) + 1, bool)
+        node[quads[keep].ravel()] = True
+        keep = node[quads].any(axis=1)
     return keep
 
 
@@ -265,10 +277,10 @@ def _mirror_nodes(band: Band, grid: GridNet, span: float) -> list[tuple[np.ndarr
 
 
 def wire_fit_summary(reach: WireReach, X: np.ndarray, quads: np.ndarray, span: float,
-                     fit: dict | None, allow_unfitted: bool) -> dict:
+                     fit: dict | None) -> dict:
     """``meta.net.wire_fit``: per wire its gap to the S-CMC ``X`` before the fit (from the
-    fit's record) and after; a wire left farther than the reach's goal (``tol`` × span) is
-    refused in one line unless ``allow_unfitted``."""
+    fit's record) and after; ``fitted`` when every wire is within the reach's goal (``tol``
+    × span) and no sample lies beyond the S-CMC (:func:`refuse_unfitted` says why not)."""
     tol = reach.tol
     rows = reach.report(X, quads, span)
     before = (fit or {}).get("wire_before_per_wire") or [None] * len(rows)
@@ -281,10 +293,19 @@ def wire_fit_summary(reach: WireReach, X: np.ndarray, quads: np.ndarray, span: f
     out["mirror_offset_max"] = max(off) if off else None
     worst = max(rows, key=lambda r: r["max_over_span"])
     out["fitted"] = bool(worst["max_over_span"] <= tol and not worst["uncovered_samples"])
-    if not out["fitted"] and not allow_unfitted:
-        from ..errors import SCMCError
-        miss = f", {worst['uncovered_samples']} of its samples beyond the S-CMC" if worst["uncovered_samples"] else ""
-        raise SCMCError(f"{worst['name']} could not be fitted: it lies {worst['max']:.4g} "
-                        f"({100 * worst['max_over_span']:.3g} % of the span) from the S-CMC{miss}, "
-                        f"above {100 * tol:.3g} %{reach.hint}; --allow-unfitted writes it anyway")
     return out
+
+
+def refuse_unfitted(summary: dict, hint: str = "") -> None:
+    """The one-line refusal of a ``wire_fit`` summary that is not ``fitted``: the worst wire,
+    its distance and what else could be tried (``hint``)."""
+    if summary["fitted"]:
+        return
+    from ..errors import SCMCError
+    worst = max(summary["wires"], key=lambda r: r["after_max_over_span"])
+    n_out = worst["uncovered_samples"]
+    miss = f", {n_out} of its samples beyond the S-CMC" if n_out else ""
+    raise SCMCError(f"{worst['name']} could not be fitted: it lies {worst['after_max']:.4g} "
+                    f"({100 * worst['after_max_over_span']:.3g} % of the span) from the S-CMC{miss}, "
+                    f"above {100 * summary['tolerance_over_span']:.3g} %{hint}; "
+                    "--allow-unfitted writes it anyway")

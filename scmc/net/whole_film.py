@@ -21,6 +21,8 @@ fitted K ≥ CORE_K · H²), solved without folds.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
@@ -31,11 +33,15 @@ from .quadnet import GridNet
 from .rounding import commensurate_factor, rounding_offset
 from .trace import cone_grid
 from .cone_net import WholeFilmChart, whole_film_chart
-from .reach import cell_length, kept_cells, wire_reach
+from .band import BAND_CELLS, WIDE_BAND_CELLS
+from .reach import cell_length, kept_cells, refuse_unfitted, wire_reach
 
 CORE_K = 0.05            # kept cells: fitted K ≥ this × H² at their four corners (core only)
 ROUNDING_HINT = 0.2      # cells: a net whose umbilics and sides rounding moves farther is told
                          # the largest edge length under which it moves them less
+# (band width in cells, rings of cells added around the kept ones): tried in turn while the
+# fitted S-CMC leaves a piece of a wire uncovered
+REACH_ATTEMPTS = ((BAND_CELLS, 0), (BAND_CELLS, 1), (WIDE_BAND_CELLS, 1))
 MIRROR_NODES = 5         # a mirror side this long keeps Φ = π
 CONE_Q = 0.3             # |q| below this × H: next to a cone, start from the measured half-arcs
 
@@ -147,9 +153,11 @@ def grid_rounding(separations: list, edge_length: float | None) -> tuple[dict, s
     return {"largest_offset_cells": off, "factor_under_hint": factor}, hint
 
 
-def kept_grid(wc: WholeFilmChart, whole: GridNet, H: float, core_only: bool, source: str) -> GridNet:
+def kept_grid(wc: WholeFilmChart, whole: GridNet, H: float, core_only: bool, source: str,
+              rings: int = 0) -> GridNet:
     """The traced grid's cells the S-CMC is made of: its synclastic cells (``core_only``), the
-    cells that reach the film (past its wires) or all, as one connected set of cells."""
+    cells that reach the film (past its wires, and ``rings`` rings more) or all, as one
+    connected set of cells."""
     grid = whole
     if core_only:
         keep = synclastic_cells(wc, whole, H)
@@ -158,7 +166,7 @@ def kept_grid(wc: WholeFilmChart, whole: GridNet, H: float, core_only: bool, sou
         grid = restrict_grid(whole, keep)
     elif wc.band is not None:
         pts = whole.interpolate(wc.chart.surf, wc.chart.surf.vertices)
-        grid = restrict_grid(grid, kept_cells(whole, pts, wc.band, cell_length(whole, wc.chart.surf)))
+        grid = restrict_grid(grid, kept_cells(whole, pts, wc.band, cell_length(whole, wc.chart.surf), rings))
     return restrict_grid(grid, largest_cell_component(grid, np.ones(grid.mesh.n_faces, bool)))
 
 
@@ -181,44 +189,85 @@ def generate_whole_film(route, finish):
     curvature, the spec, the stage recorder; ``route.step(chart area)`` gives ε) and
     ``finish`` its last stage (passed in, so that this module does not import the route that
     calls it)."""
+    past = route.spec.reach_wires and not route.spec.core_only
+    wc, whole = _chart_and_grid(route, past, BAND_CELLS)
+    if wc.band is not None:
+        return _past_wires(route, finish, wc, whole)
+    grid = kept_grid(wc, whole, route.cmc.H_mean, route.spec.core_only, route.surf.source)
+    out = finish(route, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, wc.step,
+                 _net_extra(route, wc, whole), start_fn=_start(wc, grid, route.cmc.H_mean),
+                 phi_fn=mirror_angles)
+    out.mesh.meta["net"].update(coverage(out.mesh, route.surf, False))
+    return _recorded(out, wc, whole, grid)
+
+
+def _chart_and_grid(route, past: bool, band_cells: float) -> tuple[WholeFilmChart, GridNet]:
+    """The whole film's chart (past its fixed wires, with a band ``band_cells`` wide) and its
+    traced grid, as two stages."""
+    wc = route.stages.run("chart_s", "Hopf differential of the whole film and its isothermic chart"
+                          + (", past its fixed wires" if past else ""), whole_film_chart,
+                          route.surf, route.curv, route.cmc.H_mean, route.step, past, band_cells)
+    whole = route.stages.run("round_s", f"trace the whole film's grid of step {wc.step:.6g}",
+                             cone_grid, wc.chart.surf, wc.chart)
+    return wc, whole
+
+
+def _start(wc: WholeFilmChart, grid: GridNet, H: float):
+    """``start_fn`` of the mesh route's last stage: the signed small radii of the fitted field
+    on ``grid`` (:func:`signed_start`), with the curvature signs of the net's nodes."""
     from ..folds import curvature_signs
 
-    surf, curv, cmc, stage = route.surf, route.curv, route.cmc, route.stages.run
-    core_only = route.spec.core_only
-    past = route.spec.reach_wires and not core_only
-    H = cmc.H_mean
-    wc = stage("chart_s", "Hopf differential of the whole film and its isothermic chart"
-               + (", past its fixed wires" if past else ""),
-               whole_film_chart, surf, curv, H, route.step, past)
-    eps = wc.step
-    estimate = wc.info["chart_area"] / eps ** 2
-    whole = stage("round_s", f"trace the whole film's grid of step {eps:.6g}", cone_grid,
-                  wc.chart.surf, wc.chart)
-    grid = kept_grid(wc, whole, H, core_only, surf.source)
-    reach = None if wc.band is None else wire_reach(wc.band, grid, cell_length(grid, wc.chart.surf),
-                                                 route.spec.wire_tol, surf.span)
-    rounding, hint = grid_rounding(wc.chart.info["separations"], route.spec.edge_length)
-    if reach is not None:
-        reach.hint = hint
+    return lambda mesh, points, normals: signed_start(wc, grid, H, curvature_signs(mesh, points, normals)[2])
 
-    def start_fn(mesh, points, normals):
-        return signed_start(wc, grid, H, curvature_signs(mesh, points, normals)[2])
 
-    K_node = 1.0 - node_hopf(wc, whole, H) ** 2
-    extra = {"route": "whole-film" + (" (synclastic core)" if core_only else ""),
-             "hopf_fit": {"terms": wc.hopf.info["terms"], "residual_rms": wc.hopf.info["residual_rms"],
-                          "zeros": [{"order": zr.order, "z": [zr.z.real, zr.z.imag],
-                                     "merged_roots": len(zr.roots)} for zr in wc.hopf.zeros],
-                          "winding": wc.hopf.info.get("winding", [])},
-             "grid_rounding": rounding,
-             "whole_net": {"cells": whole.mesh.n_faces, "vertices": whole.mesh.n_vertices,
-                           "negative_K_nodes": int(np.sum(K_node < 0))}}
-    out = finish(route, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, eps, extra,
-                 start_fn=start_fn, reach=reach,
-                 phi_fn=mirror_angles if reach is None else lambda mesh, P, N: reach.mirror_phi(mesh))
-    net = out.mesh.meta["net"]
-    net["cut_cells"] = max(0, int(round(estimate)) - grid.mesh.n_faces)
-    net.update(coverage(out.mesh, surf, reach is not None))
+def _net_extra(route, wc: WholeFilmChart, whole: GridNet) -> dict:
+    """The route's entries of ``meta.net``: the Hopf fit, the grid's rounding, the whole net."""
+    K_node = 1.0 - node_hopf(wc, whole, route.cmc.H_mean) ** 2
+    return {"route": "whole-film" + (" (synclastic core)" if route.spec.core_only else ""),
+            "hopf_fit": {"terms": wc.hopf.info["terms"], "residual_rms": wc.hopf.info["residual_rms"],
+                         "zeros": [{"order": zr.order, "z": [zr.z.real, zr.z.imag],
+                                    "merged_roots": len(zr.roots)} for zr in wc.hopf.zeros],
+                         "winding": wc.hopf.info.get("winding", [])},
+            "grid_rounding": grid_rounding(wc.chart.info["separations"], route.spec.edge_length)[0],
+            "whole_net": {"cells": whole.mesh.n_faces, "vertices": whole.mesh.n_vertices,
+                          "negative_K_nodes": int(np.sum(K_node < 0))}}
+
+
+def _recorded(out, wc: WholeFilmChart, whole: GridNet, grid: GridNet):
+    """``out`` with the cells the net lost to the wires in its meta and the chart in its route."""
+    estimate = wc.info["chart_area"] / wc.step ** 2
+    out.mesh.meta["net"]["cut_cells"] = max(0, int(round(estimate)) - grid.mesh.n_faces)
     out.route.whole = whole
     out.route.whole_chart = wc
     return out
+
+
+def _past_wires(route, finish, wc: WholeFilmChart, whole: GridNet):
+    """``finish`` on the cells kept past the fixed wires, fitted to them and cut at their
+    walls. When the fitted S-CMC leaves a piece of a wire uncovered (the fit moved its edge
+    inside the wire: at a sharp corner, or by more than the kept margin), it is made again
+    with a ring of cells more, then on a band WIDE_BAND_CELLS wide (``meta.net.reach``). A
+    wire left above its goal is refused in one line unless the spec allows it."""
+    spec, H = route.spec, route.cmc.H_mean
+    lenient = replace(route, spec=replace(spec, allow_unfitted=True))
+    for band_cells, rings in REACH_ATTEMPTS:
+        if band_cells != wc.band.cells:
+            wc, whole = _chart_and_grid(route, True, band_cells)
+        grid = kept_grid(wc, whole, H, False, route.surf.source, rings)
+        reach = wire_reach(wc.band, grid, cell_length(grid, wc.chart.surf), spec.wire_tol, route.surf.span)
+        out = finish(lenient, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, wc.step,
+                     _net_extra(route, wc, whole), start_fn=_start(wc, grid, H), reach=reach,
+                     phi_fn=lambda mesh, points, normals, reach=reach: reach.mirror_phi(mesh))
+        try:
+            covered, uncovered = coverage(out.mesh, route.surf, True), None
+            break
+        except SCMCError as exc:        # the clipping found a piece of wire over no face
+            uncovered = exc
+    net = out.mesh.meta["net"]
+    if spec.fit_boundary and not spec.allow_unfitted:
+        refuse_unfitted(net["wire_fit"], grid_rounding(wc.chart.info["separations"], spec.edge_length)[1])
+    if uncovered is not None:
+        raise uncovered
+    net.update(covered)
+    net["reach"] = {"band_cells": band_cells, "rings": rings}
+    return _recorded(replace(out, spec=spec), wc, whole, grid)

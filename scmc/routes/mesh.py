@@ -228,7 +228,8 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
     points, normals)`` gives the boundary angles when the normals' own are not used,
     ``start_fn(mesh, points, normals)`` the signed small radii to start from, with the
     boundary vertices' held instead of their angles; ``reach``: the net goes past the fixed
-    wires, is fitted to them and placed by its nodes on the film."""
+    wires, is fitted to them and placed by its nodes on the film, and its wires' gaps are
+    recorded (``meta.net.wire_fit``; the caller refuses a wire left above its goal)."""
     surf, curv, cmc, units = route.surf, route.curv, route.cmc, route.units
     H, src = cmc.H_mean, surf.source
     points = grid.interpolate(on, on.vertices) * H
@@ -266,8 +267,7 @@ def _finish(route: Route, umb: list[Umbilic], chart, grid: GridNet, on: TriSurfa
     dist[~inside] = 0.0                  # nodes past a wire are cut away at its wall
     if reach is not None:
         net_extra = {**net_extra, "wire_fit": wire_fit_summary(
-            reach, mesh.vertices, grid.mesh.faces, surf.span, fits[-1].info if fits else None,
-            route.spec.allow_unfitted or not route.spec.fit_boundary)}
+            reach, mesh.vertices, grid.mesh.faces, surf.span, fits[-1].info if fits else None)}
     origin = np.asarray(surf.info.get("origin", np.zeros(3)), float)   # the input's local origin
     mesh = place_mesh(mesh, 1.0, np.eye(3), origin, mesh.units)
     if reach is not None:
