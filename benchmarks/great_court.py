@@ -118,8 +118,8 @@ def rebuild(work: Path, h: float, b_m: float, m: ct.Mirrors):
     """The export's parts, rebuilt by its own library calls for its beam height ``h`` (mesh
     units) and width ``b_m`` (metres), in the frame it builds them in (about the site origin),
     and the mirrors moved into that frame."""
-    from fabrication.export import ExportOptions, cut_at_wires
-    from fabrication.gridshell import build_gridshell
+    from fabrication.export import ExportOptions
+    from fabrication.gridshell import exported_gridshell
     from fabrication.site import local_mesh
     from scmc.clipping import wires_from_meta
     from scmc.codec import read_scmc_mesh
@@ -127,8 +127,7 @@ def rebuild(work: Path, h: float, b_m: float, m: ct.Mirrors):
     mesh, origin = local_mesh(read_scmc_mesh(work / "mesh.json"))
     opts = ExportOptions(beam_height=h, beam_width=b_m / METRES_PER_UNIT[mesh.units])
     sizes = opts.resolved(mesh.units)
-    shell = build_gridshell(mesh, sizes)
-    shell = cut_at_wires(mesh, shell, wires_from_meta(mesh.meta), origin, sizes.joint, opts.edge_beam_sizes(sizes))
+    shell = exported_gridshell(mesh, sizes, wires_from_meta(mesh.meta), origin, opts.edge_beam_sizes(sizes))
     return mesh, shell, ct.Mirrors(m.point - origin, m.normal)
 
 

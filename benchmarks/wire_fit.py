@@ -15,6 +15,10 @@ the default 6000 × 3210 mm sheet; the edge beams are re-read from STEP (OpenCAS
 volume over its section) and IFC (ifcopenshell: its quantity and its faceted B-rep's hull
 volume over its section) and compared with the schedule's lengths.
 
+A film whose wire stays above its goal is run once more at the edge length its refusal names
+(``meta.net.grid_rounding.factor_under_hint``: the step whose rounding moves its umbilics
+under a fifth of a cell), as a row of its own.
+
     python benchmarks/wire_fit.py [--export] [--cases N [N ...]]
 
 Times depend on the machine and its load; the published section says the load at the end.
@@ -114,7 +118,8 @@ def measure(res, seconds: float, plain, plain_s: float) -> dict:
             "fit_s": meta["timings_s"].get("boundary_fit_s", 0.0),
             "mirror_offset": fit["mirror_offset_max"], "check": check_summary(res.mesh),
             "clip": clip_summary(res.mesh), "seconds": seconds, "unfitted_seconds": plain_s,
-            "unfitted_error": plain if isinstance(plain, str) else None}
+            "unfitted_error": plain if isinstance(plain, str) else None,
+            "factor_under_hint": net.get("grid_rounding", {}).get("factor_under_hint")}
 
 
 def schedule_lengths(folder: Path) -> dict[str, float]:
@@ -247,8 +252,10 @@ def table(rows: list[tuple[str, dict]], export: bool) -> None:
         print(row_text(name, r, export))
 
 
-def run_case(name: str, export: bool) -> dict:
+def run_case(name: str, export: bool, factor: float = 1.0) -> dict:
+    """The film ``name`` of whole_film.py at its cell times ``factor``, fitted and unfitted."""
     corners, how, edge, cell = CASES[name]
+    cell *= factor
     surf = film(corners, how, edge)
     res, seconds = solve(surf, cell)
     plain, plain_s = solve(surf, cell, fit_boundary=False)
@@ -272,12 +279,17 @@ def main() -> None:
     names = list(CASES)
     chosen = [names[i] for i in args.cases] if args.cases else names
     rows = []
-    for name in chosen:
-        r = run_case(name, args.export)
-        rows.append((name, r))
+    runs = [(name, 1.0) for name in chosen]
+    while runs:
+        name, factor = runs.pop(0)
+        r = run_case(name, args.export, factor)
+        label = name if factor == 1.0 else f"{name}, at {factor * CASES[name][3]:.3g} m (the edge length its refusal names)"
+        rows.append((label, r))
+        if factor == 1.0 and not r.get("fitted", True) and r.get("factor_under_hint") not in (None, 1.0):
+            runs.insert(0, (name, r["factor_under_hint"]))     # the hint the refusal gives, tried
         brief = {k: v for k, v in r.items() if k != "clip"} | {"clip": {k: v for k, v in r.get("clip", {}).items()
                                                                       if k != "clipped_faces"}}
-        print(json.dumps({"case": name, **brief}, default=str), flush=True)
+        print(json.dumps({"case": label, **brief}, default=str), flush=True)
     with recording() as printed:
         table(rows, args.export)
     if not args.cases:

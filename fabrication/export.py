@@ -22,7 +22,7 @@ import math
 import multiprocessing
 import os
 from collections.abc import Callable, Mapping, MutableSequence, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from enum import StrEnum
 from multiprocessing.connection import wait
 from pathlib import Path
@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from scmc.checks import check_mesh
-from scmc.clipping import WireSet, clip_at_wires, wires_from_meta
+from scmc.clipping import wires_from_meta
 from scmc.errors import CheckFailed, SCMCError
 from scmc.interrupts import deferred_signals
 from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
@@ -42,7 +42,7 @@ from scmc.validation import length_for_mesh
 from .families import DEFAULT_TOL_MM, Families, gridshell_families
 from .formats import FORMATS, SIDE, Format, WriteContext, refuse_invalid, resolve_formats
 from .geometry import Sizes
-from .gridshell import Gridshell, PrismItem, SectionSizes, build_gridshell, cut_gridshell, prism_items
+from .gridshell import Gridshell, PrismItem, SectionSizes, exported_gridshell, prism_items
 from .offsets import OffsetReport, check_offsets
 from .panels import DEFAULT_JOINT_M
 from .processes import Forked, fork_call
@@ -196,11 +196,9 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
     wires = wires_from_meta(mesh.meta)
     edge_sizes = options.edge_beam_sizes(sizes)   # refused even where no wire needs them
     with stages.stage("geometry_s", "beam, node and panel geometry"):
-        shell = build_gridshell(mesh, sizes, force=options.force)
-        if wires is not None:
-            shell = cut_at_wires(mesh, shell, wires, origin, sizes.joint, edge_sizes)
-            if options.nesting is None and "report" in formats:
-                nesting = nesting_folder(out_dir, None, len(shell.cut.panel_faces))
+        shell = exported_gridshell(mesh, sizes, wires, origin, edge_sizes, options.force)
+        if wires is not None and options.nesting is None and "report" in formats:
+            nesting = nesting_folder(out_dir, None, len(shell.cut.panel_faces))
     with staged_folder(out_dir, "export", options.force, inputs) as tmp:
         families = _write_all(mesh, shell, sizes, (report, invariants), tmp, options, formats,
                               nesting, stages, origin)
@@ -211,20 +209,6 @@ def export_gridshell(mesh: SCMCMesh, out_dir: str | os.PathLike, options: Export
         extra["clipping"] = {**shell.cut.clipping.info, "dropped": shell.cut.dropped}
     return ExportResult(out_dir=out_dir, counts=counts, timings=stages.timings, sizes=shell.sizes,
                         glass_setback=shell.glass_setback, offsets=report, extra=extra)
-
-
-def cut_at_wires(mesh: SCMCMesh, shell: Gridshell, wires: WireSet, origin: np.ndarray, joint: float,
-                 edge_sizes: tuple[float, float]) -> Gridshell:
-    """``shell`` cut at the walls of the mesh's fixed ``wires`` (given where the mesh sat before
-    it was moved by its site ``origin``); a wall that leaves nothing is refused."""
-    moved = replace(wires, outline=wires.outline - origin,
-                    wires=tuple(replace(w, points=w.points - origin) for w in wires.wires))
-    for name, value in zip(("--edge-beam-height", "--edge-beam-width"), edge_sizes):
-        length_for_mesh(value, name, mesh.vertices, mesh.edges, mesh.units)
-    clipping = clip_at_wires(mesh.vertices, mesh.faces, mesh.edges, moved)
-    if not clipping.panels:
-        raise SCMCError("the mesh's wires leave no face of the gridshell inside their walls")
-    return cut_gridshell(mesh, shell, clipping, joint, *edge_sizes)
 
 
 def part_counts(mesh: SCMCMesh, shell: Gridshell, formats: tuple[str, ...]) -> dict[str, int]:

@@ -191,12 +191,15 @@ def connector_sizes(mesh: SCMCMesh, height: float, width: float, side: int = -1)
                  clearance=clearance, fin_gap=fin_gap)
 
 
-def beam_prisms(mesh: SCMCMesh, sizes: Sizes) -> BeamSet:
+def beam_prisms(mesh: SCMCMesh, sizes: Sizes, connected: np.ndarray | None = None) -> BeamSet:
     """Trimmed, thickened beam quads (``docs/method.md``, "Orthotropic edge offset").
 
     In the beam plane (coordinates s along the edge, q towards M + σhG) the beam lies between
     the edge line q = 0 and the offset edge line q = H; each end is the node axis line shifted
     by the clearance c perpendicular to itself, so end faces are parallel to the node axes.
+    ``connected`` (E,) bool: the beams that run between two connectors; only those are
+    refused when too short for the clearance at both ends (the others end at a wire's wall,
+    :func:`fabrication.cut.cut_beams`, or lie beyond it and are dropped).
     """
     V, G, s_ = mesh.vertices, mesh.gauss, sizes.side
     a, b = mesh.edges[:, 0], mesh.edges[:, 1]
@@ -213,6 +216,8 @@ def beam_prisms(mesh: SCMCMesh, sizes: Sizes) -> BeamSet:
     s_w0, s_wH = _end_line(rowdot(gw, u), rowdot(gw, p), c, H, -1.0)
     top0, top1, bot0, bot1 = s_v0, L + s_w0, s_vH, L + s_wH
     short = np.minimum(top1 - top0, bot1 - bot0)
+    if connected is not None:       # beams cut at a wall, or beyond it, end there instead
+        short = np.where(connected, short, np.inf)
     if np.any(short <= 0.05 * c):
         e = int(np.argmin(short))
         raise SCMCError(f"edge {e} (length {L[e]:.4g}) is too short for connectors of clearance "

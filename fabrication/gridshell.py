@@ -17,7 +17,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from scmc.clipping import Clipping
+from scmc.clipping import Clipping, WireSet, clip_at_wires
 from scmc.errors import SCMCError
 from scmc.scmc_mesh import SCMCMesh
 from scmc.validation import length_for_mesh
@@ -64,8 +64,10 @@ class Gridshell:
     cut: WireCut | None = None  # the parts cut at the fixed wires (None: a mesh without wires)
 
 
-def build_gridshell(mesh: SCMCMesh, sizes: SectionSizes, force: bool = False) -> Gridshell:
-    """Every beam, node and panel prism for the resolved sizes (mesh units).
+def build_gridshell(mesh: SCMCMesh, sizes: SectionSizes, force: bool = False,
+                    connected: np.ndarray | None = None) -> Gridshell:
+    """Every beam, node and panel prism for the resolved sizes (mesh units); ``connected``:
+    the edges whose beams run between two connectors (:func:`fabrication.geometry.beam_prisms`).
 
     Faces must be tangential (S-CMC); with ``force`` a misfit is tolerated and the panels use
     the least-squares incircle. Sizes the mesh cannot carry (beyond its extent, below 1e-6
@@ -73,7 +75,7 @@ def build_gridshell(mesh: SCMCMesh, sizes: SectionSizes, force: bool = False) ->
     given = replace(sizes, **{k: length_for_mesh(v, k.replace("_", " "), mesh.vertices, mesh.edges,
                                                   mesh.units) for k, v in sizes.items()})
     connector = connector_sizes(mesh, given.beam_height, given.beam_width, side=-1)
-    beams = beam_prisms(mesh, connector)
+    beams = beam_prisms(mesh, connector, connected)
     nodes = node_prisms(mesh, connector)
     planes = face_planes(mesh, glass_side=-connector.side)
     if not force and np.any(planes.residual > 1e-6):
@@ -201,3 +203,28 @@ def cut_prism_items(mesh: SCMCMesh, shell: Gridshell) -> list[PrismItem]:
     eb = cut.edge_beams
     out += [(name, EDGE_BEAM, base, off) for name, base, off in zip(eb.names, eb.base, eb.offset)]
     return out
+
+
+def exported_gridshell(mesh: SCMCMesh, sizes: SectionSizes, wires: WireSet | None, origin: np.ndarray,
+                       edge_sizes: tuple[float, float], force: bool = False) -> Gridshell:
+    """The gridshell the export writes: every prism (:func:`build_gridshell`), cut at the walls
+    of the mesh's fixed ``wires`` when it has any (:func:`clip_at`, :func:`cut_gridshell`);
+    only the beams between two connectors inside the walls need room for both."""
+    clipping = None if wires is None else clip_at(mesh, wires, origin, edge_sizes)
+    connected = None if clipping is None else clipping.node_inside[mesh.edges].all(axis=1)
+    shell = build_gridshell(mesh, sizes, force=force, connected=connected)
+    return shell if clipping is None else cut_gridshell(mesh, shell, clipping, sizes.joint, *edge_sizes)
+
+
+def clip_at(mesh: SCMCMesh, wires: WireSet, origin: np.ndarray, edge_sizes: tuple[float, float]) -> Clipping:
+    """The mesh cut at the walls of its fixed ``wires`` (given where the mesh sat before it was
+    moved by its site ``origin``); edge-beam sizes the mesh cannot carry and a wall that leaves
+    nothing are refused."""
+    moved = replace(wires, outline=wires.outline - origin,
+                    wires=tuple(replace(w, points=w.points - origin) for w in wires.wires))
+    for name, value in zip(("--edge-beam-height", "--edge-beam-width"), edge_sizes):
+        length_for_mesh(value, name, mesh.vertices, mesh.edges, mesh.units)
+    clipping = clip_at_wires(mesh.vertices, mesh.faces, mesh.edges, moved)
+    if not clipping.panels:
+        raise SCMCError("the mesh's wires leave no face of the gridshell inside their walls")
+    return clipping

@@ -48,7 +48,7 @@ def exported(request, wired, tmp_path_factory):
     wires = wires_from_meta(wired.meta)
     with pytest.MonkeyPatch.context() as mp:
         if request.param == "independent":
-            mp.setattr("fabrication.export.clip_at_wires", _independent)
+            mp.setattr("fabrication.gridshell.clip_at_wires", _independent)
             clip = _independent(wired.vertices, wired.faces, wired.edges, wires)
         else:
             try:
@@ -396,7 +396,7 @@ def test_edge_beam_sizes_and_their_refusals(wired, tmp_path):
     from scmc.errors import SCMCError
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr("fabrication.export.clip_at_wires", _independent)
+        mp.setattr("fabrication.gridshell.clip_at_wires", _independent)
         opts = ExportOptions(**OPTIONS, edge_beam_height=0.05, edge_beam_width=0.02, formats="step")
         export_gridshell(wired, tmp_path / "fab", opts)
         for bad in (dict(edge_beam_height=-0.1), dict(edge_beam_width=float("nan")),
@@ -436,7 +436,7 @@ def test_command_line_options(wired, tmp_path, capsys):
 
     write_scmc_mesh(wired, tmp_path / "mesh.json")
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr("fabrication.export.clip_at_wires", _independent)
+        mp.setattr("fabrication.gridshell.clip_at_wires", _independent)
         code = main(["export", str(tmp_path / "mesh.json"), "--out", str(tmp_path / "fab"),
                      "--beam-height", "0.03", "--beam-width", "0.015", "--edge-beam-height", "0.04",
                      "--edge-beam-width", "0.025", "--formats", "dxf"])
@@ -514,7 +514,7 @@ def test_a_model_in_site_coordinates_is_cut_alike(wired, tmp_path):
     far = dataclasses.replace(wired, vertices=wired.vertices + shift,
                               meta={**wired.meta, "wires": moved.as_meta()})
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr("fabrication.export.clip_at_wires", _independent_about_origin)
+        mp.setattr("fabrication.gridshell.clip_at_wires", _independent_about_origin)
         for name, mesh in (("near", wired), ("far", far)):
             export_gridshell(mesh, tmp_path / name, ExportOptions(**OPTIONS, formats="dxf"))
     near, far_ = (list(csv.DictReader((tmp_path / n / "schedule.csv").open(encoding="utf-8")))
