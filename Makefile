@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 
 # The 2 x 2 m window: its soap film at V = 1 m³, the S-CMC on it at 0.2 m cells fitted to the
 # wire and cut at it. At that size the panes (up to 0.69 m) take 30 x 15 mm bars (the net's
-# shortest edges, 67 mm, refuse 40 x 20 mm) and a 60 x 30 mm edge beam along the wire;
+# shortest edges between two connectors, 96 mm, refuse 50 x 25 mm) and a 60 x 30 mm edge beam;
 # docs/examples.md says why not the 0.05 m cells of the whole-film tables.
 demo: $(STAMP)
 	mkdir -p $(OUT)

@@ -17,7 +17,7 @@ volume over its section) and compared with the schedule's lengths.
 
 A film whose wire stays above its goal is run once more at the edge length its refusal names
 (``meta.net.grid_rounding.factor_under_hint``: the step whose rounding moves its umbilics
-under a fifth of a cell), as a row of its own.
+under a fifth of a cell), as a row of its own, its window sizes scaled with its cells.
 
     python benchmarks/wire_fit.py [--export] [--cases N [N ...]]
 
@@ -164,9 +164,10 @@ def largest_relative(read: dict[str, float], schedule: dict[str, float]) -> floa
     return max((abs(read[k] - schedule[k]) / schedule[k] for k in schedule), default=0.0)
 
 
-def export_and_nest(mesh, window: bool, clipped_faces: list[int]) -> dict:
+def export_and_nest(mesh, window: bool, clipped_faces: list[int], scale: float = 1.0) -> dict:
     """Write the mesh, read it back, export and nest it in a temporary folder; the edge beams
-    re-read from STEP and IFC against the schedule."""
+    re-read from STEP and IFC against the schedule. ``scale``: the window sizes scaled with
+    the cells (a net of smaller cells has shorter edges for the connectors)."""
     from fabrication import ExportOptions, NestingOptions, Sheet, export_gridshell, nest_panels, read_parts
     from fabrication.nesting import layout_problems
     from scmc.codec import read_scmc_mesh, write_scmc_mesh
@@ -175,7 +176,7 @@ def export_and_nest(mesh, window: bool, clipped_faces: list[int]) -> dict:
         tmp = Path(tmp)
         write_scmc_mesh(mesh, tmp / "mesh.json")
         again = read_scmc_mesh(tmp / "mesh.json")
-        opts = ExportOptions(**WINDOW_SIZES) if window else ExportOptions()
+        opts = ExportOptions(**{k: scale * v for k, v in WINDOW_SIZES.items()}) if window else ExportOptions()
         t0 = time.perf_counter()
         export_gridshell(again, tmp / "fab", opts)
         export_s = time.perf_counter() - t0
@@ -264,7 +265,7 @@ def run_case(name: str, export: bool, factor: float = 1.0) -> dict:
     r = measure(res, seconds, plain, plain_s)
     if export:
         try:
-            r["export"] = export_and_nest(res.mesh, corners is not None, r["clip"]["clipped_faces"])
+            r["export"] = export_and_nest(res.mesh, corners is not None, r["clip"]["clipped_faces"], factor)
         except SCMCError as exc:
             r["export"] = {"error": str(exc)[:80]}
     return r
