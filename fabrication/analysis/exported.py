@@ -45,14 +45,19 @@ def _column(rows: dict[str, dict], names: list[str], key: str, path: Path) -> np
         raise SCMCError(f"{path}: no readable {key} for every part ({exc})") from None
 
 
-def read_export(folder: Path, mesh: SCMCMesh) -> ExportSizes:
-    """The schedule of ``folder``, which must list every beam, node and panel of ``mesh``."""
+def schedule(folder: Path) -> tuple[Path, list[dict]]:
+    """The path and the rows of an export folder's ``schedule.csv``."""
     path = folder / "schedule.csv"
     if not folder.is_dir():
         raise SCMCError(f"--export {str(folder)!r}: not an export folder (no such folder)")
     if not path.exists():
         raise SCMCError(f"--export {str(folder)!r}: not an export folder (no schedule.csv in it)")
-    rows = list(csv.DictReader(io.StringIO(read_text(path, "schedule"))))
+    return path, list(csv.DictReader(io.StringIO(read_text(path, "schedule"))))
+
+
+def read_export(folder: Path, mesh: SCMCMesh) -> ExportSizes:
+    """The schedule of ``folder``, which must list every beam, node and panel of ``mesh``."""
+    path, rows = schedule(folder)
     kinds = {k: {r["id"]: r for r in rows if r.get("kind") == k} for k in ("beam", "node", "panel")}
     counts = (mesh.n_edges, mesh.n_vertices, mesh.n_faces)
     if tuple(len(kinds[k]) for k in ("beam", "node", "panel")) != counts:

@@ -41,14 +41,18 @@ class GridshellSizes:
     width: float = 0.06           # b
     glass_thickness: float = 0.012
     joint: float = 0.02
+    edge_beam_height: float | None = None   # the edge beam along a fixed wire; None: height
+    edge_beam_width: float | None = None    # None: width
 
 
 def check_sizes(mesh: SCMCMesh, sizes: GridshellSizes) -> None:
     """Sizes the mesh can carry (:func:`scmc.validation.length_for_mesh`, as for the export)."""
     m = METRES_PER_UNIT[mesh.units]
-    for name in ("height", "width", "glass_thickness"):
-        option = "--beam-" + name if name != "glass_thickness" else "--glass-thickness"
-        length_for_mesh(getattr(sizes, name) / m, option, mesh.vertices, mesh.edges, mesh.units)
+    for name in ("height", "width", "glass_thickness", "edge_beam_height", "edge_beam_width"):
+        option = "--" + name.replace("_", "-") if name.startswith("edge") else \
+            "--beam-" + name if name != "glass_thickness" else "--glass-thickness"
+        if getattr(sizes, name) is not None:
+            length_for_mesh(getattr(sizes, name) / m, option, mesh.vertices, mesh.edges, mesh.units)
 
 
 def gridshell_frame(mesh: SCMCMesh, sizes: GridshellSizes, supports: str = "wires") -> FrameModel:

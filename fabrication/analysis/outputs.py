@@ -22,15 +22,24 @@ from .run import Result
 KN = 1e-3
 
 
-def summary(r: Result, family: np.ndarray) -> dict:
+def member_names(model: FrameModel, family: np.ndarray) -> list[str]:
+    """Every member's name: its frame's own (a frame cut at the wires) or ``B<edge>-F<family>``."""
+    if "members" in model.labels:
+        return list(model.labels["members"])
+    return [beam_name(e, int(family[e])) for e in range(len(model.members))]
+
+
+def summary(r: Result, family: np.ndarray, model: FrameModel | None = None) -> dict:
     """The figures of one result that the report and the JSON give."""
     d = r.deflection
+    worst = int(np.argmax(r.utilisation))
+    name = (model.labels["members"][worst] if model is not None and "members" in model.labels
+            else beam_name(worst, int(family[worst])))
     out = {"name": r.name, "kind": r.kind, "factors": r.factors,
            "max_displacement_m": float(d.max()), "max_displacement_node": int(np.argmax(d)),
            "max_vertical_m": float(np.abs(r.u.reshape(-1, DOF)[:, 2]).max()),
            "max_utilisation": float(r.utilisation.max()),
-           "max_utilisation_member": beam_name(int(np.argmax(r.utilisation)),
-                                               int(family[np.argmax(r.utilisation)])),
+           "max_utilisation_member": name,
            "load_kN": (r.load.reshape(-1, DOF)[:, :3].sum(axis=0) * KN).tolist(),
            "reactions_kN": (r.reactions[:, :3].sum(axis=0) * KN).tolist(),
            "equilibrium": r.equilibrium()}
@@ -46,12 +55,13 @@ def member_rows(model: FrameModel, family: np.ndarray, results: list[Result]) ->
     util = np.stack([r.utilisation for r in uls])
     gov = np.argmax(util, axis=0)
     L, s = model.lengths(), model.sections
+    names, what = member_names(model, family), model.labels.get("member_what")
     rows = []
     for e in range(len(model.members)):
         r = uls[gov[e]]
         f = r.forces[e]
         end = 0 if abs(f[5]) + abs(f[4]) >= abs(f[11]) + abs(f[10]) else 1
-        row = {"member": beam_name(e, int(family[e])), "node_a": int(model.members[e, 0]),
+        row = {"member": names[e], **({"what": what[e]} if what else {}), "node_a": int(model.members[e, 0]),
                "node_b": int(model.members[e, 1]), "length_m": float(L[e]),
                "height_m": float(s.height[e]), "width_m": float(s.width[e])}
         row.update({f"U {x.name}": float(x.utilisation[e]) for x in results})
@@ -66,7 +76,7 @@ def member_rows(model: FrameModel, family: np.ndarray, results: list[Result]) ->
 def node_rows(model: FrameModel, results: list[Result]) -> list[dict]:
     """One row per result and node: displacements (mm, mrad), reactions (kN, kN·m; zero off
     the supports) and the first buckling mode, scaled to a largest translation of 1."""
-    rows = []
+    rows, what = [], model.labels.get("node_what")
     for r in results:
         u = r.u.reshape(-1, DOF)
         R = np.zeros_like(r.reactions)   # off the supports K u − f is the solve's round-off
@@ -77,7 +87,8 @@ def node_rows(model: FrameModel, results: list[Result]) -> list[dict]:
             mode = r.mode.reshape(-1, DOF)[:, :3]
             mode = mode / np.linalg.norm(mode, axis=1).max()
         for v in range(model.n_nodes):
-            row = {"result": r.name, "node": v, "supported": int(v in model.restraints)}
+            row = {"result": r.name, "node": v, **({"what": what[v]} if what else {}),
+                   "supported": int(v in model.restraints)}
             row.update({f"{k}_mm": 1e3 * float(u[v, i]) for i, k in enumerate(("ux", "uy", "uz"))})
             row.update({f"{k}_mrad": 1e3 * float(u[v, 3 + i]) for i, k in enumerate(("rx", "ry", "rz"))})
             row.update({f"R{k}_kN": float(R[v, i]) for i, k in enumerate("xyz")})

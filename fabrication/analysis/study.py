@@ -16,6 +16,8 @@ from scmc.staging import staged_folder
 
 from . import outputs
 from .engine import Pyfe3dSolver
+from .cutframe import mesh_clipping
+from .cutloads import build_cut
 from .exported import read_export
 from .gridshell import GridshellSizes, glass_weight, gridshell_frame, snow_load, steel_weight
 from .model import DOF, FrameModel, check_model
@@ -48,7 +50,11 @@ class AnalysisOptions:
 
 
 def build(mesh: SCMCMesh, options: AnalysisOptions) -> tuple[FrameModel, dict[str, Load]]:
-    """The frame and the nodal load vector of every case."""
+    """The frame and the nodal load vector of every case: of the gridshell cut at its wires
+    when the mesh records them (:mod:`.cutloads`), else of every edge of the mesh."""
+    clipping = mesh_clipping(mesh)
+    if clipping is not None:
+        return build_cut(mesh, clipping, options)
     model = gridshell_frame(mesh, options.sizes, options.supports)
     glass = None
     if options.export is not None:
@@ -121,7 +127,7 @@ def _data(mesh: SCMCMesh, model: FrameModel, options: AnalysisOptions, fy: float
           results: list[Result], check: dict | None, inputs: tuple) -> dict:
     s = model.sections
     mass = float((s.area * model.lengths()).sum() * 7850.0)
-    return {"method": METHOD, "code": CODE,
+    out = {"method": METHOD, "code": CODE,
             "inputs": {"mesh": str(inputs[0]) if inputs else None, "export": options.export,
                        "supports": options.supports, "loads": options.loads, "steel": options.steel,
                        "f_y_MPa": fy / 1e6, "beam_height_m": options.sizes.height,
@@ -129,8 +135,14 @@ def _data(mesh: SCMCMesh, model: FrameModel, options: AnalysisOptions, fy: float
                        "glass_thickness_m": options.sizes.glass_thickness},
             "model": {"nodes": model.n_nodes, "members": len(model.members),
                       "supported_nodes": len(model.restraints), "steel_mass_kg": mass},
-            "results": [outputs.summary(r, mesh.family) for r in results],
+            "results": [outputs.summary(r, mesh.family, model) for r in results],
             "check": check}
+    if "frame" in model.labels:       # cut at the wires: what the frame is made of
+        out["inputs"].update(edge_beam_height_m=options.sizes.edge_beam_height or options.sizes.height,
+                             edge_beam_width_m=options.sizes.edge_beam_width or options.sizes.width)
+        out["frame"] = model.labels["frame"]
+        out["frame_counts"] = model.labels["counts"]
+    return out
 
 
 def _pictures(model: FrameModel, results: list[Result]) -> list[tuple[bytes, str, str]]:

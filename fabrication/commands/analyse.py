@@ -52,6 +52,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="beam height h of family-1 beams in metres; family 2 gets t*h (default 0.12)")
     ana.add_argument("--beam-width", type=positive_float, default=0.06, metavar="W",
                      help="beam width in metres (default 0.06)")
+    ana.add_argument("--edge-beam-height", type=positive_float, default=None, metavar="H",
+                     help="section height of the edge beam along a fixed wire, along the face "
+                          "normal (a mesh whose file records wires is analysed cut at them; "
+                          "default the beam height)")
+    ana.add_argument("--edge-beam-width", type=positive_float, default=None, metavar="W",
+                     help="section width of the edge beam, in the face plane (default the beam width)")
     ana.add_argument("--glass-thickness", type=positive_float, default=0.012, metavar="T",
                      help="glass thickness in metres (default 0.012)")
     ana.add_argument("--modes", type=mode_count, default=2, metavar="K",
@@ -78,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
     loads = parse_loads(args.loads)
     mesh = read_scmc_mesh(args.mesh)
     sizes = GridshellSizes(height=args.beam_height, width=args.beam_width,
-                           glass_thickness=args.glass_thickness)
+                           glass_thickness=args.glass_thickness, edge_beam_height=args.edge_beam_height,
+                           edge_beam_width=args.edge_beam_width)
     options = AnalysisOptions(loads=loads, supports=args.supports, steel=args.steel, sizes=sizes,
                               export=args.export, check=not args.no_check, modes=args.modes,
                               pictures=not args.no_pictures, force=args.force)
@@ -90,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
         worst = max(uls, key=lambda r: r["max_utilisation"]) if uls else data["results"][0]
         lam = min((r["buckling_factors"][0] for r in uls if r["buckling_factors"]), default=None)
         d = max(r["max_displacement_m"] for r in data["results"] if r["kind"] != "ULS")
-        print(f"wrote {Path(args.out)}: {data['model']['members']} beams; max deflection "
+        cut = " (cut at the wires)" if "frame" in data else ""
+        print(f"wrote {Path(args.out)}: {data['model']['members']} beams{cut}; max deflection "
               f"{d * 1e3:.2f} mm, utilisation {worst['max_utilisation']:.3f} ({worst['name']}), "
               + (f"lowest buckling factor {lam:.3g}" if lam is not None
                  else "no buckling (no member in compression)"))
