@@ -186,6 +186,8 @@ def results_html(meta: dict, pictures: list[tuple[bytes, str]], level: int = 2) 
     given["loads"] = ", ".join(k if k == "self" else f"{k} {v:g} kN/m²" for k, v in given["loads"].items())
     given.update({f"model: {k.replace('_', ' ')}": (f"{v:,.0f}" if isinstance(v, float) else v)
                   for k, v in meta["model"].items()})
+    if meta.get("frame"):
+        given["frame"] = f"{meta['frame']}: " + ", ".join(f"{v} {k}" for k, v in meta["frame_counts"].items())
     if meta.get("check"):
         given["check: independent assembly, max relative difference"] = (
             f"displacements {meta['check']['displacement']:.1e}, λ₁ {meta['check']['buckling']:.1e}")

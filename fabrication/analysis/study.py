@@ -35,6 +35,11 @@ METHOD = (f"3-D frame, rigid nodes at mid-height of the node axes, one Timoshenk
           f"{E_STEEL / 1e9:g} GPa, G = {G_STEEL / 1e9:.1f} GPa, 7850 kg/m³; the steel's weight "
           f"along the members, glass and snow at the nodes, g = {GRAVITY} m/s².")
 
+CUT_METHOD = ("Cut at the fixed wires as exported: the edges inside, the kept parts of the cut "
+              "edges to their crossings with the walls, one member per edge-beam segment (height "
+              "along its face's normal), the edge-beam nodes pinned; glass and snow on the clipped "
+              "panels, shared equally by their corners.")
+
 
 @dataclass(frozen=True)
 class AnalysisOptions:
@@ -140,6 +145,7 @@ def _data(mesh: SCMCMesh, model: FrameModel, options: AnalysisOptions, fy: float
     if "frame" in model.labels:       # cut at the wires: what the frame is made of
         out["inputs"].update(edge_beam_height_m=options.sizes.edge_beam_height or options.sizes.height,
                              edge_beam_width_m=options.sizes.edge_beam_width or options.sizes.width)
+        out["method"] = f"{METHOD} {CUT_METHOD}"
         out["frame"] = model.labels["frame"]
         out["frame_counts"] = model.labels["counts"]
     return out

@@ -30,7 +30,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "with the steel and glass weight and snow on plan, combine the cases after "
                     "EN 1990 (1.35 G + 1.5 S; SLS G + S), solve with pyfe3d and check the "
                     "solution with an independent assembly; write analysis.json, members.csv, "
-                    "nodes.csv, report.html, deformed.png, utilisation.png and buckling.png into DIR.")
+                    "nodes.csv, report.html, deformed.png, utilisation.png and buckling.png into DIR. "
+                    "A mesh whose file records its fixed wires (meta.wires) is analysed as the "
+                    "export cuts it: beams cut at the walls, the edge beam along each wire (pinned), "
+                    "glass and snow on the clipped panels.")
     ana.add_argument("mesh", metavar="MESH.json", help="scmc-mesh file (from 'scmc-fab generate')")
     ana.add_argument("-o", "--out", required=True, metavar="DIR", type=output_folder_name,
                      help="output folder (staged, renamed into place; an existing folder only "
