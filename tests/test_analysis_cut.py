@@ -135,6 +135,27 @@ def test_no_node_outside_the_walls(frame):
     assert off.max() < 1e-12 * span
 
 
+def test_edge_beam_lies_in_the_offset_faces(frame):
+    """Every edge-beam member lies in the offset plane M − (h/2)G of the face that holds its
+    segment (the offset face is planar and parallel to the face), and its section's height
+    runs along that face's normal."""
+    mesh, fr = frame
+    from fabrication.analysis.model import element_axes
+
+    seg = np.flatnonzero(fr.member_edge < 0)
+    f = fr.segments[:, 2]
+    Q = mesh.vertices[mesh.faces[f]] - SIZES.height / 2 * mesh.gauss[mesh.faces[f]]   # (S, 4, 3)
+    n = np.cross(Q[:, 2] - Q[:, 0], Q[:, 3] - Q[:, 1])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    span = float(np.ptp(mesh.vertices, axis=0).max())
+    for end in (0, 1):
+        P = fr.model.nodes[fr.model.members[seg, end]]
+        assert np.abs(np.einsum("si,si->s", P - Q[:, 0], n)).max() < 1e-12 * span
+    y = element_axes(fr.model)[seg][:, :, 1]          # the section's height direction
+    assert np.abs(np.abs(np.einsum("si,si->s", y, n)) - 1).max() < 1e-12
+    assert (fr.model.sections.height[seg] == SIZES.edge_beam_height).all()
+
+
 def _schedule(folder) -> dict[str, list[dict]]:
     with open(folder / "schedule.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -166,6 +187,7 @@ def test_command_on_the_cut_mesh_and_its_export(window, tmp_path):
     for r in rows["beam"]:
         assert float(members[r["id"]]["height_m"]) == pytest.approx(float(r["height_m"]), rel=1e-12)
     edge = [m for m in members.values() if m["what"].startswith("edge beam")]
+    assert len(edge) == counts["edge-beam segments"]
     assert {(float(m["height_m"]), float(m["width_m"])) for m in edge} == {(0.06, 0.03)}
     mesh_run = json.loads((tmp_path / "mesh" / "analysis.json").read_text())
     assert mesh_run["frame_counts"]["cut edges"] >= counts["cut edges"]   # the export drops short ones
@@ -187,3 +209,15 @@ def test_refusals_on_a_cut_mesh(window, tmp_path):
     f.write_text(f"{outside},pinned\n")
     done = run_cli("analyse", str(window), "-o", str(tmp_path / "b"), "-q", "--supports", f"nodes:{f}")
     assert done.returncode == 2 and f"node {outside} lies outside" in done.stderr, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_supports_file_on_nodes_inside(solved, tmp_path):
+    """A supports file naming mesh nodes inside the walls holds those nodes of the cut frame."""
+    mesh = solved[0]
+    fr = cut_frame(mesh, SIZES, mesh_clipping(mesh))
+    inside = np.flatnonzero(mesh_clipping(mesh).node_inside)
+    f = tmp_path / "s.csv"
+    f.write_text("".join(f"{v},pinned\n" for v in inside[:: max(1, len(inside) // 6)]))
+    held = cut_frame(mesh, SIZES, mesh_clipping(mesh), supports=f"nodes:{f}")
+    assert sorted(held.model.restraints) == sorted(int(fr.vertex_node[v]) for v in inside[:: max(1, len(inside) // 6)])
