@@ -42,7 +42,7 @@ from .sections import rectangles
 
 SAME_POINT = 1e-9     # points closer than this × the mesh's extent are one frame node
 VERTEX, CROSSING, CORNER = 0, 1, 2
-KIND_NAMES = ("mesh node", "crossing", "corner")
+KIND_NAMES = ("mesh node", "crossing of edge", "corner of wire")
 
 
 @dataclass(frozen=True)
@@ -72,8 +72,8 @@ class CutFrame:
     counts: dict
 
     def node_labels(self) -> list[str]:
-        return [f"{KIND_NAMES[k]} {'of edge ' if k == CROSSING else 'of wire ' if k == CORNER else ''}{r}"
-                for k, r in zip(self.node_kind.tolist(), self.node_ref.tolist())]
+        """"mesh node v", "crossing of edge e" or "corner of wire w" for every node."""
+        return [f"{KIND_NAMES[k]} {r}" for k, r in zip(self.node_kind.tolist(), self.node_ref.tolist())]
 
     def member_labels(self, family: np.ndarray, cut: np.ndarray) -> tuple[list[str], list[str]]:
         """(names, descriptions): ``B<e>-F<f>`` and "edge e" / "cut edge e" for the beams,
