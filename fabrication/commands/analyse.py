@@ -30,7 +30,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "with the steel and glass weight and snow on plan, combine the cases after "
                     "EN 1990 (1.35 G + 1.5 S; SLS G + S), solve with pyfe3d and check the "
                     "solution with an independent assembly; write analysis.json, members.csv, "
-                    "nodes.csv, report.html, deformed.png, utilisation.png and buckling.png into DIR.")
+                    "nodes.csv, report.html, deformed.png, utilisation.png and buckling.png into DIR. "
+                    "A mesh whose file records its fixed wires (meta.wires) is analysed as the "
+                    "export cuts it: beams cut at the walls, the edge beam along each wire (pinned), "
+                    "glass and snow on the clipped panels.")
     ana.add_argument("mesh", metavar="MESH.json", help="scmc-mesh file (from 'scmc-fab generate')")
     ana.add_argument("-o", "--out", required=True, metavar="DIR", type=output_folder_name,
                      help="output folder (staged, renamed into place; an existing folder only "
@@ -52,6 +55,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="beam height h of family-1 beams in metres; family 2 gets t*h (default 0.12)")
     ana.add_argument("--beam-width", type=positive_float, default=0.06, metavar="W",
                      help="beam width in metres (default 0.06)")
+    ana.add_argument("--edge-beam-height", type=positive_float, default=None, metavar="H",
+                     help="section height of the edge beam along a fixed wire, along the face "
+                          "normal (a mesh whose file records wires is analysed cut at them; "
+                          "default the beam height)")
+    ana.add_argument("--edge-beam-width", type=positive_float, default=None, metavar="W",
+                     help="section width of the edge beam, in the face plane (default the beam width)")
     ana.add_argument("--glass-thickness", type=positive_float, default=0.012, metavar="T",
                      help="glass thickness in metres (default 0.012)")
     ana.add_argument("--modes", type=mode_count, default=2, metavar="K",
@@ -78,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
     loads = parse_loads(args.loads)
     mesh = read_scmc_mesh(args.mesh)
     sizes = GridshellSizes(height=args.beam_height, width=args.beam_width,
-                           glass_thickness=args.glass_thickness)
+                           glass_thickness=args.glass_thickness, edge_beam_height=args.edge_beam_height,
+                           edge_beam_width=args.edge_beam_width)
     options = AnalysisOptions(loads=loads, supports=args.supports, steel=args.steel, sizes=sizes,
                               export=args.export, check=not args.no_check, modes=args.modes,
                               pictures=not args.no_pictures, force=args.force)
@@ -90,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
         worst = max(uls, key=lambda r: r["max_utilisation"]) if uls else data["results"][0]
         lam = min((r["buckling_factors"][0] for r in uls if r["buckling_factors"]), default=None)
         d = max(r["max_displacement_m"] for r in data["results"] if r["kind"] != "ULS")
-        print(f"wrote {Path(args.out)}: {data['model']['members']} beams; max deflection "
+        cut = " (cut at the wires)" if "frame" in data else ""
+        print(f"wrote {Path(args.out)}: {data['model']['members']} beams{cut}; max deflection "
               f"{d * 1e3:.2f} mm, utilisation {worst['max_utilisation']:.3f} ({worst['name']}), "
               + (f"lowest buckling factor {lam:.3g}" if lam is not None
                  else "no buckling (no member in compression)"))
