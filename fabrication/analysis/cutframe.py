@@ -35,7 +35,7 @@ from scmc.errors import SCMCError
 from scmc.scmc_mesh import METRES_PER_UNIT, SCMCMesh
 
 from ..style import beam_name
-from .gridshell import (PINNED, GridshellSizes, _on_plane, _tol, check_sizes, mirror_planes,
+from .gridshell import (PINNED, GridshellSizes, check_sizes, mirror_planes, on_plane, plane_tol,
                         mirror_restraints, read_support_file)
 from .model import FrameModel, Restraint
 from .sections import rectangles
@@ -249,7 +249,7 @@ def cut_frame(mesh: SCMCMesh, sizes: GridshellSizes, clipping: Clipping, support
     kinds, refs, surface = pts.kind[firsts], pts.ref[firsts], pts.surface[firsts]
     edge_nodes = np.unique(node[starts[2]:])
     planes = mirror_planes(mesh)
-    on = [_on_plane(surface, n, d, _tol(mesh)) for n, d in planes]
+    on = [on_plane(surface, n, d, plane_tol(mesh)) for n, d in planes]
     share = np.prod([np.where(o[members].all(axis=1), 0.5, 1.0) for o in on], axis=0) if on else 1.0
     vertex_node = np.full(mesh.n_vertices, -1)
     vertex_node[refs[kinds == VERTEX]] = np.flatnonzero(kinds == VERTEX)

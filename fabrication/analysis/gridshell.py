@@ -64,7 +64,7 @@ def gridshell_frame(mesh: SCMCMesh, sizes: GridshellSizes, supports: str = "wire
     nodes = mesh.vertices * m - 0.5 * h * mesh.gauss
     a, b = mesh.edges[:, 0], mesh.edges[:, 1]
     planes = mirror_planes(mesh)
-    on = [_on_plane(mesh.vertices, n, d, _tol(mesh)) for n, d in planes]
+    on = [on_plane(mesh.vertices, n, d, plane_tol(mesh)) for n, d in planes]
     share = np.prod([np.where(o[a] & o[b], 0.5, 1.0) for o in on], axis=0) if on else 1.0
     restraints = support_restraints(mesh, supports, cut_nodes(mesh, on))
     restraints = mirror_restraints(restraints, planes, on)
@@ -72,7 +72,8 @@ def gridshell_frame(mesh: SCMCMesh, sizes: GridshellSizes, supports: str = "wire
                       sections=rectangles(H, sizes.width, share), restraints=restraints)
 
 
-def _tol(mesh: SCMCMesh) -> float:
+def plane_tol(mesh: SCMCMesh) -> float:
+    """How far from a plane (1e-6 of the mesh's extent) a node still lies on it."""
     return 1e-6 * float(np.ptp(mesh.vertices, axis=0).max())
 
 
@@ -105,7 +106,7 @@ def cut_nodes(mesh: SCMCMesh, on: list[np.ndarray]) -> np.ndarray:
     return cut
 
 
-def _on_plane(X: np.ndarray, normal: np.ndarray, offset: float, tol: float) -> np.ndarray:
+def on_plane(X: np.ndarray, normal: np.ndarray, offset: float, tol: float) -> np.ndarray:
     return np.abs(X @ normal - offset) <= tol
 
 
@@ -125,13 +126,13 @@ def support_restraints(mesh: SCMCMesh, supports: str, cut: np.ndarray) -> dict[i
         raise SCMCError("the mesh has no boundary: give the supports with --supports nodes:FILE")
     if supports == "wires":
         return {int(v): PINNED for v in boundary}
-    X, tol = mesh.vertices, _tol(mesh)
+    X, tol = mesh.vertices, plane_tol(mesh)
     ground = boundary[np.abs(X[boundary, 2] - X[boundary, 2].min()) <= tol]
     out = {int(v): PINNED for v in ground}
     for plane in mesh.meta.get("end_planes", []):
         n = np.asarray(plane["normal"], float)
         n /= np.linalg.norm(n)
-        for v in boundary[_on_plane(X[boundary], n, float(plane["offset"]), tol)]:
+        for v in boundary[on_plane(X[boundary], n, float(plane["offset"]), tol)]:
             out.setdefault(int(v), Restraint(n[None, :], np.zeros((0, 3))))
     return out
 
