@@ -45,7 +45,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="load cases: self (steel and glass), snow:S and snow-half:S with S "
                           "in kN/m² of plan (default self,snow:0.8,snow-half:0.8)")
     ana.add_argument("--supports", default="wires", metavar="KIND",
-                     help="wires: every boundary node pinned (default); planes: nodes on the "
+                     help="wires: every boundary node pinned, or on a mesh cut at its wires "
+                          "every node of its edge beams (default); planes: nodes on the "
                           "ground pinned, nodes on an end plane of the mesh sliding in it; "
                           "nodes:FILE: a CSV of 'node,DIRS' (pinned, fixed, or letters of "
                           "xyzXYZ). Mirror planes of the mesh's meta are symmetry conditions")
