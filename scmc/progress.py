@@ -98,6 +98,13 @@ class Progress:
         if self.enabled:
             self._end(line, f" done in {self.clock() - start:.2f} s")
 
+    def again(self, stages: int, reason: str) -> None:
+        """Say that ``stages`` more stages run (some again) and why, in one line; the count
+        [k/n] grows by them."""
+        self.total += stages
+        if self.enabled:
+            print(f"{reason}: {stages} stages more", file=self.stream, flush=True)
+
     def bar(self, total: int | None, unit: str) -> Bar:
         """A progress bar of ``total`` ``unit`` inside the running stage."""
         return Bar(self, total, unit)

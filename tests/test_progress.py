@@ -85,6 +85,21 @@ def test_terminal_redraws_at_most_every_tenth_of_a_second():
     assert run(Terminal(), n=100, step=0.001).count("\r") == 101
 
 
+def test_stages_run_again_are_said_and_counted():
+    """A job that runs stages again says why in one line and counts them in [k/n]."""
+    stream = io.StringIO()
+    progress = Progress(2, stream=stream, clock=Clock())
+    for label in ("a", "b"):
+        with progress.stage(label):
+            pass
+    progress.again(1, "wire 0 left uncovered; again with 1 ring of cells more")
+    with progress.stage("b"):
+        pass
+    lines = stream.getvalue().splitlines()
+    assert lines[2] == "wire 0 left uncovered; again with 1 ring of cells more: 1 stages more"
+    assert [ln.split("]")[0] for ln in lines if ln.startswith("[")] == ["[1/2", "[2/2", "[3/3"]
+
+
 @pytest.mark.parametrize("stream", [io.StringIO(), Terminal()])
 def test_disabled_progress_writes_nothing(stream):
     assert run(stream, enabled=False) == ""

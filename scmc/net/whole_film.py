@@ -250,14 +250,21 @@ def _past_wires(route, finish, wc: WholeFilmChart, whole: GridNet):
     wire left above its goal is refused in one line unless the spec allows it."""
     spec, H = route.spec, route.cmc.H_mean
     lenient = replace(route, spec=replace(spec, allow_unfitted=True))
+    progress, uncovered, done = route.stages.progress, None, 0
     for band_cells, rings in REACH_ATTEMPTS:
-        if band_cells != wc.band.cells:
-            wc, whole = _chart_and_grid(route, True, band_cells)
+        if uncovered is not None:       # said, and the stages to come counted
+            wider = band_cells != wc.band.cells
+            progress.again(done + 2 * wider, f"{uncovered}; again " + (
+                f"on a band {band_cells:g} cells wide" if wider else f"with {rings} ring(s) of cells more"))
+            if wider:
+                wc, whole = _chart_and_grid(route, True, band_cells)
+        start = progress.count
         grid = kept_grid(wc, whole, H, False, route.surf.source, rings)
         reach = wire_reach(wc.band, grid, cell_length(grid, wc.chart.surf), spec.wire_tol, route.surf.span)
         out = finish(lenient, wc.umbilics, wc.chart, grid, wc.chart.surf, wc.chart.curv, wc.step,
                      _net_extra(route, wc, whole), start_fn=_start(wc, grid, H), reach=reach,
                      phi_fn=lambda mesh, points, normals, reach=reach: reach.mirror_phi(mesh))
+        done = progress.count - start
         try:
             covered, uncovered = coverage(out.mesh, route.surf, True), None
             break
