@@ -4,9 +4,11 @@ An S-CMC solved one row of cells past its film's fixed wires is cut by each wire
 wall (:func:`scmc.clipping.clip_at_wires`). This module turns that clipping into parts:
 
 - a beam whose edge crosses a wall keeps its edge's kept part (``Clipping.edge_parts``); its
-  end at the wall is cut square (perpendicular to the edge, in the beam plane), so the beam's
-  M-side edge line ends exactly at the wall; the end at a node keeps its clearance from the node
-  axis. A beam whose kept part is too short to clear its connector is dropped;
+  end at the wall is cut square (perpendicular to the edge, in the beam plane) where its
+  farthest corner meets the wall (:func:`wall_normals`), so that no part of it passes the wall
+  into the edge beam beyond (an end where the wall's direction is not known, at a mirror
+  plane's image, is cut at the kept part's end); the end at a node keeps its clearance from
+  the node axis. A beam whose kept part is too short to clear its connector is dropped;
 - a node outside the walls (``Clipping.node_inside``) has no connector;
 - a face cut by a wall is a polygon in its plane (convex unless a wire turns inwards inside
   it); its glass is that polygon, without its straight corners, set back by half the joint
@@ -90,10 +92,12 @@ class WireCut:
                 "panels": len(self.panel_faces), "edge_beams": len(self.edge_beams.length)}
 
 
-def cut_beams(mesh: SCMCMesh, beams: BeamSet, clearance: float, parts: np.ndarray
-              ) -> tuple[BeamSet, np.ndarray]:
+def cut_beams(mesh: SCMCMesh, beams: BeamSet, clearance: float, parts: np.ndarray,
+              walls: np.ndarray | None = None) -> tuple[BeamSet, np.ndarray]:
     """The beams ending at the walls: each prism's corners slid along its edge to the kept
-    part's ends that are not nodes (a square cut); (beams, kept (E,) bool)."""
+    part's ends that are not nodes (a square cut), and with ``walls`` (E, 2, 3), the outward
+    horizontal normal of the wall at the kept part's end towards v and towards w (NaN: none
+    known), further back until no corner of the end passes the wall; (beams, kept (E,) bool)."""
     V = mesh.vertices
     a, b = mesh.edges[:, 0], mesh.edges[:, 1]
     d = V[b] - V[a]
@@ -109,10 +113,64 @@ def cut_beams(mesh: SCMCMesh, beams: BeamSet, clearance: float, parts: np.ndarra
     s_new = s_old.copy()
     s_new[cut_v[:, None] & np.array([True, False, False, True])] = np.repeat(s[cut_v, 0], 2)
     s_new[cut_w[:, None] & np.array([False, True, True, False])] = np.repeat(s[cut_w, 1], 2)
+    if walls is not None:
+        for end, corners, sign, cut in ((0, [0, 3], 1.0, cut_v), (1, [1, 2], -1.0, cut_w)):
+            ends = beams.base[:, corners] + (s_new - s_old)[:, corners, None] * u[:, None]
+            corner_pts = np.concatenate([ends, ends + beams.offset[:, None]], axis=1)
+            s_new[:, corners] += sign * _past_wall(V[a] + s[:, end, None] * u, -sign * u, walls[:, end],
+                                                   corner_pts, cut)[:, None]
     base = beams.base + (s_new - s_old)[..., None] * u[:, None]
     top, bottom = s_new[:, 1] - s_new[:, 0], s_new[:, 2] - s_new[:, 3]
     kept = finite & (np.minimum(top, bottom) > 0.05 * clearance)
     return replace(beams, base=base, length_top=top, length_bottom=bottom), kept
+
+
+def _past_wall(at: np.ndarray, out: np.ndarray, wall: np.ndarray, corners: np.ndarray,
+               cut: np.ndarray) -> np.ndarray:
+    """(E,) how far to move a square end (through ``at`` on the wall, its edge leaving the film
+    along ``out``) back along its edge so that its ``corners`` (E, 4, 3) lie on the film's side
+    of the wall of outward normal ``wall``: the farthest corner's distance past it over the
+    edge's rate towards it. Zero where the end is not ``cut``, the wall unknown, or the edge
+    runs along it."""
+    w = np.nan_to_num(wall)[:, :2]
+    past = np.max(np.einsum("eki,ei->ek", (corners - at[:, None])[..., :2], w), axis=1)
+    rate = rowdot(out[:, :2], w)
+    ok = cut & np.isfinite(wall).all(axis=1) & (rate > 1e-6) & (past > 0)
+    return np.where(ok, past / np.where(ok, rate, 1.0), 0.0)
+
+
+def wall_normals(mesh: SCMCMesh, clipping: Clipping) -> np.ndarray:
+    """(E, 2, 3) the outward horizontal normal of the wall at each end of every edge's kept part
+    (towards v, towards w, as :func:`cut_beams` orders them) that is a crossing of an edge
+    beam's (the wire's direction there in plan, the film on its left); NaN elsewhere."""
+    from scipy.spatial import cKDTree
+
+    V, E = mesh.vertices, mesh.edges
+    out = np.full((len(E), 2, 3), np.nan)
+    pts, normals = [], []
+    for beam in clipping.edge_beams:
+        P = np.asarray(beam.points, float)
+        # the segment from each point to the next (the last: from the one before): a crossing
+        # and its neighbours, crossings or the wire's corners, lie on one straight piece
+        t = np.diff(P[:, :2], axis=0, append=P[-1:, :2]) if len(P) > 1 else np.zeros((len(P), 2))
+        if len(P) > 1:
+            t[-1] = P[-1, :2] - P[-2, :2]
+        n = np.column_stack([t[:, 1], -t[:, 0], np.zeros(len(P))])
+        pts.append(P[:, :2])
+        normals.append(n / np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None])
+    parts = np.asarray(clipping.edge_parts, float)
+    ok = np.isfinite(parts).all(axis=(1, 2))
+    if not pts or not ok.any():
+        return out
+    u = V[E[:, 1]] - V[E[:, 0]]
+    order = np.argsort(np.einsum("eki,ei->ek", parts - V[E[:, 0]][:, None], u), axis=1)
+    ends = np.take_along_axis(parts, order[..., None], axis=1)[ok]          # (k, 2, 3) v, w
+    dist, at = cKDTree(np.vstack(pts)).query(ends[..., :2].reshape(-1, 2))
+    scale = float(np.ptp(V, axis=0).max())
+    m = np.vstack(normals)[at]
+    m[dist > 1e-9 * scale] = np.nan
+    out[ok] = m.reshape(-1, 2, 3)
+    return out
 
 
 def straight_runs(points: np.ndarray, faces: np.ndarray, closed: bool
@@ -279,7 +337,8 @@ def wire_cut(mesh: SCMCMesh, beams: BeamSet, clearance: float, planes: FacePlane
     width)."""
     joint, height, width = sizes
     glass_offset, setback = glass[0], glass[1]
-    cut, kept = cut_beams(mesh, beams, clearance, np.asarray(clipping.edge_parts, float))
+    cut, kept = cut_beams(mesh, beams, clearance, np.asarray(clipping.edge_parts, float),
+                          wall_normals(mesh, clipping))
     faces, flags, polys, outlines, lost = clipped_panels(mesh, planes, clipping, joint, uncut)
     base = [p + setback * planes.normal[f] for f, p in zip(faces, polys)]
     edge = edge_beam_prisms(planes, clipping, height, width)

@@ -265,9 +265,11 @@ def test_no_connector_outside_the_wall(exported, step, wired):
 
 
 def test_cut_beams_end_at_the_wall(exported, step, wired):
-    """A beam across a wall runs, along its edge, from its node's clearance to the edge's kept
-    part's end at the wall (a square cut); beams of edges wholly outside are gone; an uncut beam
-    is the one of the whole gridshell."""
+    """A beam across a wall runs, along its edge, from its node's clearance towards the edge's
+    kept part's end at the wall, cut square where its farthest corner meets the wall: every
+    corner of every beam solid re-read from STEP lies inside the square |x|, |y| ≤ HALF, and
+    each cut beam touches it; beams of edges wholly outside are gone; an uncut beam is the one
+    of the whole gridshell."""
     from fabrication.gridshell import build_gridshell
 
     _, clip, rows = exported
@@ -284,10 +286,16 @@ def test_cut_beams_end_at_the_wall(exported, step, wired):
         solid = (step[name] - a) @ u
         whole = (full.base[e] - a) @ u
         L = np.linalg.norm(b - a)
-        lo = s[0] if s[0] > 1e-9 * L else whole.min()
-        hi = s[1] if s[1] < (1 - 1e-9) * L else whole.max()
-        assert abs(solid.min() - lo) <= 1e-9 * L and abs(solid.max() - hi) <= 1e-9 * L
-        if s[0] > 1e-9 * L or s[1] < (1 - 1e-9) * L:
+        reach = np.abs(step[name][:, :2]).max()
+        assert reach <= HALF * (1 + 1e-9)
+        cut_v, cut_w = s[0] > 1e-9 * L, s[1] < (1 - 1e-9) * L
+        lo = s[0] if cut_v else whole.min()
+        hi = s[1] if cut_w else whole.max()
+        assert (lo - 1e-9 * L <= solid.min()) and (solid.max() <= hi + 1e-9 * L)
+        assert cut_v or abs(solid.min() - lo) <= 1e-9 * L
+        assert cut_w or abs(solid.max() - hi) <= 1e-9 * L
+        if cut_v or cut_w:
+            assert reach >= HALF * (1 - 1e-9)          # its farthest corner on the wall
             cut += 1
             # the M-side edge line (top) of the beam is the kept part from the clearance on
             top = float(rows[name]["length_m"])
