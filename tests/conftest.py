@@ -35,6 +35,22 @@ def unduloid_16():
 
 
 @pytest.fixture(scope="session")
+def small_export(tmp_path_factory) -> Path:
+    """A folder holding ``m.json`` (reliability_support's small unduloid mesh) and ``fab``, its
+    export by the command line with ``-q --no-preview --no-glb``: the earlier output of this
+    tool that the folder-rule and fuzz tests start from. Read-only: a test copies it first
+    (an export's files do not depend on the paths of its mesh or its folder)."""
+    from reliability_support import run_cli as run_reliably
+    from reliability_support import assert_contract, write_small_mesh
+
+    root = tmp_path_factory.mktemp("small-export")
+    mesh = write_small_mesh(root / "m.json")
+    assert_contract(run_reliably("export", str(mesh), "--out", str(root / "fab"), "-q",
+                                 "--no-preview", "--no-glb"), 0)
+    return root
+
+
+@pytest.fixture(scope="session")
 def dome():
     """The half trinoid dome (scale 8 m, 384 panels) and its gridshell at the default sizes."""
     from fabrication.export import ExportOptions

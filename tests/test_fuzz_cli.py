@@ -20,8 +20,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from fuzz_support import examples
-from reliability_support import (CLI_MODULE, assert_contract, hidden_entries, run_cli, snapshot,
-                                 write_small_mesh)
+from reliability_support import CLI_MODULE, assert_contract, hidden_entries, run_cli, snapshot
 
 COMMANDS = [("check",), ("export",), ("nest",), ("generate", "unduloid"), ("generate", "trinoid"),
             ("generate", "noid")]
@@ -91,13 +90,9 @@ def command_lines(draw, path: tuple[str, ...]):
 
 
 @pytest.fixture(scope="module")
-def earlier(tmp_path_factory):
-    """One real export and outline CSV to seed every run's folder."""
-    root = tmp_path_factory.mktemp("seed")
-    mesh = write_small_mesh(root / "m.json")
-    run = run_cli("export", str(mesh), "--out", str(root / "fab"), "-q", "--no-preview", "--no-glb")
-    assert run.returncode == 0, run.stderr
-    return root
+def earlier(small_export):
+    """One real export (the session's, by the command line) to seed every run's folder."""
+    return small_export
 
 
 def stage(earlier, folder) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 
 import pytest
 
@@ -19,6 +20,12 @@ def mesh_file(tmp_path):
 
 def export(mesh, out, *extra):
     return run_cli("export", str(mesh), "--out", str(out), *FAST, *extra)
+
+
+def earlier_export(small_export, out):
+    """An earlier ``export`` of the small mesh with ``FAST`` (the session's run) at ``out``."""
+    shutil.copytree(small_export / "fab", out, symlinks=True)
+    return out
 
 
 def test_unrelated_folder_is_refused_and_kept(mesh_file, tmp_path):
@@ -40,9 +47,8 @@ def test_force_replaces_an_unrelated_folder(mesh_file, tmp_path):
     assert hidden_entries(tmp_path) == []
 
 
-def test_own_output_is_replaced(mesh_file, tmp_path):
-    out = tmp_path / "fab"
-    assert_contract(export(mesh_file, out), 0)
+def test_own_output_is_replaced(mesh_file, tmp_path, small_export):
+    out = earlier_export(small_export, tmp_path / "fab")
     first = snapshot(out)
     assert_contract(export(mesh_file, out), 0)
     assert snapshot(out) == first   # deterministic to the byte (the 3dm too), replaced without --force
@@ -56,18 +62,16 @@ def test_folder_holding_the_input_is_never_replaced(mesh_file, tmp_path, force):
     assert snapshot(tmp_path) == before
 
 
-def test_own_output_holding_the_input_is_never_replaced(mesh_file, tmp_path):
-    out = tmp_path / "fab"
-    assert_contract(export(mesh_file, out), 0)
+def test_own_output_holding_the_input_is_never_replaced(tmp_path, small_export):
+    out = earlier_export(small_export, tmp_path / "fab")
     inside = write_small_mesh(out / "copy.json")
     before = snapshot(out)
     assert_one_line_error(export(inside, out, "--force"), 2, "copy.json")
     assert snapshot(out) == before
 
 
-def test_symlinked_out_keeps_the_link(mesh_file, tmp_path):
-    real = tmp_path / "real"
-    assert_contract(export(mesh_file, real), 0)
+def test_symlinked_out_keeps_the_link(mesh_file, tmp_path, small_export):
+    real = earlier_export(small_export, tmp_path / "real")
     link = tmp_path / "link"
     link.symlink_to(real)
     (real / "gridshell.step").write_text("older export")
