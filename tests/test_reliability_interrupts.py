@@ -98,9 +98,11 @@ def assert_clean_end(started: Started, code: int, sig: signal.Signals) -> None:
 
 
 def next_run_cleans(root, out: str) -> None:
-    """A later run with the same output folder leaves no staging folder of a killed one."""
+    """A later run with the same output folder leaves no staging folder of a killed one.
+    Stale staging is cleared when a run stages its folder, whatever it writes: the DXF sheets
+    alone (no OCCT checkers, no rendering) make it a real export that stages and swaps."""
     run = run_cli("export", str(root / "mesh.json"), "--out", str(root / out), "-q",
-                  "--no-preview", "--no-glb")
+                  "--no-preview", "--formats", "dxf")
     assert run.returncode == 0, run.stderr
     assert hidden_entries(root) == []
     shutil.rmtree(root / out)
