@@ -51,6 +51,18 @@ def small_export(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def window_net():
+    """The S-CMC of the window film (examples/boundaries/window.json at V = 1 m³, 0.1 m
+    triangles) at 0.2 m cells, cut at the film's wire: the mesh the clipping and wire-export
+    tests draw their own wires on. Shared: a test changes a copy (``dataclasses.replace``)."""
+    from scmc import MeshSpec, read_boundary, solve_film
+
+    film = solve_film(read_boundary(ROOT / "examples" / "boundaries" / "window.json"), volume=1.0,
+                      edge_length=0.1)
+    return generate(MeshSpec(film, edge_length=0.2)).mesh
+
+
+@pytest.fixture(scope="session")
 def dome():
     """The half trinoid dome (scale 8 m, 384 panels) and its gridshell at the default sizes."""
     from fabrication.export import ExportOptions

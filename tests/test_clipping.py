@@ -15,7 +15,6 @@ import shapely
 from shapely.geometry import LineString, MultiLineString, Point, Polygon, box
 
 from conftest import run_cli
-from scmc import MeshSpec, generate, read_boundary, solve_film
 from scmc.checks import check_mesh
 from scmc.clipping import Wire, WireSet, clip_at_wires
 from scmc.codec import read_scmc_mesh, write_scmc_mesh
@@ -27,10 +26,8 @@ U_WIRE = np.array([[-0.7, 0.3], [-0.7, -0.7], [0.7, -0.7], [0.7, 0.3]])   # + a 
 
 
 @pytest.fixture(scope="module")
-def mesh():
-    film = solve_film(read_boundary("examples/boundaries/window.json"), volume=1.0, edge_length=0.1)
-    m = generate(MeshSpec(film, edge_length=0.2)).mesh
-    return m.vertices, m.faces, m.edges
+def mesh(window_net):
+    return window_net.vertices, window_net.faces, window_net.edges
 
 
 def best_plane(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -270,9 +267,7 @@ def test_reflex_wire(mesh):
     assert not np.any(np.linalg.norm(beam.points[:, :2] - [0.05, 0.05], axis=1) < 1e-9)
 
 
-def wired_mesh(tmp_path, plan, offset):
-    film = solve_film(read_boundary("examples/boundaries/window.json"), volume=1.0, edge_length=0.1)
-    m = generate(MeshSpec(film, edge_length=0.2)).mesh
+def wired_mesh(m, tmp_path, plan, offset):
     # the film's own wire and its fit taken out: "plain" has no wires, "wired" the drawn one
     net = {k: v for k, v in m.meta["net"].items() if k != "wire_fit"}
     m = dataclasses.replace(m, meta={**{k: v for k, v in m.meta.items() if k != "wires"}, "net": net})
@@ -292,8 +287,8 @@ def rows_of(stdout: str) -> dict[str, list[str]]:
             for name in WIRE_ROWS if line.startswith(name)}
 
 
-def test_check_cuts_a_mesh_at_its_wires(tmp_path):
-    plain, wired = wired_mesh(tmp_path, QUAD, 0.0)
+def test_check_cuts_a_mesh_at_its_wires(window_net, tmp_path):
+    plain, wired = wired_mesh(window_net, tmp_path, QUAD, 0.0)
     out = run_cli("check", str(wired))
     assert out.returncode == 0, out.stderr
     rows = rows_of(out.stdout)
@@ -309,8 +304,8 @@ def test_check_cuts_a_mesh_at_its_wires(tmp_path):
     assert out.stdout.splitlines()[2:13] == before.stdout.splitlines()[2:13]
 
 
-def test_check_fails_a_wire_off_the_gridshell(tmp_path):
-    _, wired = wired_mesh(tmp_path, QUAD, 0.05)
+def test_check_fails_a_wire_off_the_gridshell(window_net, tmp_path):
+    _, wired = wired_mesh(window_net, tmp_path, QUAD, 0.05)
     out = run_cli("check", str(wired))
     assert out.returncode == 1
     assert rows_of(out.stdout)["wire distance to gridshell (m)"][:2] == ["5.000e-02", "2.8e-03"]
@@ -319,9 +314,9 @@ def test_check_fails_a_wire_off_the_gridshell(tmp_path):
     assert run_cli("check", str(wired), "--wire-tol", "0.06").returncode == 0
 
 
-def test_check_passes_the_reflex_corners_chord(tmp_path):
+def test_check_passes_the_reflex_corners_chord(window_net, tmp_path):
     """The L's reflex corner inside a face: its panel follows the chord, and is convex."""
-    _, wired = wired_mesh(tmp_path, L_WIRE, 0.0)
+    _, wired = wired_mesh(window_net, tmp_path, L_WIRE, 0.0)
     out = run_cli("check", str(wired))
     assert out.returncode == 0, out.stdout
     row = rows_of(out.stdout)["clipped panels convex (-sin worst turn)"]
@@ -371,8 +366,8 @@ def test_quarter_with_a_drum(mesh):
         assert (turns >= -1e-12).all() or (turns <= 1e-12).all()       # convex
 
 
-def test_check_refuses_wires_off_the_mesh_in_one_line(tmp_path):
-    plain, _ = wired_mesh(tmp_path, QUAD, 0.0)
+def test_check_refuses_wires_off_the_mesh_in_one_line(window_net, tmp_path):
+    plain, _ = wired_mesh(window_net, tmp_path, QUAD, 0.0)
     m = read_scmc_mesh(plain)
     off = np.array([[-0.7, -0.7, 0.0], [1.3, -0.7, 0.0], [1.3, 1.3, 0.0], [-0.7, 0.7, 0.0]])
     for name, wires in (("off", WireSet((Wire(off, True, "w"),), off).as_meta()),

@@ -12,6 +12,7 @@ mesh and shapely.
 from __future__ import annotations
 
 import csv
+import dataclasses
 
 import numpy as np
 import pytest
@@ -27,11 +28,8 @@ REL = 1e-9
 
 
 @pytest.fixture(scope="module")
-def wired():
-    from scmc import MeshSpec, generate, read_boundary, solve_film
-
-    film = solve_film(read_boundary("examples/boundaries/window.json"), volume=1.0, edge_length=0.1)
-    mesh = generate(MeshSpec(film, edge_length=0.2)).mesh
+def wired(window_net):
+    mesh = dataclasses.replace(window_net, meta=dict(window_net.meta))   # the session's untouched
     wires = square_wires(mesh.vertices, mesh.faces, HALF, 0.02)
     mesh.meta["wires"] = wires.as_meta()    # the drawn wire instead of the film's, and so no fit
     mesh.meta["net"] = {k: v for k, v in mesh.meta["net"].items() if k != "wire_fit"}
