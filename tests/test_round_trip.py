@@ -44,12 +44,27 @@ def inflate(tmp_path: Path, boundary: str, volume: float, edge: float) -> Path:
     return out
 
 
+@pytest.fixture(scope="module")
+def inflated(tmp_path_factory):
+    """``inflate`` run once per boundary, volume and edge length in this module (the same
+    command line gives the same film); the tests only read the PLY."""
+    done: dict[tuple[str, float, float], Path] = {}
+
+    def film(boundary: str, volume: float, edge: float) -> Path:
+        key = (boundary, volume, edge)
+        if key not in done:
+            done[key] = inflate(tmp_path_factory.mktemp("film"), boundary, volume, edge)
+        return done[key]
+
+    return film
+
+
 @pytest.mark.parametrize("boundary, volume, order, span", [
     ("window.json", 1.0, 2, 2.0),        # square 2 × 2 m
     ("triangle.json", 0.3, 1, 2.0),      # equilateral, side 2 m, centroid at the origin
 ])
-def test_window_film_has_its_symmetry_umbilic_at_the_centre(tmp_path, boundary, volume, order, span):
-    film = read_surface(inflate(tmp_path, boundary, volume, 0.05))
+def test_window_film_has_its_symmetry_umbilic_at_the_centre(inflated, boundary, volume, order, span):
+    film = read_surface(inflated(boundary, volume, 0.05))
     umb = find_umbilics(film, curvature(film))
     assert [u.order for u in umb] == [order]
     assert [u.valence for u in umb] == [4 + 2 * order]
@@ -125,8 +140,8 @@ def hopf_mesh(tmp_path: Path, film: Path, edge: float) -> tuple[Path, dict]:
     ("window.json", 1.0, 4, 0.015),      # measured 1.35 % of the span, at the valence-8 node
     ("triangle.json", 0.3, 3, 0.008),    # measured 0.51 %
 ])
-def test_window_film_to_a_checked_symmetric_scmc(tmp_path, boundary, volume, n, max_distance):
-    film = inflate(tmp_path, boundary, volume, 0.05)
+def test_window_film_to_a_checked_symmetric_scmc(inflated, tmp_path, boundary, volume, n, max_distance):
+    film = inflated(boundary, volume, 0.05)
     mesh_path, doc = hopf_mesh(tmp_path, film, 0.1)
     meta = doc["meta"]
     m = n - 2
@@ -151,11 +166,11 @@ def test_window_film_to_a_checked_symmetric_scmc(tmp_path, boundary, volume, n, 
     assert "FAIL" not in proc.stdout
 
 
-def test_square_film_finer_net_within_one_percent(tmp_path):
+def test_square_film_finer_net_within_one_percent(inflated, tmp_path):
     """At twice the density the boundary angles from the fitted shape operator keep the ODCP
     feasible at the Hopf t (those from the film's normals do not), and M+ comes within 1 % of
     the span of the film (measured 0.68 %, at the valence-8 node)."""
-    film = inflate(tmp_path, "window.json", 1.0, 0.05)
+    film = inflated("window.json", 1.0, 0.05)
     mesh_path, doc = hopf_mesh(tmp_path, film, 0.05)
     net = doc["meta"]["net"]
     assert net["valences"]["8"] == 1 and net["cells"] > 800
