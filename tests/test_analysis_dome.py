@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -56,6 +57,26 @@ def dome_file(tmp_path_factory):
     done = run_cli("generate", "trinoid", "--half", "--scale", "8", "-o", str(path), "--no-preview")
     assert done.returncode == 0, done.stderr
     return path
+
+
+@pytest.fixture(scope="module")
+def analysed(dome_file, tmp_path_factory):
+    """``scmc-fab analyse`` of the dome at its defaults (pictures too): the folder two tests
+    read (the same command line gives the same files)."""
+    out = tmp_path_factory.mktemp("analysed") / "ana"
+    done = run_cli("analyse", str(dome_file), "-o", str(out), "-q")
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def dxf_export(dome_file, tmp_path_factory):
+    """``scmc-fab export --formats dxf`` of the dome: the export folder (schedule.csv) that
+    ``analyse --export`` reads. Read-only: a test that edits it edits a copy."""
+    fab = tmp_path_factory.mktemp("export") / "fab"
+    assert run_cli("export", str(dome_file), "--out", str(fab), "--formats", "dxf", "-q",
+                   "--no-preview").returncode == 0
+    return fab
 
 
 @pytest.fixture(scope="module")
@@ -117,10 +138,8 @@ def test_self_weight_totals(solved, dome):
     assert glass == pytest.approx(2500 * GRAVITY * 0.012 * areas, rel=1e-12)
 
 
-def test_command_writes_its_files(dome_file, tmp_path):
-    out = tmp_path / "ana"
-    done = run_cli("analyse", str(dome_file), "-o", str(out), "-q")
-    assert done.returncode == 0, done.stderr
+def test_command_writes_its_files(dome_file, analysed, tmp_path):
+    out = analysed
     data = json.loads((out / "analysis.json").read_text())
     assert data["check"]["displacement"] < 1e-4 and data["check"]["buckling"] < 1e-4
     names = [r["name"] for r in data["results"]]
@@ -159,12 +178,10 @@ def test_command_writes_its_files(dome_file, tmp_path):
     assert second["results"] == data["results"]
 
 
-def test_export_folder_gives_the_schedules_frame(dome_file, tmp_path):
+def test_export_folder_gives_the_schedules_frame(dome_file, dxf_export, tmp_path):
     """Sizes and masses read from the export's schedule: the beams' sections are the
     schedule's, and the load grows by the node connectors' weight and no more."""
-    fab = tmp_path / "fab"
-    assert run_cli("export", str(dome_file), "--out", str(fab), "--formats", "dxf", "-q",
-                   "--no-preview").returncode == 0
+    fab = dxf_export
     runs = {}
     for label, extra in (("mesh", ()), ("export", ("--export", str(fab)))):
         out = tmp_path / label
@@ -190,7 +207,7 @@ def one_line_error(done, pattern: str) -> None:
     assert pattern in lines[0], lines[0]
 
 
-def test_refusals(dome_file, tmp_path):
+def test_refusals(dome_file, dxf_export, tmp_path):
     one = tmp_path / "one.csv"
     one.write_text("node,dirs\n0,pinned\n")
     one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "a"), "--supports",
@@ -207,9 +224,7 @@ def test_refusals(dome_file, tmp_path):
                         (("--export", str(tmp_path)), "not an export folder (no schedule.csv"),
                         (("--steel", "S999"), "unknown steel grade")):
         one_line_error(run_cli("analyse", str(dome_file), "-q", "-o", str(tmp_path / "e"), *args), words)
-    fab = tmp_path / "fab"
-    assert run_cli("export", str(dome_file), "--out", str(fab), "--formats", "dxf", "-q",
-                   "--no-preview").returncode == 0
+    fab = shutil.copytree(dxf_export, tmp_path / "fab", symlinks=True)
     text = (fab / "schedule.csv").read_text().splitlines()
     head = text[0].split(",")
     row = text[1].split(",")
@@ -328,12 +343,11 @@ def test_supports_file_as_the_wires(dome_file, tmp_path):
     assert runs["fixed"].buckling[0] > runs["wires"].buckling[0]
 
 
-def test_export_report_shows_the_analysis(dome_file, tmp_path):
+def test_export_report_shows_the_analysis(dome_file, analysed, tmp_path):
     """`export --analysis DIR` puts the analysis section into report.html: its ULS figures are
     those of analysis.json, read back from the page's table; a folder without analysis.json is
     refused in one line."""
-    ana = tmp_path / "ana"
-    assert run_cli("analyse", str(dome_file), "-o", str(ana), "-q").returncode == 0
+    ana = analysed
     data = json.loads((ana / "analysis.json").read_text())
     uls = next(r for r in data["results"] if r["name"] == "ULS 1.35 G + 1.5 snow")
     fab = tmp_path / "fab"
