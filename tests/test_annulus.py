@@ -140,6 +140,17 @@ def court_net():
     return surf, H, annulus_net.annulus_net(surf, curv, H, 4.0)
 
 
+@pytest.fixture(scope="module")
+def closed_seam(court_net):
+    """The court net's packing closed round the drum (``annulus_net.close_seam``), which the
+    seam, fit and 8-norm tests start from; none of them changes it (the fits copy its unknowns
+    and warm-start from new arrays)."""
+    from scmc.net import annulus_net
+
+    _, H, net = court_net
+    return annulus_net.close_seam(net, H)
+
+
 def test_the_film_net_closes_round_the_drum(court_net):
     surf, H, net = court_net
     m = net.mesh
@@ -148,12 +159,12 @@ def test_the_film_net_closes_round_the_drum(court_net):
     assert np.max(np.abs(c - np.rint(c))) < 1e-9
 
 
-def test_closing_the_seam_gives_a_checked_scmc_that_closes(court_net):
+def test_closing_the_seam_gives_a_checked_scmc_that_closes(court_net, closed_seam):
     from scmc.checks import check_mesh
     from scmc.net import annulus_net
 
     surf, H, net = court_net
-    out = annulus_net.close_seam(net, H)
+    out = closed_seam
     first, _, first_mismatch, first_closure = annulus_net.closed_scmc(net, out.first, H)
     assert first_closure > 1e-3                                  # the chords alone do not close it
     mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, out.packing, H)
@@ -165,12 +176,12 @@ def test_closing_the_seam_gives_a_checked_scmc_that_closes(court_net):
     assert check_mesh(mesh).ok
 
 
-def test_the_fit_to_the_film_keeps_the_seam_closed(court_net):
+def test_the_fit_to_the_film_keeps_the_seam_closed(court_net, closed_seam):
     from scmc.checks import check_mesh
     from scmc.net import annulus_net
 
     surf, H, net = court_net
-    closed = annulus_net.close_seam(net, H)
+    closed = closed_seam
     fit = annulus_net.fit_closed(net, H, closed, surf.span, max_steps=2)
     mesh, dist, mismatch, closure = annulus_net.closed_scmc(net, fit.packing, H)
     assert closure < 1e-11 and mismatch < 1e-9 * surf.span
@@ -179,11 +190,11 @@ def test_the_fit_to_the_film_keeps_the_seam_closed(court_net):
     assert np.sqrt(np.mean(dist ** 2)) < np.sqrt(np.mean(before ** 2))   # the step kept lowers the offsets
 
 
-def test_the_eight_norm_fit_lowers_the_largest_distances(court_net):
+def test_the_eight_norm_fit_lowers_the_largest_distances(court_net, closed_seam):
     from scmc.net import annulus_net
 
     surf, H, net = court_net
-    closed = annulus_net.close_seam(net, H)
+    closed = closed_seam
     fit = annulus_net.fit_closed(net, H, closed, surf.span, max_steps=1, norm=8)
     _, dist, mismatch, closure = annulus_net.closed_scmc(net, fit.packing, H)
     _, before, _, _ = annulus_net.closed_scmc(net, closed.packing, H)
