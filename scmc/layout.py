@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .graph import bfs_tree
 from .mesh import QuadMesh
 from .odcp import Packing, theta
 
@@ -86,16 +85,27 @@ def _corner_angles(mesh: QuadMesh, packing: Packing) -> tuple[np.ndarray, ...]:
     return alpha, beta, dist, th_v_next
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a × b of (n, 3) arrays with np.cross's products and differences term for term
+    (the same bits in every dtype), without its axis handling: on the few rows of one tree
+    level that handling, not the arithmetic, was most of the layout's time."""
+    out = np.empty((len(a), 3), dtype=np.promote_types(a.dtype, b.dtype))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def _transfer(P: np.ndarray, e: np.ndarray, a_out: np.ndarray, d: np.ndarray,
               a_back: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Walk from (P, e) along local angle a_out for arc d; return the child position and the
     frame in which the way back has local angle a_back (parallel transport, exact)."""
-    b = np.cross(P, e)
+    b = _cross(P, e)
     u = np.cos(a_out)[:, None] * e + np.sin(a_out)[:, None] * b
     cd, sd = np.cos(d)[:, None], np.sin(d)[:, None]
     Q = cd * P + sd * u
     back = sd * P - cd * u                 # −(transported u)
-    nb = np.cross(Q, back)
+    nb = _cross(Q, back)
     eq = np.cos(a_back)[:, None] * back - np.sin(a_back)[:, None] * nb
     return Q, eq
 
@@ -115,8 +125,8 @@ def layout_on_sphere(mesh: QuadMesh, packing: Packing, normals: np.ndarray | Non
     cv = mesh.he_origin
     cf = np.arange(mesh.n_corners) // 4 + V
     n = V + F
-    tree = bfs_tree(n, cv, cf, root if root is not None else
-                    int(np.argmin(np.linalg.norm(normals - normals.mean(axis=0), axis=1))))
+    tree = mesh.incidence_tree(root if root is not None else
+                               int(np.argmin(np.linalg.norm(normals - normals.mean(axis=0), axis=1))))
     P = np.zeros((n, 3), dtype=dist.dtype)
     E = np.zeros((n, 3), dtype=dist.dtype)
     P[tree.root] = [0.0, 0.0, 1.0]

@@ -15,10 +15,14 @@ have any even valence (4 regular, 4 + 2m at an umbilic).
 from __future__ import annotations
 
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import CombinatoricsError
+
+if TYPE_CHECKING:
+    from .graph import BFSTree
 
 
 class FaceEdgeCounts:
@@ -240,6 +244,18 @@ class QuadMesh(FaceEdgeCounts):
                 h = nxt_he[int(self.he_target[h])]
             loops.append(np.array(loop, dtype=np.int64))
         return loops
+
+    def incidence_tree(self, root: int) -> BFSTree:
+        """Breadth-first tree of the vertex–face incidences from ``root`` (nodes: the vertices,
+        then the faces numbered from V; one link per corner), cached per root: the layout of
+        every Newton and continuation step on one net walks the same tree."""
+        trees = self.__dict__.setdefault("_incidence_trees", {})
+        if root not in trees:
+            from .graph import bfs_tree     # scipy.sparse: not for every reader of a mesh
+
+            faces = np.arange(self.n_corners) // 4 + self.n_vertices
+            trees[root] = bfs_tree(self.n_vertices + self.n_faces, self.he_origin, faces, root)
+        return trees[root]
 
     def star_neighbours(self, v: int) -> np.ndarray:
         """Neighbours of v in CCW order (for a boundary vertex: first to last boundary side)."""
