@@ -115,12 +115,13 @@ def test_a_boundary_that_is_no_curvature_line_keeps_whole_cells():
     assert d.max() < 1e-3 * surf.span
 
 
-def test_mesh_route_is_scale_and_orientation_free(bulge):
-    """The same surface ×3 with reversed triangles: the same net, M scaled by 3."""
+def test_mesh_route_is_scale_and_orientation_free(bulge, bulge_scmc):
+    """The same surface ×3 with reversed triangles: the same net, M scaled by 3 (against the
+    module's S-CMC of the surface itself, at the same step)."""
     surf, _ = bulge
     big = surface_from_arrays(3.0 * surf.vertices, surf.faces[:, ::-1].copy())
     q = Unduloid(NECK).hopf
-    a = generate(MeshSpec(surface_from_arrays(surf.vertices, surf.faces.copy()), step=np.sqrt(q) * STEP))
+    a = bulge_scmc
     b = generate(MeshSpec(big, step=np.sqrt(q) * STEP))
     assert b.mesh.n_faces == a.mesh.n_faces
     assert b.mesh.t == pytest.approx(a.mesh.t, abs=1e-12)
