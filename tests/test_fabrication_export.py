@@ -278,9 +278,12 @@ def test_offset_report_json(exported, mesh):
 
 @pytest.fixture(scope="module")
 def cadquery_export(mesh, tmp_path_factory):
+    """The export by the cadquery STEP writer; only its gridshell.step is compared, so only
+    the STEP format is written (the other writers do not depend on the STEP writer)."""
     out = tmp_path_factory.mktemp("cadquery") / "fab"
     export_gridshell(mesh, out, ExportOptions(beam_height=H, beam_width=W, joint=J, glass_thickness=T,
-                                              step_writer="cadquery", preview=False, glb=False))
+                                              step_writer="cadquery", formats="step", preview=False,
+                                              glb=False))
     return out
 
 
