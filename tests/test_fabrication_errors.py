@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 import subprocess
 import sys
 
@@ -160,10 +161,9 @@ def test_missing_mesh_file(tmp_path):
     assert_one_line_error(proc, 2, "nope.json")
 
 
-def test_existing_output_replaced_only_on_success(mesh_file, tmp_path):
+def test_existing_output_replaced_only_on_success(mesh_file, tmp_path, small_export):
     out = tmp_path / "fab"
-    proc = run_cli("export", str(mesh_file), "--out", str(out), "-q", "--no-preview", "--no-glb")
-    assert proc.returncode == 0, proc.stderr       # an earlier output of this tool
+    shutil.copytree(small_export / "fab", out, symlinks=True)   # an earlier output of this tool
     (out / "old.txt").write_text("keep until success")
     proc = run_cli("export", str(mesh_file), "--out", str(out), "--joint", "2")
     assert proc.returncode == 2
