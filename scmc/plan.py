@@ -31,9 +31,13 @@ def plan_faces(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> n
         scale = np.linalg.norm(e, axis=2).max(axis=1) * reach[f]
         tol = 1e-12 * scale
         inside = (cross >= -tol[:, None]).all(axis=1) | (cross <= tol[:, None]).all(axis=1)
-        gap = np.abs(plane_gap(X, faces[f], P))
-        take = inside & (gap < best)
-        out[take], best[take] = f[take], gap[take]
+        # the gap only where the candidate lies over the point (about one in k): row by row
+        # the same arithmetic as over all points, so the same faces
+        at = np.flatnonzero(inside)
+        gap = np.abs(plane_gap(X, faces[f[at]], P[at]))
+        nearer = gap < best[at]
+        take = at[nearer]
+        out[take], best[take] = f[take], gap[nearer]
     return out
 
 
