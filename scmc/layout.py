@@ -96,17 +96,29 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def _trig(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cos, sin) of ``angles`` as columns (N, 1), to scale rows of (N, 3)."""
+    return np.cos(angles)[:, None], np.sin(angles)[:, None]
+
+
 def _transfer(P: np.ndarray, e: np.ndarray, a_out: np.ndarray, d: np.ndarray,
               a_back: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Walk from (P, e) along local angle a_out for arc d; return the child position and the
     frame in which the way back has local angle a_back (parallel transport, exact)."""
+    return _walk(P, e, _trig(a_out), _trig(d), _trig(a_back))
+
+
+def _walk(P: np.ndarray, e: np.ndarray, out: tuple[np.ndarray, np.ndarray],
+          d: tuple[np.ndarray, np.ndarray],
+          back_angle: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_transfer` from the (cos, sin) columns of its three angles."""
     b = _cross(P, e)
-    u = np.cos(a_out)[:, None] * e + np.sin(a_out)[:, None] * b
-    cd, sd = np.cos(d)[:, None], np.sin(d)[:, None]
+    u = out[0] * e + out[1] * b
+    cd, sd = d
     Q = cd * P + sd * u
     back = sd * P - cd * u                 # −(transported u)
     nb = _cross(Q, back)
-    eq = np.cos(a_back)[:, None] * back - np.sin(a_back)[:, None] * nb
+    eq = back_angle[0] * back - back_angle[1] * nb
     return Q, eq
 
 
@@ -131,11 +143,17 @@ def layout_on_sphere(mesh: QuadMesh, packing: Packing, normals: np.ndarray | Non
     E = np.zeros((n, 3), dtype=dist.dtype)
     P[tree.root] = [0.0, 0.0, 1.0]
     E[tree.root] = [1.0, 0.0, 0.0]
-    for ch, pa, co in tree.levels():
-        from_vertex = pa < V
-        a_out = np.where(from_vertex, alpha[co], beta[co])
-        a_back = np.where(from_vertex, beta[co], alpha[co])
-        P[ch], E[ch] = _transfer(P[pa], E[pa], a_out, dist[co], a_back)
+    # The angles of every tree link, their cosines and sines at once: a level is a few rows,
+    # on which the calls, not the arithmetic, were the cost (cos and sin are computed value by
+    # value, so the same bits as level by level).
+    from_vertex = tree.parent < V
+    a_out = _trig(np.where(from_vertex, alpha[tree.link], beta[tree.link]))
+    a_back = _trig(np.where(from_vertex, beta[tree.link], alpha[tree.link]))
+    d = _trig(dist[tree.link])
+    for lo, hi in zip(tree.bounds[:-1].tolist(), tree.bounds[1:].tolist()):
+        ch, pa, at = tree.child[lo:hi], tree.parent[lo:hi], slice(lo, hi)
+        P[ch], E[ch] = _walk(P[pa], E[pa], (a_out[0][at], a_out[1][at]), (d[0][at], d[1][at]),
+                             (a_back[0][at], a_back[1][at]))
     # Closure: predict every face centre from each of its vertices.
     Qp, Qe = _transfer(P[cv], E[cv], alpha, dist, beta)
     closure = float(np.max(np.linalg.norm(Qp - P[cf], axis=1)))
