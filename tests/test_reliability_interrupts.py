@@ -56,12 +56,15 @@ class Started:
 
 @pytest.fixture(scope="module")
 def previous(tmp_path_factory):
-    """A mesh, its export and its nesting: the 'previous outputs' every interrupt must spare."""
+    """A mesh, its export and its nesting: the 'previous outputs' every interrupt must spare.
+    The export is made again once the nesting is there, as every later export here is (its
+    report shows the nesting beside it): an export the signal comes too late for writes the
+    same files."""
     root = tmp_path_factory.mktemp("interrupts")
     mesh = write_small_mesh(root / "mesh.json")
-    for args in (("export", str(mesh), "--out", str(root / "fab"), "-q"),
-                 ("nest", str(root / "fab"), "--out", str(root / "nesting"), "-q",
-                  "--time-limit", "4")):
+    export = ("export", str(mesh), "--out", str(root / "fab"), "-q")
+    for args in (export, ("nest", str(root / "fab"), "--out", str(root / "nesting"), "-q",
+                          "--time-limit", "4"), export):
         run = run_cli(*args)
         assert run.returncode == 0, run.stderr
     return root, {name: snapshot(root / name) for name in ("fab", "nesting")}
