@@ -96,8 +96,9 @@ def cut_beams(mesh: SCMCMesh, beams: BeamSet, clearance: float, parts: np.ndarra
               walls: np.ndarray | None = None) -> tuple[BeamSet, np.ndarray]:
     """The beams ending at the walls: each prism's corners slid along its edge to the kept
     part's ends that are not nodes (a square cut), and with ``walls`` (E, 2, 3), the outward
-    horizontal normal of the wall at the kept part's end towards v and towards w (NaN: none
-    known), further back until no corner of the end passes the wall; (beams, kept (E,) bool)."""
+    horizontal normal of the wall at each of the two points of ``parts`` (NaN: none known,
+    :func:`wall_normals`), further back until no corner of the end passes the wall; (beams,
+    kept (E,) bool)."""
     V = mesh.vertices
     a, b = mesh.edges[:, 0], mesh.edges[:, 1]
     d = V[b] - V[a]
@@ -105,7 +106,9 @@ def cut_beams(mesh: SCMCMesh, beams: BeamSet, clearance: float, parts: np.ndarra
     u = d / L[:, None]
     finite = np.isfinite(parts).all(axis=(1, 2))
     P = np.where(finite[:, None, None], parts, V[a][:, None])
-    s = np.sort(rowdot(P - V[a][:, None], u[:, None]), axis=1)             # (E, 2) kept span
+    along = rowdot(P - V[a][:, None], u[:, None])
+    order = np.argsort(along, axis=1)
+    s = np.take_along_axis(along, order, axis=1)                           # (E, 2) kept span
     s_old = rowdot(beams.base - V[a][:, None], u[:, None])                  # (E, 4) corners
     # corners 0, 3 end at v (top, bottom), 1, 2 at w (geometry.beam_prisms)
     cut_v = s[:, 0] > AT_NODE * L
@@ -114,6 +117,7 @@ def cut_beams(mesh: SCMCMesh, beams: BeamSet, clearance: float, parts: np.ndarra
     s_new[cut_v[:, None] & np.array([True, False, False, True])] = np.repeat(s[cut_v, 0], 2)
     s_new[cut_w[:, None] & np.array([False, True, True, False])] = np.repeat(s[cut_w, 1], 2)
     if walls is not None:
+        walls = np.take_along_axis(walls, order[..., None], axis=1)      # towards v, towards w
         for end, corners, sign, cut in ((0, [0, 3], 1.0, cut_v), (1, [1, 2], -1.0, cut_w)):
             ends = beams.base[:, corners] + (s_new - s_old)[:, corners, None] * u[:, None]
             corner_pts = np.concatenate([ends, ends + beams.offset[:, None]], axis=1)
@@ -140,35 +144,31 @@ def _past_wall(at: np.ndarray, out: np.ndarray, wall: np.ndarray, corners: np.nd
 
 
 def wall_normals(mesh: SCMCMesh, clipping: Clipping) -> np.ndarray:
-    """(E, 2, 3) the outward horizontal normal of the wall at each end of every edge's kept part
-    (towards v, towards w, as :func:`cut_beams` orders them) that is a crossing of an edge
-    beam's (the wire's direction there in plan, the film on its left); NaN elsewhere."""
+    """(E, 2, 3) the outward horizontal normal of the wall at each of the two points of every
+    edge's kept part (``Clipping.edge_parts``) that is a point of an edge beam: the wire's
+    direction there in plan, the film on its left; NaN elsewhere."""
     from scipy.spatial import cKDTree
 
-    V, E = mesh.vertices, mesh.edges
-    out = np.full((len(E), 2, 3), np.nan)
     pts, normals = [], []
     for beam in clipping.edge_beams:
-        P = np.asarray(beam.points, float)
+        P = np.asarray(beam.points, float)[:, :2]
+        if len(P) < 2:
+            continue
         # the segment from each point to the next (the last: from the one before): a crossing
         # and its neighbours, crossings or the wire's corners, lie on one straight piece
-        t = np.diff(P[:, :2], axis=0, append=P[-1:, :2]) if len(P) > 1 else np.zeros((len(P), 2))
-        if len(P) > 1:
-            t[-1] = P[-1, :2] - P[-2, :2]
+        t = np.diff(P, axis=0)
+        t = np.vstack([t, t[-1:]])
         n = np.column_stack([t[:, 1], -t[:, 0], np.zeros(len(P))])
-        pts.append(P[:, :2])
+        pts.append(P)
         normals.append(n / np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None])
     parts = np.asarray(clipping.edge_parts, float)
+    out = np.full(parts.shape, np.nan)
     ok = np.isfinite(parts).all(axis=(1, 2))
     if not pts or not ok.any():
         return out
-    u = V[E[:, 1]] - V[E[:, 0]]
-    order = np.argsort(np.einsum("eki,ei->ek", parts - V[E[:, 0]][:, None], u), axis=1)
-    ends = np.take_along_axis(parts, order[..., None], axis=1)[ok]          # (k, 2, 3) v, w
-    dist, at = cKDTree(np.vstack(pts)).query(ends[..., :2].reshape(-1, 2))
-    scale = float(np.ptp(V, axis=0).max())
+    dist, at = cKDTree(np.vstack(pts)).query(parts[ok][..., :2].reshape(-1, 2))
     m = np.vstack(normals)[at]
-    m[dist > 1e-9 * scale] = np.nan
+    m[dist > 1e-9 * float(np.ptp(mesh.vertices, axis=0).max())] = np.nan
     out[ok] = m.reshape(-1, 2, 3)
     return out
 

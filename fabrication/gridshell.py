@@ -220,8 +220,7 @@ def clip_at(mesh: SCMCMesh, wires: WireSet, origin: np.ndarray, edge_sizes: tupl
     """The mesh cut at the walls of its fixed ``wires`` (given where the mesh sat before it was
     moved by its site ``origin``); edge-beam sizes the mesh cannot carry and a wall that leaves
     nothing are refused."""
-    moved = replace(wires, outline=wires.outline - origin,
-                    wires=tuple(replace(w, points=w.points - origin) for w in wires.wires))
+    moved = wires.shifted(-np.asarray(origin, float))
     for name, value in zip(("--edge-beam-height", "--edge-beam-width"), edge_sizes):
         length_for_mesh(value, name, mesh.vertices, mesh.edges, mesh.units)
     clipping = clip_at_wires(mesh.vertices, mesh.faces, mesh.edges, moved)

@@ -63,10 +63,11 @@ def glass_areas(mesh: SCMCMesh, clipping: Clipping, joint_m: float) -> np.ndarra
     planes = face_planes(mesh)
     polys = setback_polygons(mesh, planes, joint / 2)
     uncut = (polys, outlines_from(mesh, planes, polys, joint))
-    out = np.zeros(len(clipping.panels))
-    for k, p in enumerate(clipping.panels):       # one at a time: a lost panel is this one
-        lines = clipped_panels(mesh, planes, replace(clipping, panels=[p]), joint, uncut)[3]
-        out[k] = lines[0].area_mm2 * 1e-6 if lines else 0.0
+    faces, _, _, lines, _ = clipped_panels(mesh, planes, clipping, joint, uncut)
+    out, j = np.zeros(len(clipping.panels)), 0
+    for k, p in enumerate(clipping.panels):       # the kept ones, in the clipping's order
+        if j < len(faces) and faces[j] == int(p.face):
+            out[k], j = lines[j].area_mm2 * 1e-6, j + 1
     return out
 
 

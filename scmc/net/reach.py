@@ -44,7 +44,6 @@ class WireReach:
     tol: float = 0.002                  # the gap aimed at, over the span
     mirrors: list[tuple[np.ndarray, float, np.ndarray]] = field(default_factory=list)
     # per sliding side its plane (unit normal a, offset) and the net's nodes on it
-    hint: str = ""                      # said after a refusal: what else could be tried
 
     def mirror_phi(self, mesh) -> np.ndarray:
         """(V,) Φ = π on the nodes of the sliding sides (their Gauss image a great circle),
