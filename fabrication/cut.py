@@ -43,8 +43,12 @@ from .style import edge_beam_name, panel_name
 AT_NODE = 1e-9
 # corners of a clipped polygon closer than this fraction of its longest side are one corner
 SAME_CORNER = 1e-9
-# sides (or edge-beam segments) turning by less than this angle (rad) run straight on
+# sides turning by less than this angle (rad) run straight on
 STRAIGHT = 1e-9
+# edge-beam segments whose joint lies off the chord of the two by less than this fraction of
+# the polyline's extent run straight on: a distance, not an angle, since a model in site
+# coordinates resolves its points to ~1e-9 m only, and short segments there turn by 1e-6 rad
+STRAIGHT_GAP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -176,8 +180,9 @@ def wall_normals(mesh: SCMCMesh, clipping: Clipping) -> np.ndarray:
 def straight_runs(points: np.ndarray, faces: np.ndarray, closed: bool
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The segments of one edge-beam polyline (``points`` (M, 3), segment ``faces`` (M − 1,))
-    merged where consecutive segments lie in one face and run straight on (a wire sampled
-    densely has a corner at every sample; a beam has one only where the wire turns):
+    merged where consecutive segments lie in one face and run straight on (their joint within
+    STRAIGHT_GAP of the extent off their chord; a wire sampled densely has a corner at every
+    sample, a beam one only where the wire turns):
     (starts (S, 3), ends (S, 3), faces (S,)); zero-length segments are dropped. A closed
     polyline (``closed``, last point the first) whose first and last runs join is joined there."""
     a, b = points[:-1], points[1:]
@@ -185,11 +190,14 @@ def straight_runs(points: np.ndarray, faces: np.ndarray, closed: bool
     a, b, f = a[length > 0], b[length > 0], np.asarray(faces)[length > 0]
     if not len(a):
         return a, b, f
-    d = b - a
-    d = d / np.linalg.norm(d, axis=1)[:, None]
-    nxt = np.roll(d, -1, axis=0)
-    joins = (f == np.roll(f, -1)) & (np.linalg.norm(np.cross(d, nxt), axis=1) <= STRAIGHT) \
-        & (rowdot(d, nxt) > 0)
+    length = np.linalg.norm(b - a, axis=1)
+    d = (b - a) / length[:, None]
+    nxt, l_next = np.roll(d, -1, axis=0), np.roll(length, -1)
+    # the joint's distance from the chord of its two segments (their sine times the harmonic
+    # half of their lengths)
+    gap = np.linalg.norm(np.cross(d, nxt), axis=1) * length * l_next / (length + l_next)
+    extent = float(np.ptp(points, axis=0).max())
+    joins = (f == np.roll(f, -1)) & (gap <= STRAIGHT_GAP * extent) & (rowdot(d, nxt) > 0)
     joins[-1] = joins[-1] and closed and len(a) > 1 and not joins.all()
     start = np.flatnonzero(~np.roll(joins, 1))           # a run starts after a non-joining end
     end = np.roll(start, -1) - 1                         # the last run may wrap to the first

@@ -560,3 +560,25 @@ def test_connectors_near_an_edge_beam_are_counted():
                      width=0.2)
     nodes = np.array([[0.5, -0.04, 0], [1.03, 0, 0], [0.5, -0.06, 0], [-0.1, 0, 0]])
     assert near_edge_beam(nodes, eb, 0.05) == 2
+
+
+def test_edge_beam_runs_in_site_coordinates(wired):
+    """The same gridshell 5,400 km from the origin (its points resolved to ~1e-9 m there) has
+    the same straight edge-beam runs, of the same lengths, as at the origin: a run is straight
+    by the distance of its joints from their chords, not by an angle that short segments lose
+    to the coordinates' resolution."""
+    from fabrication.gridshell import exported_gridshell
+    from fabrication.site import local_mesh
+    from scmc.routes.mesh import place_mesh
+
+    o = np.array([512_000.0, 5_403_000.0, 35.0])
+    far = dataclasses.replace(place_mesh(wired, 1.0, np.eye(3), o, wired.units),
+                              meta={**wired.meta, "wires": wires_from_meta(wired.meta).shifted(o).as_meta()})
+    sizes = ExportOptions(**OPTIONS).resolved(wired.units)
+    runs = []
+    for mesh in (wired, far):
+        local, origin = local_mesh(mesh)
+        shell = exported_gridshell(local, sizes, wires_from_meta(local.meta), origin, (0.06, 0.03))
+        runs.append(shell.cut.edge_beams.length)
+    assert len(runs[1]) == len(runs[0]) > 8
+    assert np.abs(runs[1] - runs[0]).max() <= 1e-6 * runs[0].max()
